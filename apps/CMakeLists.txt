@@ -1,0 +1,8 @@
+add_executable(duav_run duav_run.cpp)
+target_link_libraries(duav_run PRIVATE duav::all Boost::program_options)
+
+# Further applications (e.g. the Arduino emulator) add themselves through apps/*.cmake.
+file(GLOB _duav_app_fragments CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cmake")
+foreach(fragment ${_duav_app_fragments})
+  include(${fragment})
+endforeach()

@@ -1,0 +1,132 @@
+#pragma once
+// The controllers of section 3 behind one interface. Every controller returns tau_u [us], the
+// command relative to tau_ESC0 (eq. 30), *before* the actuator chain (saturation, rate limit,
+// finite check). Sign convention of the paper: e = z - z_d (eq. 4, eq. 14).
+
+#include <array>
+#include <limits>
+#include <memory>
+#include <string>
+
+#include "duav/fuzzy.hpp"
+#include "duav/reference.hpp"
+
+namespace duav {
+
+struct ControllerInput {
+  double t_s = 0.0;
+  double dt_s = 0.0;        ///< time since the previous update (the sample time)
+  double z_mm = 0.0;        ///< measured altitude
+  double zdot_mm_s = 0.0;   ///< estimated vertical velocity
+  ReferenceSample ref;
+};
+
+/// Live internals for telemetry (CSV, gains_t). Fields a controller does not have stay NaN.
+struct ControllerTelemetry {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double sigma = kNaN;           ///< sliding variable sigma_1 (eq. 5) or sigma_2 (eq. 16)
+  double kp = kNaN, ki = kNaN, kd = kNaN;  ///< PID gains
+  double integral = kNaN;        ///< PID integrator state, or int e2 dt of eq. (16)
+  double k = kNaN;               ///< k_1 (SMC) or scheduled k_2 (F-SMFC)
+  double delta = kNaN;           ///< delta_1 (SMC) or scheduled delta_2 (F-SMFC)
+  std::array<double, 3> mu_k{kNaN, kNaN, kNaN};      ///< F-SMFC membership degrees for k_2
+  std::array<double, 3> mu_delta{kNaN, kNaN, kNaN};  ///< F-SMFC membership degrees for delta_2
+  double tau_v = kNaN;           ///< F-SMFC virtual input of eq. (24), mm/s^2
+};
+
+/// The controller's *nominal* model of eq. (1)-(2); it may differ from the simulated plant
+/// (robustness studies).
+struct ControllerModel {
+  double b_mm_s2_per_us = 0.024674;
+  double c_mm_s2 = -0.442705;
+  double friction_accel_mm_s2 = 0.0;  ///< fbar_b / m in mm/s^2 (eq. 2)
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual const char* name() const = 0;  ///< "pid", "smc" or "fsmfc"
+  virtual void reset() = 0;
+  /// One control sample. Returns tau_u [us].
+  virtual double update(const ControllerInput& in) = 0;
+  /// The tau_u the actuator chain actually applied after the last update (for anti-windup).
+  virtual void on_applied(double /*tau_u_applied_us*/) {}
+  virtual const ControllerTelemetry& telemetry() const = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// PID, section 3.2, parallel form:  tau_u = -(K_p e + K_I int e dt + K_D e')
+
+enum class AntiWindup {
+  kNone,
+  kConditional,  ///< freeze the integrator while the command is saturated in the same direction
+  kBackCalculation,  ///< integrator += (applied - requested) / (K_I * T_t) (Astrom-Hagglund)
+};
+
+struct PidParams {
+  double kp_us_per_mm = 2.809;        ///< Table 3
+  double ki_us_per_mm_s = 0.118;      ///< Table 3
+  double kd_us_s_per_mm = 4.858;      ///< Table 3
+  /// First-order filter on the derivative term, time constant in s; 0 = unfiltered.
+  double derivative_filter_time_constant_s = 0.0;
+  AntiWindup anti_windup = AntiWindup::kConditional;
+  double back_calculation_time_s = 1.0;  ///< T_t for kBackCalculation
+  /// Feed the nominal hover command -c/b forward (0 at zero error otherwise; eq. 30 starts at 0).
+  bool hover_feedforward = false;
+  ControllerModel model;  ///< only for hover_feedforward
+};
+
+struct PidGains {
+  double kp = 0.0, ki = 0.0, kd = 0.0;
+};
+
+/// Table 1's Ziegler-Nichols formula: K_p = 0.3053 T/L, K_I = 0.0787 L, K_D = 3.2384 L.
+PidGains ziegler_nichols_table1(double delay_L_s, double time_constant_T_s);
+
+// ---------------------------------------------------------------------------------------------
+// Classical SMC, section 3.1, eq. (4)-(10).
+
+/// What the leading 1/b of eq. (9) multiplies. kWholeLaw: solving eq. (7) = eq. (12) for tau gives
+/// tau = (1/b)(z_d'' - c - f_b - delta_1 sign(sigma_1) - k_1 e_1'), the only reading under which
+/// eq. (12) holds. kReferenceOnly: the literal typesetting, (1/b) z_d'' only.
+enum class InverseGainScope { kWholeLaw, kReferenceOnly };
+
+struct SmcParams {
+  double k1_per_s = 0.126;        ///< Table 3, eq. (5)
+  double delta1_mm_s2 = 0.705;    ///< Table 3, eq. (9)
+  InverseGainScope inverse_b_scope = InverseGainScope::kWholeLaw;
+  bool compensate_friction = true;  ///< subtract the nominal f_b(z') as eq. (9) does
+  ControllerModel model;
+};
+
+// ---------------------------------------------------------------------------------------------
+// F-SMFC, section 3.3, eq. (14)-(28).
+
+/// How the virtual input tau_v = z'' of eq. (23)-(24) becomes tau_u. kInverseDynamics inverts the
+/// nominal eq. (1): tau_u = (tau_v - c - f_b(z')) / b. kDirect applies tau_v as tau_u unchanged.
+enum class VirtualInputMapping { kInverseDynamics, kDirect };
+
+/// Input of the fuzzy scheduler: |e2| (Table 3's breakpoints are all >= 0) or the signed e2.
+enum class FuzzyInput { kAbsError, kError };
+
+struct FsmfcParams {
+  double xi2_mm_s = 360.0;  ///< eq. (19), Table 3
+  SugenoParams k_schedule;      ///< eq. (28), Fig. 6, Table 3
+  SugenoParams delta_schedule;  ///< eq. (27), Fig. 7, Table 3
+  double k2_min = 12.5, k2_max = 13.2;            ///< eq. (25), Table 3
+  double delta2_min = 0.003, delta2_max = 0.004;  ///< eq. (26), Table 3
+  FuzzyInput fuzzy_input = FuzzyInput::kAbsError;
+  VirtualInputMapping mapping = VirtualInputMapping::kInverseDynamics;
+  bool compensate_friction = true;
+  ControllerModel model;
+};
+
+/// Table 3's F-SMFC parameters, with delta_M = [0.003, 0.0035, 0.004] (the paper lists only the
+/// bounds; see docs/model.md).
+FsmfcParams paper_fsmfc_params();
+
+std::unique_ptr<Controller> make_pid(const PidParams& params);
+std::unique_ptr<Controller> make_smc(const SmcParams& params);
+std::unique_ptr<Controller> make_fsmfc(const FsmfcParams& params);
+
+}  // namespace duav

@@ -1,0 +1,84 @@
+#pragma once
+// The experiment loop. It knows a Process (simulation or rig), a Controller, a Reference, the
+// command chain and its sinks, and nothing about how the process is implemented.
+
+#include <atomic>
+#include <memory>
+#include <vector>
+
+#include "duav/command_chain.hpp"
+#include "duav/controller.hpp"
+#include "duav/process.hpp"
+#include "duav/reference.hpp"
+#include "duav/telemetry.hpp"
+
+namespace duav {
+
+/// Velocity for the controllers: the rig measures only z, so by default simulation uses the
+/// same estimate (a filtered backward difference of the measured altitude).
+struct VelocityEstimatorParams {
+  enum class Source { kDifference, kTrueState };
+  Source source = Source::kDifference;
+  double filter_time_constant_s = 0.0;  ///< first-order filter on the difference; 0 = none
+};
+
+class VelocityEstimator {
+ public:
+  explicit VelocityEstimator(VelocityEstimatorParams params) : params_(params) {}
+  void reset(double z_mm, double zdot_mm_s);
+  double update(const Measurement& m, double dt_s);
+
+ private:
+  VelocityEstimatorParams params_;
+  double last_z_ = 0.0, estimate_ = 0.0;
+};
+
+/// Limits that end the run (controlled descent) when violated. 0 disables a limit.
+struct SafetyLimits {
+  double max_altitude_mm = 0.0;
+  double max_tracking_error_mm = 0.0;
+  int max_stale_ticks = 0;  ///< consecutive ticks without fresh telemetry (rig)
+};
+
+/// The descent that follows an abort: PWM ramps from its last value to the ESC minimum.
+struct LandingParams {
+  double pwm_ramp_us_per_s = 100.0;
+  double max_duration_s = 10.0;
+};
+
+struct ExperimentOptions {
+  double duration_s = 280.0;
+  /// 0 = as fast as possible; otherwise wall time = sim time / factor (absolute deadlines). A
+  /// process that is_realtime() is always paced at 1.
+  double realtime_factor = 0.0;
+  SafetyLimits safety;
+  LandingParams landing;
+  /// Publish every Nth tick to the sinks (telemetry.rate_hz); metrics use every tick.
+  int sink_decimation = 1;
+};
+
+struct ExperimentResult {
+  RunSummary summary;
+  bool aborted = false;
+};
+
+class Experiment {
+ public:
+  Experiment(Process& process, Controller& controller, const Reference& reference,
+             CommandChain chain, VelocityEstimator estimator, ExperimentOptions options);
+  void add_sink(TelemetrySink* sink) { sinks_.push_back(sink); }
+  /// Runs to duration_s, or until stop_requested turns true (then lands). On an exception the
+  /// process is safe-stopped first, then the exception is rethrown.
+  ExperimentResult run(const RunInfo& info, const std::atomic<bool>* stop_requested = nullptr);
+
+ private:
+  Process& process_;
+  Controller& controller_;
+  const Reference& reference_;
+  CommandChain chain_;
+  VelocityEstimator estimator_;
+  ExperimentOptions options_;
+  std::vector<TelemetrySink*> sinks_;
+};
+
+}  // namespace duav

@@ -1,0 +1,61 @@
+#pragma once
+// Streaming tracking metrics: constant memory, one update per control sample. RMSE is the
+// figure of Table 4.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "duav/reference.hpp"
+
+namespace duav {
+
+struct MetricValues {
+  std::int64_t samples = 0;
+  double duration_s = 0.0;
+  double rmse_mm = 0.0;        ///< sqrt(mean e^2), Table 4
+  double mae_mm = 0.0;         ///< mean |e|
+  double max_abs_error_mm = 0.0;
+  double iae_mm_s = 0.0;       ///< sum |e| dt
+  double itae_mm_s2 = 0.0;     ///< sum t |e| dt
+  double control_effort_us2_s = 0.0;  ///< sum tau_u^2 dt (applied command)
+  double mean_abs_tau_u_us = 0.0;
+  double chattering_us = 0.0;  ///< total variation sum |tau_u[k] - tau_u[k-1]| of the applied command
+  double time_saturated_s = 0.0;
+};
+
+/// Accumulates one metric set.
+class MetricAccumulator {
+ public:
+  void add(double t_s, double error_mm, double tau_u_applied_us, bool saturated, double dt_s);
+  MetricValues values() const;
+
+ private:
+  std::int64_t n_ = 0;
+  double sum_e2_ = 0, sum_abs_e_ = 0, max_abs_e_ = 0, iae_ = 0, itae_ = 0, effort_ = 0,
+         sum_abs_u_ = 0, tv_ = 0, t_sat_ = 0, duration_ = 0;
+  double last_u_ = 0;
+  bool has_last_u_ = false;
+};
+
+struct SegmentMetrics {
+  Segment segment;
+  MetricValues values;
+};
+
+/// Whole-run metrics plus one set per reference segment.
+class RunMetrics {
+ public:
+  explicit RunMetrics(std::vector<Segment> segments);
+  void add(double t_s, double error_mm, double tau_u_applied_us, bool saturated, double dt_s);
+  MetricValues overall() const { return overall_.values(); }
+  std::vector<SegmentMetrics> per_segment() const;
+
+ private:
+  std::vector<Segment> segments_;
+  MetricAccumulator overall_;
+  std::vector<MetricAccumulator> per_segment_;
+  std::size_t cursor_ = 0;
+};
+
+}  // namespace duav

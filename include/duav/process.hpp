@@ -1,0 +1,79 @@
+#pragma once
+// What the experiment loop drives: a simulated plant or the real rig. The loop sees only this
+// interface, so the same controller code runs in simulation and on the rig.
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "duav/plant.hpp"
+
+namespace duav {
+
+enum class SampleStatus : std::uint8_t {
+  kOk,
+  kStale,     ///< rig: no new telemetry this tick; the last value is repeated
+  kFailsafe,  ///< rig: the device reports failsafe (watchdog or disarm)
+};
+
+struct Measurement {
+  double t_s = 0.0;
+  double z_mm = 0.0;  ///< measured altitude: sensor model, noise and calibration applied
+  double z_true_mm = std::numeric_limits<double>::quiet_NaN();      ///< NaN where unknown (rig)
+  double zdot_true_mm_s = std::numeric_limits<double>::quiet_NaN();  ///< NaN where unknown (rig)
+  double applied_pwm_us = 0.0;  ///< PWM the actuator is applying now
+  SampleStatus status = SampleStatus::kOk;
+};
+
+using Counters = std::vector<std::pair<std::string, std::int64_t>>;
+
+class Process {
+ public:
+  virtual ~Process() = default;
+  /// Brings the process to t = 0 and returns the first measurement.
+  virtual Measurement start() = 0;
+  /// Applies pwm_us for one sample period and returns the measurement at the next tick.
+  virtual Measurement step(double pwm_us) = 0;
+  /// Commands the safest state available (ESC at minimum, disarmed). Never throws.
+  virtual void safe_stop() noexcept = 0;
+  virtual double sample_time_s() const = 0;
+  /// Named counters for summary.json (integrator work, link errors, ...).
+  virtual Counters counters() const = 0;
+  /// True when the loop must pace itself to wall-clock time (the rig).
+  virtual bool is_realtime() const = 0;
+};
+
+struct NoiseParams {
+  double std_mm = 0.0;  ///< d_s of eq. (3): zero-mean Gaussian on the measurement, seeded
+};
+
+/// The plant of eq. (1)-(3) sampled every sample_time_s, with seeded sensing noise.
+class SimulatedProcess final : public Process {
+ public:
+  SimulatedProcess(std::unique_ptr<Plant> plant, PlantState initial, double sample_time_s,
+                   NoiseParams noise, std::uint64_t seed);
+  Measurement start() override;
+  Measurement step(double pwm_us) override;
+  void safe_stop() noexcept override {}
+  double sample_time_s() const override { return sample_time_s_; }
+  Counters counters() const override;
+  bool is_realtime() const override { return false; }
+  const Plant& plant() const { return *plant_; }
+
+ private:
+  Measurement measure();
+  std::unique_ptr<Plant> plant_;
+  PlantState initial_;
+  double sample_time_s_;
+  NoiseParams noise_;
+  std::uint64_t seed_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> gauss_{0.0, 1.0};
+  std::int64_t tick_ = 0;
+};
+
+}  // namespace duav
