@@ -36,14 +36,17 @@ class Process {
   virtual ~Process() = default;
   /// Brings the process to t = 0 and returns the first measurement.
   virtual Measurement start() = 0;
-  /// Applies pwm_us for one sample period and returns the measurement at the next tick.
+  /// Applies pwm_us for one sample period and returns the measurement at the next tick. The
+  /// process owns time: a simulation integrates one period; the rig sends the command at once and
+  /// waits for the next tick's absolute deadline (duav::Pacer) before reading its telemetry.
   virtual Measurement step(double pwm_us) = 0;
   /// Commands the safest state available (ESC at minimum, disarmed). Never throws.
   virtual void safe_stop() noexcept = 0;
   virtual double sample_time_s() const = 0;
   /// Named counters for summary.json (integrator work, link errors, ...).
   virtual Counters counters() const = 0;
-  /// True when the loop must pace itself to wall-clock time (the rig).
+  /// True when step() itself keeps wall-clock time (the rig): the loop then adds no pacing of its
+  /// own and stamps telemetry with wall-clock time.
   virtual bool is_realtime() const = 0;
 };
 

@@ -21,7 +21,8 @@ const char* to_string(RunPhase phase);
 /// Everything known about one control tick.
 struct TickRecord {
   std::int64_t tick = 0;
-  double t_s = 0.0;
+  double t_s = 0.0;  ///< experiment time (simulated time, or rig time since start)
+  std::int64_t wall_time_us = 0;  ///< wall clock (microseconds since the Unix epoch)
   ReferenceSample ref;
   Measurement meas;
   double zdot_estimate_mm_s = 0.0;
@@ -38,6 +39,17 @@ struct RunInfo {
   std::uint64_t seed = 0;
   std::string version;
   double sample_time_s = 0.0;
+  /// utime of every message: false = experiment time (simulation), true = wall clock (rig).
+  bool utime_is_wall_clock = false;
+  std::int64_t start_wall_time_us = 0;
+};
+
+/// telemetry: section of the config.
+struct TelemetryParams {
+  double rate_hz = 0.0;        ///< publish (and log) rate; 0 = every control tick
+  std::string channel_prefix;  ///< prepended to every channel: "" gives DUAV_STATE, ...
+  std::string lcm_url;         ///< empty: $LCM_DEFAULT_URL, else LCM's default
+  bool publish = true;         ///< false: log file only, no bus
 };
 
 /// Final result of a run, as in summary.json and summary_t.
