@@ -7,11 +7,12 @@ target_include_directories(duav_core PUBLIC
   "${PROJECT_SOURCE_DIR}/include" "${PROJECT_BINARY_DIR}/generated")
 target_link_libraries(duav_core
   PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared yaml-cpp nlohmann_json::nlohmann_json)
+  PUBLIC yaml-cpp
+  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared nlohmann_json::nlohmann_json)
 set_target_properties(duav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Further parts (telemetry, protocol, serial) bring their own CMakeLists.txt.
-foreach(part protocol telemetry serial)
+foreach(part protocol telemetry serial runner)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt")
     add_subdirectory(${part})
   endif()
@@ -21,7 +22,7 @@ endforeach()
 add_library(duav_all INTERFACE)
 add_library(duav::all ALIAS duav_all)
 target_link_libraries(duav_all INTERFACE duav_core)
-foreach(lib duav_protocol duav_telemetry duav_serial)
+foreach(lib duav_protocol duav_telemetry duav_serial duav_runner)
   if(TARGET ${lib})
     target_link_libraries(duav_all INTERFACE ${lib})
   endif()

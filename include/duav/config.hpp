@@ -1,0 +1,91 @@
+#pragma once
+// An experiment, parsed once from YAML into validated parameter structs. Every error names the
+// file, the key and the line (ConfigError); nothing downstream re-validates.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "duav/command_chain.hpp"
+#include "duav/controller.hpp"
+#include "duav/experiment.hpp"
+#include "duav/plant.hpp"
+#include "duav/process.hpp"
+#include "duav/reference.hpp"
+#include "duav/telemetry.hpp"
+
+namespace YAML {
+class Node;
+}
+
+namespace duav {
+
+struct RunParams {
+  std::string name = "run";
+  double duration_s = 280.0;
+  double sample_time_s = 0.001;
+  std::uint64_t seed = 1;
+  double realtime_factor = 0.0;
+};
+
+struct OutputParams {
+  std::string dir;  ///< empty: out/<name>
+  bool csv = true;
+  int csv_decimation = 1;  ///< write every Nth tick to timeseries.csv
+};
+
+struct ReferenceParams {
+  enum class Kind { kTrapezoidEq31, kWaypoints, kStep, kSine, kHold };
+  Kind kind = Kind::kTrapezoidEq31;
+  std::vector<Waypoint> points;  ///< kWaypoints
+  double z0_mm = 0.0;            ///< kStep, kHold (the held value)
+  double height_mm = 0.0;        ///< kStep
+  double t_step_s = 0.0;         ///< kStep
+  double offset_mm = 0.0, amplitude_mm = 0.0, frequency_rad_s = 0.0, phase_rad = 0.0;  ///< kSine
+  double end_s = 0.0;  ///< kStep, kSine, kHold: where the reference (and its segments) end
+};
+
+struct ControllerParams {
+  enum class Kind { kPid, kSmc, kFsmfc };
+  Kind kind = Kind::kFsmfc;
+  PidParams pid;
+  SmcParams smc;
+  FsmfcParams fsmfc;
+};
+
+struct ExperimentConfig {
+  std::string source_file;
+  std::string effective_yaml;  ///< the configuration after --set overrides, as YAML text
+  RunParams run;
+  OutputParams output;
+  PlantParams plant;
+  PlantState initial;
+  std::vector<DisturbanceTerm> disturbance;
+  NoiseParams noise;
+  IntegratorParams integrator;
+  ActuatorLimits actuator;
+  VelocityEstimatorParams estimator;
+  SafetyLimits safety;
+  LandingParams landing;
+  ReferenceParams reference;
+  ControllerParams controller;
+  TelemetryParams telemetry;
+  /// The `hardware:` section, parsed by the rig (src/serial) only when flying the rig.
+  std::shared_ptr<const YAML::Node> hardware;
+};
+
+/// Loads `path`, applies `overrides` ("dotted.key=value", YAML value syntax) and validates.
+/// Throws ConfigError.
+ExperimentConfig load_config(const std::string& path, const std::vector<std::string>& overrides);
+
+/// The same from YAML text; `source_name` is used in error messages.
+ExperimentConfig parse_config(const std::string& yaml_text, const std::string& source_name,
+                              const std::vector<std::string>& overrides);
+
+const char* to_string(ControllerParams::Kind kind);
+
+std::unique_ptr<Reference> make_reference(const ReferenceParams& params);
+std::unique_ptr<Controller> make_controller(const ControllerParams& params);
+
+}  // namespace duav

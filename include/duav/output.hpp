@@ -1,0 +1,49 @@
+#pragma once
+// The files a run leaves in its output folder: timeseries.csv (one row per logged tick) and
+// summary.json (config echo, seed, version, every metric, counters).
+
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "duav/telemetry.hpp"
+
+namespace duav {
+
+/// Column names of timeseries.csv, in order (units in the names).
+const std::vector<std::string>& csv_columns();
+
+class CsvSink final : public TelemetrySink {
+ public:
+  /// Throws duav::Error when the file cannot be created.
+  CsvSink(const std::string& path, int decimation);
+  void on_run_start(const RunInfo&) override {}
+  void on_tick(const TickRecord& tick) override;
+  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_run_end(const RunSummary&) override;
+
+ private:
+  std::ofstream out_;
+  std::string path_;
+  int decimation_;
+  std::int64_t rows_seen_ = 0;
+};
+
+/// Writes summary.json at the end of the run.
+class SummaryJsonSink final : public TelemetrySink {
+ public:
+  explicit SummaryJsonSink(std::string path) : path_(std::move(path)) {}
+  void on_run_start(const RunInfo& info) override { info_ = info; }
+  void on_tick(const TickRecord&) override {}
+  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_run_end(const RunSummary& summary) override;
+
+ private:
+  std::string path_;
+  RunInfo info_;
+};
+
+/// summary.json as text (also used by tools that merge summaries).
+std::string summary_to_json(const RunInfo& info, const RunSummary& summary);
+
+}  // namespace duav

@@ -1,0 +1,45 @@
+#pragma once
+// Wires one experiment from a validated config: the process (simulation here; the rig from
+// src/serial), the controller, the reference, the command chain, and the output sinks
+// (timeseries.csv, summary.json, run.lcmlog, the LCM bus). The CLI only parses and calls this.
+
+#include <atomic>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <string>
+
+#include "duav/config.hpp"
+#include "duav/experiment.hpp"
+#include "duav/process.hpp"
+
+namespace duav {
+
+struct RunSettings {
+  std::string output_dir;                ///< created if missing
+  std::optional<double> duration_s;      ///< truncates the run (--duration)
+  std::optional<double> realtime_factor;  ///< --realtime; overrides run.realtime_factor
+  std::optional<std::string> lcm_url;    ///< --lcm-url; overrides telemetry.lcm_url
+  bool quiet = false;
+};
+
+/// The simulated plant of the config, sampled at run.sample_time_s.
+std::unique_ptr<Process> make_simulated_process(const ExperimentConfig& config);
+
+/// Options of the experiment loop from the config and the settings.
+ExperimentOptions make_experiment_options(const ExperimentConfig& config,
+                                          const RunSettings& settings);
+
+/// Runs the experiment against `process`, writing every output into settings.output_dir.
+/// `log` receives warnings (e.g. an unreachable LCM bus). Throws duav::Error on failure.
+ExperimentResult run_experiment(const ExperimentConfig& config, Process& process,
+                                const RunSettings& settings, std::ostream& log,
+                                const std::atomic<bool>* stop_requested = nullptr);
+
+/// The output folder used when none is given: out/<name>.
+std::string default_output_dir(const ExperimentConfig& config);
+
+/// The short table printed at the end of a run.
+void print_summary_table(std::ostream& out, const RunSummary& summary);
+
+}  // namespace duav

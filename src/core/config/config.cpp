@@ -1,0 +1,575 @@
+#include "duav/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "duav/config_reader.hpp"
+#include "duav/error.hpp"
+
+namespace duav {
+
+namespace {
+
+
+// ---- --set overrides ---------------------------------------------------------------------
+
+bool is_index(const std::string& part) {
+  return !part.empty() && part.find_first_not_of("0123456789") == std::string::npos;
+}
+
+std::vector<std::string> split_key(const std::string& key) {
+  std::vector<std::string> parts;
+  std::string part;
+  std::istringstream is(key);
+  while (std::getline(is, part, '.')) parts.push_back(part);
+  return parts;
+}
+
+/// Applies "a.b.c=value" to the tree; numeric parts index sequences. Returns the dotted key in
+/// the form the readers report ("a.b[2].c").
+std::string apply_override(YAML::Node& root, const std::string& assignment,
+                           const std::string& source) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw ConfigError("--set", assignment, 0, "expected key=value, e.g. run.sample_time_s=0.01");
+  }
+  const std::string key = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  YAML::Node value;
+  try {
+    value = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError("--set", key, 0, "value is not valid YAML: " + e.msg);
+  }
+  const auto parts = split_key(key);
+  if (parts.empty()) throw ConfigError("--set", key, 0, "empty key");
+  YAML::Node cur;
+  cur.reset(root);
+  std::string dotted;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    const std::string& p = parts[i];
+    YAML::Node next;
+    if (cur.IsSequence() && is_index(p)) {
+      const std::size_t idx = std::stoul(p);
+      if (idx >= cur.size()) {
+        throw ConfigError(source + " (--set " + key + ")", key, 0,
+                          "index " + p + " is past the end of the list");
+      }
+      next.reset(cur[idx]);
+      dotted += "[" + p + "]";
+    } else {
+      if (!cur[p].IsDefined() || cur[p].IsNull()) cur[p] = YAML::Node(YAML::NodeType::Map);
+      next.reset(cur[p]);
+      dotted += (dotted.empty() ? "" : ".") + p;
+    }
+    cur.reset(next);
+  }
+  const std::string& last = parts.back();
+  if (cur.IsSequence() && is_index(last)) {
+    const std::size_t idx = std::stoul(last);
+    if (idx >= cur.size()) {
+      throw ConfigError(source + " (--set " + key + ")", key, 0,
+                        "index " + last + " is past the end of the list");
+    }
+    cur[idx] = value;
+    dotted += "[" + last + "]";
+  } else {
+    if (!cur.IsMap() && !cur.IsNull()) {
+      throw ConfigError(source + " (--set " + key + ")", key, 0,
+                        "'" + dotted + "' is not a mapping");
+    }
+    cur[last] = value;
+    dotted += (dotted.empty() ? "" : ".") + last;
+  }
+  return dotted;
+}
+
+// ---- sections ----------------------------------------------------------------------------
+
+TriangularMf parse_mf(ConfigSection& s, const std::string& key, const std::vector<double>& v,
+                      std::size_t index) {
+  if (v.size() != 3) {
+    s.fail(key, "membership function " + std::to_string(index) +
+                    " needs [left, peak, right], got " + std::to_string(v.size()) + " numbers");
+  }
+  if (!(v[0] <= v[1] && v[1] <= v[2] && v[0] < v[2])) {
+    s.fail(key, "membership function " + std::to_string(index) +
+                    " breakpoints must ascend: left <= peak <= right, left < right");
+  }
+  return TriangularMf{v[0], v[1], v[2]};
+}
+
+SugenoParams parse_schedule(ConfigSection& s, const std::string& mf_key,
+                            const std::string& out_key, const SugenoParams& fallback,
+                            bool shoulders) {
+  SugenoParams p;
+  p.shoulders = shoulders;
+  const YAML::Node mfs = s.raw(mf_key);
+  if (mfs.IsDefined() && !mfs.IsNull()) {
+    if (!mfs.IsSequence()) s.fail(mf_key, "expected a list of [left, peak, right] triples");
+    for (std::size_t i = 0; i < mfs.size(); ++i) {
+      std::vector<double> v;
+      if (!mfs[i].IsSequence()) s.fail(mf_key, "expected a list of [left, peak, right] triples");
+      for (const auto& x : mfs[i]) {
+        try {
+          v.push_back(x.as<double>());
+        } catch (const YAML::Exception&) {
+          s.fail(mf_key, "breakpoints must be numbers");
+        }
+      }
+      p.inputs.push_back(parse_mf(s, mf_key, v, i));
+    }
+  } else {
+    p.inputs = fallback.inputs;
+  }
+  p.outputs = s.numbers(out_key, fallback.outputs);
+  if (p.inputs.empty()) s.fail(mf_key, "needs at least one membership function");
+  if (p.outputs.size() != p.inputs.size()) {
+    s.fail(out_key, "needs one output per membership function (" +
+                        std::to_string(p.inputs.size()) + "), got " +
+                        std::to_string(p.outputs.size()));
+  }
+  for (std::size_t i = 1; i < p.inputs.size(); ++i) {
+    if (!(p.inputs[i].peak > p.inputs[i - 1].peak && p.inputs[i].left >= p.inputs[i - 1].left &&
+          p.inputs[i].right >= p.inputs[i - 1].right)) {
+      s.fail(mf_key, "membership functions must ascend (peaks strictly increasing, feet "
+                     "non-decreasing); function " +
+                         std::to_string(i) + " does not");
+    }
+    if (p.inputs[i].left > p.inputs[i - 1].right) {
+      s.fail(mf_key, "membership functions " + std::to_string(i - 1) + " and " +
+                         std::to_string(i) + " leave a gap where no rule fires");
+    }
+  }
+  return p;
+}
+
+std::pair<double, double> parse_bounds(ConfigSection& s, const std::string& key,
+                                       std::pair<double, double> fallback) {
+  const auto v = s.numbers(key, {fallback.first, fallback.second});
+  if (v.size() != 2) s.fail(key, "expected [min, max]");
+  if (!(v[0] > 0.0 && v[0] <= v[1])) s.fail(key, "expected 0 < min <= max");
+  return {v[0], v[1]};
+}
+
+ControllerModel parse_model(ConfigSection s, const PlantParams& plant) {
+  ControllerModel m;
+  m.b_mm_s2_per_us = s.number("b_mm_s2_per_us", plant.b_mm_s2_per_us, NumberRange::positive());
+  m.c_mm_s2 = s.number("c_mm_s2", plant.c_mm_s2);
+  const double mass = s.number("mass_kg", plant.mass_kg, NumberRange::positive());
+  const double friction = s.number("friction_force_N", plant.friction_force_N,
+                                   NumberRange::non_negative());
+  m.friction_accel_mm_s2 = 1000.0 * friction / mass;
+  s.finish();
+  return m;
+}
+
+PidParams parse_pid(ConfigSection s, const ControllerModel& model) {
+  PidParams p;
+  p.model = model;
+  const bool explicit_gains =
+      s.has("kp_us_per_mm") || s.has("ki_us_per_mm_s") || s.has("kd_us_s_per_mm");
+  if (s.has("ziegler_nichols")) {
+    if (explicit_gains) {
+      s.fail("ziegler_nichols", "give either the gains or ziegler_nichols, not both");
+    }
+    ConfigSection zn = s.section("ziegler_nichols");
+    const double L = zn.number("delay_L_s", 1.5, NumberRange::positive());
+    const double T = zn.number("time_constant_T_s", 13.8, NumberRange::positive());
+    zn.finish();
+    const PidGains g = ziegler_nichols_table1(L, T);
+    p.kp_us_per_mm = g.kp;
+    p.ki_us_per_mm_s = g.ki;
+    p.kd_us_s_per_mm = g.kd;
+  } else {
+    s.section("ziegler_nichols");
+    p.kp_us_per_mm = s.number("kp_us_per_mm", p.kp_us_per_mm, NumberRange::non_negative());
+    p.ki_us_per_mm_s = s.number("ki_us_per_mm_s", p.ki_us_per_mm_s, NumberRange::non_negative());
+    p.kd_us_s_per_mm = s.number("kd_us_s_per_mm", p.kd_us_s_per_mm, NumberRange::non_negative());
+  }
+  p.derivative_filter_time_constant_s = s.number(
+      "derivative_filter_time_constant_s", p.derivative_filter_time_constant_s,
+      NumberRange::non_negative());
+  p.anti_windup = s.choice<AntiWindup>("anti_windup", p.anti_windup,
+                                       {{"none", AntiWindup::kNone},
+                                        {"conditional", AntiWindup::kConditional},
+                                        {"back_calculation", AntiWindup::kBackCalculation}});
+  p.back_calculation_time_s =
+      s.number("back_calculation_time_s", p.back_calculation_time_s, NumberRange::positive());
+  p.hover_feedforward = s.boolean("hover_feedforward", p.hover_feedforward);
+  s.finish();
+  return p;
+}
+
+SmcParams parse_smc(ConfigSection s, const ControllerModel& model) {
+  SmcParams p;
+  p.model = model;
+  p.k1_per_s = s.number("k1_per_s", p.k1_per_s, NumberRange::positive());
+  p.delta1_mm_s2 = s.number("delta1_mm_s2", p.delta1_mm_s2, NumberRange::positive());
+  p.inverse_b_scope = s.choice<InverseGainScope>(
+      "inverse_b_scope", p.inverse_b_scope,
+      {{"whole_law", InverseGainScope::kWholeLaw},
+       {"reference_only", InverseGainScope::kReferenceOnly}});
+  p.compensate_friction = s.boolean("compensate_friction", p.compensate_friction);
+  s.finish();
+  return p;
+}
+
+FsmfcParams parse_fsmfc(ConfigSection s, const ControllerModel& model) {
+  FsmfcParams p = paper_fsmfc_params();
+  p.model = model;
+  p.xi2_mm_s = s.number("xi2_mm_s", p.xi2_mm_s, NumberRange::positive());
+  std::tie(p.k2_min, p.k2_max) = parse_bounds(s, "k2_bounds", {p.k2_min, p.k2_max});
+  std::tie(p.delta2_min, p.delta2_max) =
+      parse_bounds(s, "delta2_bounds", {p.delta2_min, p.delta2_max});
+  const bool shoulders = s.boolean("shoulders", true);
+  p.k_schedule = parse_schedule(s, "k2_membership", "k2_outputs", p.k_schedule, shoulders);
+  p.delta_schedule =
+      parse_schedule(s, "delta2_membership", "delta2_outputs", p.delta_schedule, shoulders);
+  for (double k : p.k_schedule.outputs) {
+    if (k < p.k2_min || k > p.k2_max) {
+      s.fail("k2_outputs", "every k_M must lie within k2_bounds (eq. 25)");
+    }
+  }
+  for (double d : p.delta_schedule.outputs) {
+    if (d < p.delta2_min || d > p.delta2_max) {
+      s.fail("delta2_outputs", "every delta_M must lie within delta2_bounds (eq. 26)");
+    }
+  }
+  p.fuzzy_input = s.choice<FuzzyInput>(
+      "fuzzy_input", p.fuzzy_input,
+      {{"abs_error", FuzzyInput::kAbsError}, {"error", FuzzyInput::kError}});
+  p.mapping = s.choice<VirtualInputMapping>(
+      "mapping", p.mapping,
+      {{"inverse_dynamics", VirtualInputMapping::kInverseDynamics},
+       {"direct", VirtualInputMapping::kDirect}});
+  p.compensate_friction = s.boolean("compensate_friction", p.compensate_friction);
+  s.finish();
+  return p;
+}
+
+ReferenceParams parse_reference(ConfigSection s, double duration_s) {
+  ReferenceParams r;
+  using K = ReferenceParams::Kind;
+  r.kind = s.choice<K>("type", K::kTrapezoidEq31,
+                       {{"trapezoid_eq31", K::kTrapezoidEq31},
+                        {"waypoints", K::kWaypoints},
+                        {"step", K::kStep},
+                        {"sine", K::kSine},
+                        {"hold", K::kHold}});
+  r.end_s = s.number("end_s", duration_s, NumberRange::positive());
+  switch (r.kind) {
+    case K::kTrapezoidEq31:
+      break;
+    case K::kWaypoints: {
+      const YAML::Node pts = s.raw("points");
+      if (!pts.IsDefined() || !pts.IsSequence() || pts.size() < 2) {
+        s.fail("points", "waypoints need a list of at least two [t_s, z_mm] pairs");
+      }
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        if (!pts[i].IsSequence() || pts[i].size() != 2) {
+          s.fail("points", "entry " + std::to_string(i) + " must be [t_s, z_mm]");
+        }
+        Waypoint w;
+        try {
+          w.t_s = pts[i][0].as<double>();
+          w.z_mm = pts[i][1].as<double>();
+        } catch (const YAML::Exception&) {
+          s.fail("points", "entry " + std::to_string(i) + " must hold two numbers");
+        }
+        if (!r.points.empty() && !(w.t_s > r.points.back().t_s)) {
+          s.fail("points", "times must increase strictly (entry " + std::to_string(i) + ")");
+        }
+        if (r.points.empty() && w.t_s < 0.0) s.fail("points", "times must be >= 0");
+        r.points.push_back(w);
+      }
+      break;
+    }
+    case K::kStep:
+      r.z0_mm = s.number("z0_mm", 0.0);
+      r.height_mm = s.number("height_mm", 100.0);
+      r.t_step_s = s.number("t_step_s", 1.0, NumberRange::non_negative());
+      break;
+    case K::kSine:
+      r.offset_mm = s.number("offset_mm", 300.0);
+      r.amplitude_mm = s.number("amplitude_mm", 100.0, NumberRange::non_negative());
+      r.frequency_rad_s = s.number("frequency_rad_s", 0.1, NumberRange::positive());
+      r.phase_rad = s.number("phase_rad", 0.0);
+      break;
+    case K::kHold:
+      r.z0_mm = s.number("z_mm", 300.0);
+      break;
+  }
+  s.finish();
+  return r;
+}
+
+std::vector<DisturbanceTerm> parse_disturbance(ConfigSection& root) {
+  std::vector<DisturbanceTerm> terms;
+  for (ConfigSection& s : root.sections("disturbance")) {
+    DisturbanceTerm d;
+    using K = DisturbanceTerm::Kind;
+    d.kind = s.choice<K>("type", K::kSine,
+                         {{"sine", K::kSine}, {"constant", K::kConstant}, {"step", K::kStep}});
+    d.amplitude_mm_s2 = s.number("amplitude_mm_s2", 0.0);
+    if (d.kind == K::kSine) {
+      d.frequency_rad_s = s.number("frequency_rad_s", 1.0, NumberRange::non_negative());
+      d.phase_rad = s.number("phase_rad", 0.0);
+    }
+    if (d.kind == K::kStep) {
+      d.start_s = s.number("start_s", 0.0, NumberRange::non_negative());
+      d.end_s = s.number("end_s", 1e300, NumberRange::positive());
+      if (!(d.end_s > d.start_s)) s.fail("end_s", "must be after start_s");
+    }
+    s.finish();
+    terms.push_back(d);
+  }
+  return terms;
+}
+
+ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origin,
+                            const std::string& text_after_overrides) {
+  ExperimentConfig cfg;
+  cfg.source_file = origin->file;
+  cfg.effective_yaml = text_after_overrides;
+  ConfigSection top(root, origin, "");
+
+  cfg.run.name = top.string("name", "run");
+  {
+    ConfigSection s = top.section("run");
+    cfg.run.duration_s = s.number("duration_s", cfg.run.duration_s, NumberRange::positive());
+    cfg.run.sample_time_s =
+        s.number("sample_time_s", cfg.run.sample_time_s, NumberRange{0.0, 1.0, true, false});
+    cfg.run.seed = static_cast<std::uint64_t>(s.integer("seed", 1, 0, INT64_MAX));
+    cfg.run.realtime_factor =
+        s.number("realtime_factor", 0.0, NumberRange::non_negative());
+    if (cfg.run.sample_time_s > cfg.run.duration_s) {
+      s.fail("sample_time_s", "is longer than run.duration_s");
+    }
+    s.finish();
+  }
+  {
+    ConfigSection s = top.section("output");
+    cfg.output.dir = s.string("dir", "");
+    cfg.output.csv = s.boolean("csv", true);
+    cfg.output.csv_decimation = static_cast<int>(s.integer("csv_decimation", 1, 1, 1000000));
+    s.finish();
+  }
+  {
+    ConfigSection s = top.section("plant");
+    PlantParams& p = cfg.plant;
+    p.b_mm_s2_per_us = s.number("b_mm_s2_per_us", p.b_mm_s2_per_us, NumberRange::positive());
+    p.c_mm_s2 = s.number("c_mm_s2", p.c_mm_s2);
+    p.mass_kg = s.number("mass_kg", p.mass_kg, NumberRange::positive());
+    p.friction_force_N =
+        s.number("friction_force_N", p.friction_force_N, NumberRange::non_negative());
+    p.tau_esc0_us = s.number("tau_esc0_us", p.tau_esc0_us, NumberRange::positive());
+    p.ground_z_mm = s.number("ground_z_mm", p.ground_z_mm);
+    p.top_stop_z_mm = s.number("top_stop_z_mm", p.top_stop_z_mm);
+    if (!(p.top_stop_z_mm > p.ground_z_mm)) s.fail("top_stop_z_mm", "must be above ground_z_mm");
+    {
+      ConfigSection lag = s.section("lag");
+      p.lag.placement = lag.choice<LagPlacement>("placement", p.lag.placement,
+                                                 {{"actuator", LagPlacement::kActuator},
+                                                  {"sensor", LagPlacement::kSensor},
+                                                  {"none", LagPlacement::kNone}});
+      p.lag.time_constant_s =
+          lag.number("time_constant_s", p.lag.time_constant_s, NumberRange::positive());
+      lag.finish();
+    }
+    {
+      ConfigSection init = s.section("initial");
+      cfg.initial.z_mm = init.number("z_mm", p.ground_z_mm,
+                                     NumberRange::closed(p.ground_z_mm, p.top_stop_z_mm));
+      cfg.initial.zdot_mm_s = init.number("zdot_mm_s", 0.0);
+      cfg.initial.applied_pwm_us = init.number("pwm_us", p.tau_esc0_us, NumberRange::positive());
+      cfg.initial.sensed_z_mm = cfg.initial.z_mm;
+      cfg.initial.mode = cfg.initial.z_mm <= p.ground_z_mm && cfg.initial.zdot_mm_s <= 0.0
+                             ? PlantMode::kOnGround
+                             : PlantMode::kFree;
+      init.finish();
+    }
+    s.finish();
+  }
+  {
+    ConfigSection s = top.section("integrator");
+    IntegratorParams& i = cfg.integrator;
+    i.method = s.choice<IntegratorMethod>(
+        "method", i.method, {{"cvode", IntegratorMethod::kCvode}, {"rk4", IntegratorMethod::kRk4}});
+    i.rtol = s.number("rtol", i.rtol, NumberRange{0.0, 1e-2, true, false});
+    i.atol = s.number("atol", i.atol, NumberRange{0.0, 1.0, true, false});
+    i.rk4_substeps = static_cast<int>(s.integer("rk4_substeps", i.rk4_substeps, 1, 100000));
+    i.max_step_s = s.number("max_step_s", i.max_step_s, NumberRange::non_negative());
+    s.finish();
+  }
+  cfg.disturbance = parse_disturbance(top);
+  {
+    ConfigSection s = top.section("noise");
+    cfg.noise.std_mm = s.number("std_mm", 0.0, NumberRange::non_negative());
+    s.finish();
+  }
+  {
+    ConfigSection s = top.section("actuator");
+    ActuatorLimits& a = cfg.actuator;
+    a.tau_esc0_us = s.number("tau_esc0_us", cfg.plant.tau_esc0_us, NumberRange::positive());
+    a.pwm_min_us = s.number("pwm_min_us", a.pwm_min_us, NumberRange::positive());
+    a.pwm_max_us = s.number("pwm_max_us", a.pwm_max_us, NumberRange::positive());
+    if (!(a.pwm_max_us > a.pwm_min_us)) s.fail("pwm_max_us", "must be above pwm_min_us");
+    if (a.tau_esc0_us < a.pwm_min_us || a.tau_esc0_us > a.pwm_max_us) {
+      s.fail("tau_esc0_us", "must lie within [pwm_min_us, pwm_max_us]");
+    }
+    a.max_rate_us_per_s = s.number("max_rate_us_per_s", 0.0, NumberRange::non_negative());
+    s.finish();
+  }
+  {
+    ConfigSection s = top.section("estimator");
+    using Src = VelocityEstimatorParams::Source;
+    cfg.estimator.source = s.choice<Src>(
+        "velocity", Src::kDifference,
+        {{"difference", Src::kDifference}, {"true_state", Src::kTrueState}});
+    cfg.estimator.filter_time_constant_s =
+        s.number("filter_time_constant_s", 0.0, NumberRange::non_negative());
+    s.finish();
+  }
+  {
+    ConfigSection s = top.section("safety");
+    cfg.safety.max_altitude_mm = s.number("max_altitude_mm", 0.0, NumberRange::non_negative());
+    cfg.safety.max_tracking_error_mm =
+        s.number("max_tracking_error_mm", 0.0, NumberRange::non_negative());
+    cfg.safety.max_stale_ticks = static_cast<int>(s.integer("max_stale_ticks", 0, 0, 1000000));
+    s.finish();
+  }
+  {
+    ConfigSection s = top.section("landing");
+    cfg.landing.pwm_ramp_us_per_s =
+        s.number("pwm_ramp_us_per_s", cfg.landing.pwm_ramp_us_per_s, NumberRange::positive());
+    cfg.landing.max_duration_s =
+        s.number("max_duration_s", cfg.landing.max_duration_s, NumberRange::positive());
+    s.finish();
+  }
+  {
+    cfg.reference = parse_reference(top.section("reference"), cfg.run.duration_s);
+    const auto ref = make_reference(cfg.reference);
+    if (ref->end_time_s() > cfg.run.duration_s + 1e-9) {
+      ConfigSection run = top.section("run");
+      std::ostringstream os;
+      os << "run of " << cfg.run.duration_s << " s does not cover the reference, which ends at "
+         << ref->end_time_s() << " s";
+      run.fail("duration_s", os.str());
+    }
+  }
+  {
+    ConfigSection s = top.section("controller");
+    using K = ControllerParams::Kind;
+    if (!s.has("type")) s.fail("type", "missing; expected one of pid, smc, fsmfc");
+    cfg.controller.kind =
+        s.choice<K>("type", K::kFsmfc, {{"pid", K::kPid}, {"smc", K::kSmc}, {"fsmfc", K::kFsmfc}});
+    const ControllerModel model = parse_model(s.section("model"), cfg.plant);
+    cfg.controller.pid = parse_pid(s.section("pid"), model);
+    cfg.controller.smc = parse_smc(s.section("smc"), model);
+    cfg.controller.fsmfc = parse_fsmfc(s.section("fsmfc"), model);
+    s.finish();
+  }
+  {
+    ConfigSection s = top.section("telemetry");
+    TelemetryParams& t = cfg.telemetry;
+    t.rate_hz = s.number("rate_hz", 0.0, NumberRange::non_negative());
+    if (t.rate_hz > 0.0 && t.rate_hz > 1.0 / cfg.run.sample_time_s + 1e-9) {
+      s.fail("rate_hz", "is above the control rate 1/run.sample_time_s");
+    }
+    t.channel_prefix = s.string("channel_prefix", "");
+    t.lcm_url = s.string("lcm_url", "");
+    t.publish = s.boolean("publish", true);
+    s.finish();
+  }
+  {
+    YAML::Node hw = top.raw("hardware");
+    if (hw.IsDefined() && !hw.IsNull()) {
+      if (!hw.IsMap()) top.fail("hardware", "expected a mapping of keys to values");
+      cfg.hardware = std::make_shared<const YAML::Node>(YAML::Clone(hw));
+    }
+  }
+  top.finish();
+  return cfg;
+}
+
+}  // namespace
+
+ExperimentConfig parse_config(const std::string& yaml_text, const std::string& source_name,
+                              const std::vector<std::string>& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(source_name, "", e.mark.line + 1, "YAML syntax error: " + e.msg);
+  }
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap()) {
+    throw ConfigError(source_name, "", 1, "the top level must be a mapping of sections");
+  }
+  auto origin = std::make_shared<ConfigOrigin>();
+  origin->file = source_name;
+  for (const auto& o : overrides) {
+    origin->overridden_keys.insert(apply_override(root, o, source_name));
+  }
+  YAML::Emitter out;
+  out << root;
+  return parse_tree(root, origin, out.c_str());
+}
+
+ExperimentConfig load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path, "", 0, "cannot read the file");
+  std::stringstream buf;
+  buf << in.rdbuf();
+  if (in.bad()) throw ConfigError(path, "", 0, "cannot read the file");
+  return parse_config(buf.str(), path, overrides);
+}
+
+const char* to_string(ControllerParams::Kind kind) {
+  switch (kind) {
+    case ControllerParams::Kind::kPid:
+      return "pid";
+    case ControllerParams::Kind::kSmc:
+      return "smc";
+    case ControllerParams::Kind::kFsmfc:
+      return "fsmfc";
+  }
+  return "?";
+}
+
+std::unique_ptr<Reference> make_reference(const ReferenceParams& r) {
+  using K = ReferenceParams::Kind;
+  switch (r.kind) {
+    case K::kTrapezoidEq31:
+      return std::make_unique<WaypointReference>(make_trapezoid_eq31());
+    case K::kWaypoints:
+      return std::make_unique<WaypointReference>(r.points);
+    case K::kStep:
+      return std::make_unique<StepReference>(r.z0_mm, r.height_mm, r.t_step_s, r.end_s);
+    case K::kSine:
+      return std::make_unique<SineReference>(r.offset_mm, r.amplitude_mm, r.frequency_rad_s,
+                                             r.phase_rad, r.end_s);
+    case K::kHold:
+      return std::make_unique<WaypointReference>(
+          std::vector<Waypoint>{{0.0, r.z0_mm}, {r.end_s, r.z0_mm}});
+  }
+  throw Error("unknown reference kind");
+}
+
+std::unique_ptr<Controller> make_controller(const ControllerParams& c) {
+  switch (c.kind) {
+    case ControllerParams::Kind::kPid:
+      return make_pid(c.pid);
+    case ControllerParams::Kind::kSmc:
+      return make_smc(c.smc);
+    case ControllerParams::Kind::kFsmfc:
+      return make_fsmfc(c.fsmfc);
+  }
+  throw Error("unknown controller kind");
+}
+
+}  // namespace duav

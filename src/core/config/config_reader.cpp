@@ -1,0 +1,179 @@
+#include "duav/config_reader.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace duav {
+
+ConfigSection::ConfigSection(YAML::Node node, std::shared_ptr<const ConfigOrigin> origin,
+                             std::string path)
+    : node_(std::move(node)), origin_(std::move(origin)), path_(std::move(path)) {
+  if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
+    const int line = node_.Mark().line >= 0 ? node_.Mark().line + 1 : 0;
+    throw ConfigError(origin_->file, path_, line, "expected a mapping of keys to values");
+  }
+}
+
+std::string ConfigSection::dotted(const std::string& key) const {
+  return path_.empty() ? key : path_ + "." + key;
+}
+
+int ConfigSection::line_of(const std::string& key) const {
+  if (origin_->overridden_keys.count(dotted(key))) return 0;
+  if (node_.IsMap()) {
+    for (const auto& kv : node_) {
+      if (kv.first.Scalar() == key) return kv.first.Mark().line + 1;
+    }
+  }
+  return node_.Mark().line >= 0 ? node_.Mark().line + 1 : 0;
+}
+
+void ConfigSection::fail(const std::string& key, const std::string& message) const {
+  const std::string full = dotted(key);
+  std::string file = origin_->file;
+  if (origin_->overridden_keys.count(full)) file += " (--set " + full + ")";
+  throw ConfigError(file, full, line_of(key), message);
+}
+
+bool ConfigSection::has(const std::string& key) const {
+  return node_.IsMap() && node_[key].IsDefined() && !node_[key].IsNull();
+}
+
+YAML::Node ConfigSection::child(const std::string& key) {
+  read_.insert(key);
+  return node_.IsMap() ? node_[key] : YAML::Node(YAML::NodeType::Undefined);
+}
+
+YAML::Node ConfigSection::raw(const std::string& key) { return child(key); }
+
+namespace {
+std::string range_text(const NumberRange& r) {
+  std::ostringstream os;
+  os << (r.min_exclusive ? "(" : "[") << r.min << ", " << r.max << (r.max_exclusive ? ")" : "]");
+  return os.str();
+}
+
+bool in_range(double v, const NumberRange& r) {
+  if (r.min_exclusive ? !(v > r.min) : !(v >= r.min)) return false;
+  if (r.max_exclusive ? !(v < r.max) : !(v <= r.max)) return false;
+  return true;
+}
+}  // namespace
+
+double ConfigSection::number(const std::string& key, double fallback, NumberRange range) {
+  const YAML::Node n = child(key);
+  double value = fallback;
+  if (n.IsDefined() && !n.IsNull()) {
+    if (!n.IsScalar()) fail(key, "expected a number");
+    try {
+      value = n.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(key, "expected a number, got '" + n.Scalar() + "'");
+    }
+    if (!std::isfinite(value)) fail(key, "must be finite, got '" + n.Scalar() + "'");
+  }
+  if (!in_range(value, range)) {
+    std::ostringstream os;
+    os << "value " << value << " is out of range " << range_text(range);
+    fail(key, os.str());
+  }
+  return value;
+}
+
+std::int64_t ConfigSection::integer(const std::string& key, std::int64_t fallback,
+                                    std::int64_t min, std::int64_t max) {
+  const YAML::Node n = child(key);
+  std::int64_t value = fallback;
+  if (n.IsDefined() && !n.IsNull()) {
+    if (!n.IsScalar()) fail(key, "expected an integer");
+    try {
+      value = n.as<std::int64_t>();
+    } catch (const YAML::Exception&) {
+      fail(key, "expected an integer, got '" + n.Scalar() + "'");
+    }
+  }
+  if (value < min || value > max) {
+    fail(key, "value " + std::to_string(value) + " is out of range [" + std::to_string(min) +
+                  ", " + std::to_string(max) + "]");
+  }
+  return value;
+}
+
+bool ConfigSection::boolean(const std::string& key, bool fallback) {
+  const YAML::Node n = child(key);
+  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsScalar()) fail(key, "expected true or false");
+  try {
+    return n.as<bool>();
+  } catch (const YAML::Exception&) {
+    fail(key, "expected true or false, got '" + n.Scalar() + "'");
+  }
+}
+
+std::string ConfigSection::string(const std::string& key, const std::string& fallback) {
+  const YAML::Node n = child(key);
+  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsScalar()) fail(key, "expected a string");
+  return n.Scalar();
+}
+
+std::vector<double> ConfigSection::numbers(const std::string& key,
+                                           const std::vector<double>& fallback) {
+  const YAML::Node n = child(key);
+  if (!n.IsDefined() || n.IsNull()) return fallback;
+  if (!n.IsSequence()) fail(key, "expected a list of numbers");
+  std::vector<double> out;
+  for (const auto& item : n) {
+    double v = 0.0;
+    try {
+      v = item.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(key, "expected a list of numbers, got '" + (item.IsScalar() ? item.Scalar() : "?") +
+                    "'");
+    }
+    if (!std::isfinite(v)) fail(key, "list entries must be finite");
+    out.push_back(v);
+  }
+  return out;
+}
+
+ConfigSection ConfigSection::section(const std::string& key) {
+  const YAML::Node n = child(key);
+  if (n.IsDefined() && !n.IsNull() && !n.IsMap()) fail(key, "expected a mapping of keys to values");
+  return ConfigSection(n.IsDefined() ? n : YAML::Node(YAML::NodeType::Null), origin_, dotted(key));
+}
+
+std::vector<ConfigSection> ConfigSection::sections(const std::string& key) {
+  const YAML::Node n = child(key);
+  std::vector<ConfigSection> out;
+  if (!n.IsDefined() || n.IsNull()) return out;
+  if (!n.IsSequence()) fail(key, "expected a list of mappings");
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    if (!n[i].IsMap()) fail(key, "entry " + std::to_string(i) + " must be a mapping");
+    out.emplace_back(n[i], origin_, dotted(key) + "[" + std::to_string(i) + "]");
+  }
+  return out;
+}
+
+void ConfigSection::finish() const {
+  if (!node_.IsMap()) return;
+  for (const auto& kv : node_) {
+    const std::string key = kv.first.Scalar();
+    if (!read_.count(key)) {
+      const std::string full = dotted(key);
+      std::string file = origin_->file;
+      if (origin_->overridden_keys.count(full)) file += " (--set " + full + ")";
+      throw ConfigError(file, full,
+                        origin_->overridden_keys.count(full) ? 0 : kv.first.Mark().line + 1,
+                        "unknown key");
+    }
+  }
+}
+
+std::string ConfigSection::describe_choices(const std::vector<std::string>& names) const {
+  std::string s;
+  for (std::size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
+  return s;
+}
+
+}  // namespace duav

@@ -1,0 +1,218 @@
+#include "duav/experiment.hpp"
+
+#include <cmath>
+#include <exception>
+#include <sstream>
+
+#include "duav/error.hpp"
+#include "duav/metrics.hpp"
+#include "duav/pacer.hpp"
+
+namespace duav {
+
+const char* to_string(RunPhase phase) {
+  switch (phase) {
+    case RunPhase::kIdle:
+      return "idle";
+    case RunPhase::kArmed:
+      return "armed";
+    case RunPhase::kRunning:
+      return "running";
+    case RunPhase::kLanding:
+      return "landing";
+    case RunPhase::kFailsafe:
+      return "failsafe";
+    case RunPhase::kDone:
+      return "done";
+  }
+  return "?";
+}
+
+void VelocityEstimator::reset(double z_mm, double zdot_mm_s) {
+  last_z_ = z_mm;
+  estimate_ = zdot_mm_s;
+}
+
+double VelocityEstimator::update(const Measurement& m, double dt_s) {
+  if (params_.source == VelocityEstimatorParams::Source::kTrueState &&
+      std::isfinite(m.zdot_true_mm_s)) {
+    estimate_ = m.zdot_true_mm_s;
+    last_z_ = m.z_mm;
+    return estimate_;
+  }
+  const double raw = (m.z_mm - last_z_) / dt_s;
+  last_z_ = m.z_mm;
+  const double tau = params_.filter_time_constant_s;
+  // Exact discretisation of the first-order filter tau v' = raw - v for a held input.
+  const double alpha = tau > 0.0 ? 1.0 - std::exp(-dt_s / tau) : 1.0;
+  estimate_ += alpha * (raw - estimate_);
+  return estimate_;
+}
+
+Experiment::Experiment(Process& process, Controller& controller, const Reference& reference,
+                       CommandChain chain, VelocityEstimator estimator, ExperimentOptions options)
+    : process_(process),
+      controller_(controller),
+      reference_(reference),
+      chain_(chain),
+      estimator_(estimator),
+      options_(options) {}
+
+namespace {
+
+/// Why the run left the running phase early.
+struct Abort {
+  bool requested = false;
+  std::string reason;
+  RunPhase phase = RunPhase::kLanding;
+};
+
+}  // namespace
+
+ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* stop_requested) {
+  const double dt = process_.sample_time_s();
+  const std::int64_t n_ticks = static_cast<std::int64_t>(std::llround(options_.duration_s / dt));
+  const bool wall_clock = process_.is_realtime();
+  const bool pace = !wall_clock && options_.realtime_factor > 0.0;
+  Pacer pacer(pace ? dt / options_.realtime_factor : dt);
+  const int decimation = std::max(1, options_.sink_decimation);
+
+  RunMetrics metrics(reference_.segments());
+  RunSummary summary;
+  summary.run_id = info.run_id;
+  summary.controller = info.controller;
+  const std::int64_t wall_start_ns = monotonic_ns();
+
+  auto emit_phase = [&](RunPhase phase, const std::string& message, double t_s) {
+    for (auto* s : sinks_) s->on_phase(phase, message, t_s);
+  };
+
+  TickRecord rec;
+  Abort abort;
+  std::int64_t tick = 0;
+  try {
+    for (auto* s : sinks_) s->on_run_start(info);
+    Measurement m = process_.start();
+    controller_.reset();
+    chain_.reset(m.applied_pwm_us);
+    estimator_.reset(m.z_mm, 0.0);
+    if (pace) pacer.start();
+    emit_phase(RunPhase::kRunning, "running", m.t_s);
+    int stale_run = 0;
+
+    for (; tick < n_ticks; ++tick) {
+      const double t = static_cast<double>(tick) * dt;
+      if (stop_requested && stop_requested->load()) {
+        abort = {true, "stop requested (signal)", RunPhase::kLanding};
+        break;
+      }
+      const ReferenceSample ref = reference_.at(t);
+      const double zdot = tick == 0 ? 0.0 : estimator_.update(m, dt);
+      ControllerInput in{t, dt, m.z_mm, zdot, ref};
+      const double tau_u = controller_.update(in);
+      const CommandOutput cmd = chain_.process(tau_u, dt);
+      controller_.on_applied(cmd.tau_u_applied_us);
+
+      // Metrics judge tracking of the true altitude where the process knows it (simulation),
+      // else the measurement (rig).
+      const double z_for_metrics = std::isfinite(m.z_true_mm) ? m.z_true_mm : m.z_mm;
+      metrics.add(t, z_for_metrics - ref.z_mm, cmd.tau_u_applied_us, cmd.saturated, dt);
+
+      rec.tick = tick;
+      rec.t_s = t;
+      rec.wall_time_us = wall_clock_us();
+      rec.ref = ref;
+      rec.meas = m;
+      rec.zdot_estimate_mm_s = zdot;
+      rec.error_mm = m.z_mm - ref.z_mm;
+      rec.command = cmd;
+      rec.gains = controller_.telemetry();
+      rec.phase = RunPhase::kRunning;
+      if (tick % decimation == 0) {
+        for (auto* s : sinks_) s->on_tick(rec);
+      }
+
+      if (cmd.status == CommandStatus::kNonFinite) {
+        abort = {true, "controller returned a non-finite command", RunPhase::kLanding};
+      } else if (m.status == SampleStatus::kFailsafe) {
+        abort = {true, "device reports failsafe", RunPhase::kFailsafe};
+      } else if (options_.safety.max_altitude_mm > 0.0 &&
+                 m.z_mm > options_.safety.max_altitude_mm) {
+        std::ostringstream os;
+        os << "altitude " << m.z_mm << " mm above safety.max_altitude_mm "
+           << options_.safety.max_altitude_mm;
+        abort = {true, os.str(), RunPhase::kLanding};
+      } else if (options_.safety.max_tracking_error_mm > 0.0 &&
+                 std::fabs(rec.error_mm) > options_.safety.max_tracking_error_mm) {
+        std::ostringstream os;
+        os << "tracking error " << rec.error_mm << " mm beyond safety.max_tracking_error_mm "
+           << options_.safety.max_tracking_error_mm;
+        abort = {true, os.str(), RunPhase::kLanding};
+      }
+      stale_run = m.status == SampleStatus::kStale ? stale_run + 1 : 0;
+      if (!abort.requested && options_.safety.max_stale_ticks > 0 &&
+          stale_run > options_.safety.max_stale_ticks) {
+        abort = {true, "lost link: no telemetry for " + std::to_string(stale_run) + " ticks",
+                 RunPhase::kFailsafe};
+      }
+      if (abort.requested) {
+        ++tick;
+        break;
+      }
+      if (pace) pacer.wait_for_tick(tick + 1);
+      m = process_.step(cmd.pwm_us);
+    }
+
+    if (abort.requested) {
+      if (abort.phase != RunPhase::kLanding) {
+        emit_phase(abort.phase, abort.reason, static_cast<double>(tick) * dt);
+      }
+      emit_phase(RunPhase::kLanding, "controlled descent: " + abort.reason,
+                 static_cast<double>(tick) * dt);
+      // Controlled descent: ramp the PWM from where it is to the ESC minimum.
+      const ActuatorLimits& lim = chain_.limits();
+      double pwm = chain_.last_pwm_us();
+      const std::int64_t max_ticks =
+          static_cast<std::int64_t>(std::ceil(options_.landing.max_duration_s / dt));
+      for (std::int64_t k = 0; k < max_ticks && pwm > lim.pwm_min_us; ++k, ++tick) {
+        pwm = std::max(lim.pwm_min_us, pwm - options_.landing.pwm_ramp_us_per_s * dt);
+        if (pace) pacer.wait_for_tick(tick + 1);
+        m = process_.step(pwm);
+        rec.tick = tick;
+        rec.t_s = static_cast<double>(tick) * dt;
+        rec.wall_time_us = wall_clock_us();
+        rec.ref = reference_.at(rec.t_s);
+        rec.meas = m;
+        rec.error_mm = m.z_mm - rec.ref.z_mm;
+        rec.command = CommandOutput{rec.command.tau_u_requested_us, pwm - lim.tau_esc0_us, pwm,
+                                    false, false, CommandStatus::kOk};
+        rec.phase = RunPhase::kLanding;
+        if (tick % decimation == 0) {
+          for (auto* s : sinks_) s->on_tick(rec);
+        }
+      }
+      process_.safe_stop();
+    }
+  } catch (...) {
+    process_.safe_stop();
+    throw;
+  }
+
+  summary.overall = metrics.overall();
+  summary.segments = metrics.per_segment();
+  summary.counters = process_.counters();
+  if (pace) summary.counters.emplace_back("missed_deadlines", pacer.missed_deadlines());
+  summary.ticks = tick;
+  summary.final_phase = RunPhase::kDone;
+  summary.outcome = abort.requested ? "aborted: " + abort.reason : "completed";
+  summary.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns) * 1e-9;
+  emit_phase(RunPhase::kDone, summary.outcome, static_cast<double>(tick) * dt);
+  for (auto* s : sinks_) s->on_run_end(summary);
+
+  ExperimentResult result;
+  result.summary = summary;
+  result.aborted = abort.requested;
+  return result;
+}
+
+}  // namespace duav

@@ -1,0 +1,112 @@
+#include "duav/runner.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iomanip>
+
+#include "duav/error.hpp"
+#include "duav/lcm_sinks.hpp"
+#include "duav/output.hpp"
+#include "duav/pacer.hpp"
+#include "duav/version.hpp"
+
+namespace duav {
+
+std::unique_ptr<Process> make_simulated_process(const ExperimentConfig& config) {
+  auto plant = make_plant(config.plant, Disturbance(config.disturbance), config.integrator);
+  return std::make_unique<SimulatedProcess>(std::move(plant), config.initial,
+                                            config.run.sample_time_s, config.noise,
+                                            config.run.seed);
+}
+
+ExperimentOptions make_experiment_options(const ExperimentConfig& config,
+                                          const RunSettings& settings) {
+  ExperimentOptions o;
+  o.duration_s = settings.duration_s.value_or(config.run.duration_s);
+  o.realtime_factor = settings.realtime_factor.value_or(config.run.realtime_factor);
+  o.safety = config.safety;
+  o.landing = config.landing;
+  const double rate = config.telemetry.rate_hz;
+  o.sink_decimation =
+      rate > 0.0 ? std::max(1, static_cast<int>(std::lround(1.0 / (rate * config.run.sample_time_s))))
+                 : 1;
+  return o;
+}
+
+std::string default_output_dir(const ExperimentConfig& config) {
+  return "out/" + config.run.name;
+}
+
+namespace {
+
+std::string make_run_id(const ExperimentConfig& config) {
+  const std::int64_t us = wall_clock_us();
+  const std::time_t secs = static_cast<std::time_t>(us / 1000000);
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &tm);
+  return config.run.name + "-" + stamp + "-s" + std::to_string(config.run.seed);
+}
+
+}  // namespace
+
+ExperimentResult run_experiment(const ExperimentConfig& config, Process& process,
+                                const RunSettings& settings, std::ostream& log,
+                                const std::atomic<bool>* stop_requested) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(settings.output_dir, ec);
+  if (ec) throw Error("cannot create output folder " + settings.output_dir + ": " + ec.message());
+
+  const ExperimentOptions options = make_experiment_options(config, settings);
+  auto controller = make_controller(config.controller);
+  auto reference = make_reference(config.reference);
+  Experiment experiment(process, *controller, *reference, CommandChain(config.actuator),
+                        VelocityEstimator(config.estimator), options);
+
+  TelemetryParams telemetry = config.telemetry;
+  if (settings.lcm_url) telemetry.lcm_url = *settings.lcm_url;
+
+  const fs::path dir(settings.output_dir);
+  std::vector<std::unique_ptr<TelemetrySink>> sinks;
+  if (config.output.csv) {
+    sinks.push_back(
+        std::make_unique<CsvSink>((dir / "timeseries.csv").string(), config.output.csv_decimation));
+  }
+  sinks.push_back(make_lcm_log_writer((dir / "run.lcmlog").string(), telemetry));
+  if (telemetry.publish) sinks.push_back(make_lcm_publisher(telemetry, log));
+  // summary.json last, so that it exists only when every other output has been closed.
+  sinks.push_back(std::make_unique<SummaryJsonSink>((dir / "summary.json").string()));
+  for (auto& s : sinks) experiment.add_sink(s.get());
+
+  RunInfo info;
+  info.run_id = make_run_id(config);
+  info.controller = to_string(config.controller.kind);
+  info.config_text = config.effective_yaml;
+  info.seed = config.run.seed;
+  info.version = kVersion;
+  info.sample_time_s = process.sample_time_s();
+  info.utime_is_wall_clock = process.is_realtime();
+  info.start_wall_time_us = wall_clock_us();
+  return experiment.run(info, stop_requested);
+}
+
+void print_summary_table(std::ostream& out, const RunSummary& s) {
+  const MetricValues& m = s.overall;
+  const auto flags = out.flags();
+  out << std::fixed;
+  out << "run " << s.run_id << " (" << s.controller << "): " << s.outcome << "\n";
+  out << std::left << std::setw(22) << "  RMSE [mm]" << std::setprecision(4) << m.rmse_mm << "\n"
+      << std::setw(22) << "  MAE [mm]" << m.mae_mm << "\n"
+      << std::setw(22) << "  max |e| [mm]" << m.max_abs_error_mm << "\n"
+      << std::setw(22) << "  IAE [mm s]" << m.iae_mm_s << "\n"
+      << std::setw(22) << "  chattering [us]" << m.chattering_us << "\n"
+      << std::setw(22) << "  saturated [s]" << m.time_saturated_s << "\n"
+      << std::setw(22) << "  simulated [s]" << m.duration_s << "\n"
+      << std::setw(22) << "  wall time [s]" << s.wall_time_s << "\n";
+  out.flags(flags);
+}
+
+}  // namespace duav

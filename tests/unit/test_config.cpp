@@ -1,0 +1,206 @@
+// The config loader: defaults from the paper, overrides, and one clear error per bad input
+// naming file, key and line.
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+#include "duav/config.hpp"
+#include "duav/error.hpp"
+
+namespace duav {
+namespace {
+
+const std::string kConfigs = std::string(DUAV_SOURCE_DIR) + "/configs/";
+
+ConfigError expect_config_error(const std::string& yaml, std::vector<std::string> overrides = {}) {
+  try {
+    parse_config(yaml, "test.yaml", overrides);
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "expected a ConfigError for:\n" << yaml;
+  return ConfigError("", "", 0, "");
+}
+
+TEST(Config, PaperConfigsLoadWithTheirTablesValues) {
+  const ExperimentConfig pid = load_config(kConfigs + "sim_pid.yaml", {});
+  EXPECT_EQ(pid.controller.kind, ControllerParams::Kind::kPid);
+  // Table 1 at L = 1.5 s, T = 13.8 s gives Table 3's gains.
+  EXPECT_NEAR(pid.controller.pid.kp_us_per_mm, 2.809, 5e-4);
+  EXPECT_NEAR(pid.controller.pid.ki_us_per_mm_s, 0.118, 5e-4);
+  EXPECT_NEAR(pid.controller.pid.kd_us_s_per_mm, 4.858, 5e-4);
+
+  const ExperimentConfig smc = load_config(kConfigs + "sim_smc.yaml", {});
+  EXPECT_DOUBLE_EQ(smc.controller.smc.k1_per_s, 0.126);
+  EXPECT_DOUBLE_EQ(smc.controller.smc.delta1_mm_s2, 0.705);
+
+  const ExperimentConfig f = load_config(kConfigs + "sim_fsmfc.yaml", {});
+  EXPECT_DOUBLE_EQ(f.controller.fsmfc.xi2_mm_s, 360.0);
+  ASSERT_EQ(f.controller.fsmfc.k_schedule.inputs.size(), 3u);
+  EXPECT_DOUBLE_EQ(f.controller.fsmfc.k_schedule.inputs[1].peak, 10.0);
+  EXPECT_DOUBLE_EQ(f.controller.fsmfc.k_schedule.outputs[2], 13.15);
+  EXPECT_DOUBLE_EQ(f.controller.fsmfc.delta_schedule.inputs[1].left, 4.0);
+  EXPECT_DOUBLE_EQ(f.plant.b_mm_s2_per_us, 0.024674);
+  EXPECT_DOUBLE_EQ(f.plant.c_mm_s2, -0.442705);
+  ASSERT_EQ(f.disturbance.size(), 1u);
+  EXPECT_DOUBLE_EQ(f.disturbance[0].amplitude_mm_s2, 0.5);
+  EXPECT_DOUBLE_EQ(f.initial.applied_pwm_us, 1580.0);
+  // The controller's nominal model defaults to the plant's.
+  EXPECT_DOUBLE_EQ(f.controller.fsmfc.model.b_mm_s2_per_us, f.plant.b_mm_s2_per_us);
+  EXPECT_NEAR(f.controller.fsmfc.model.friction_accel_mm_s2, 1000 * 0.0005 / 2.39, 1e-12);
+}
+
+TEST(Config, OverridesReplaceValuesAndAreEchoed) {
+  const ExperimentConfig c = load_config(
+      kConfigs + "sim_smc.yaml",
+      {"controller.smc.k1_per_s=0.2", "disturbance.0.amplitude_mm_s2=0.25", "noise.std_mm=1.5"});
+  EXPECT_DOUBLE_EQ(c.controller.smc.k1_per_s, 0.2);
+  EXPECT_DOUBLE_EQ(c.disturbance[0].amplitude_mm_s2, 0.25);
+  EXPECT_DOUBLE_EQ(c.noise.std_mm, 1.5);
+  EXPECT_NE(c.effective_yaml.find("k1_per_s: 0.2"), std::string::npos);
+}
+
+TEST(Config, OverrideCanSwitchController) {
+  const ExperimentConfig c = load_config(kConfigs + "sim_smc.yaml", {"controller.type=pid"});
+  EXPECT_EQ(c.controller.kind, ControllerParams::Kind::kPid);
+}
+
+TEST(Config, UnknownKeyNamesKeyAndLine) {
+  const ConfigError e = expect_config_error(
+      "controller:\n  type: smc\n  smc:\n    k1_per_s: 0.1\n    dleta1_mm_s2: 0.7\n");
+  EXPECT_EQ(e.key(), "controller.smc.dleta1_mm_s2");
+  EXPECT_EQ(e.line(), 5);
+  EXPECT_EQ(e.file(), "test.yaml");
+  EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos);
+  EXPECT_NE(std::string(e.what()).find("test.yaml:5"), std::string::npos);
+}
+
+TEST(Config, UnknownTopLevelSection) {
+  const ConfigError e = expect_config_error("controller: {type: pid}\nplnat: {}\n");
+  EXPECT_EQ(e.key(), "plnat");
+  EXPECT_EQ(e.line(), 2);
+}
+
+TEST(Config, WrongTypeNamesKeyAndLine) {
+  const ConfigError e =
+      expect_config_error("controller:\n  type: pid\nrun:\n  sample_time_s: fast\n");
+  EXPECT_EQ(e.key(), "run.sample_time_s");
+  EXPECT_EQ(e.line(), 4);
+  EXPECT_NE(std::string(e.what()).find("expected a number"), std::string::npos);
+}
+
+TEST(Config, NegativeGainIsOutOfRange) {
+  const ConfigError e = expect_config_error(
+      "controller:\n  type: smc\n  smc:\n    delta1_mm_s2: -0.7\n");
+  EXPECT_EQ(e.key(), "controller.smc.delta1_mm_s2");
+  EXPECT_EQ(e.line(), 4);
+  EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos);
+}
+
+TEST(Config, NonPositiveSampleTime) {
+  EXPECT_EQ(expect_config_error("controller: {type: pid}\nrun: {sample_time_s: 0}\n").key(),
+            "run.sample_time_s");
+  EXPECT_EQ(expect_config_error("controller: {type: pid}\nrun: {sample_time_s: -1e-3}\n").key(),
+            "run.sample_time_s");
+}
+
+TEST(Config, MembershipBreakpointsMustAscend) {
+  const ConfigError e = expect_config_error(
+      "controller:\n  type: fsmfc\n  fsmfc:\n    k2_membership:\n      - [0, 3, 8]\n"
+      "      - [5, 4, 20]\n      - [14, 20, 50]\n");
+  EXPECT_EQ(e.key(), "controller.fsmfc.k2_membership");
+  EXPECT_EQ(e.line(), 4);
+  EXPECT_NE(std::string(e.what()).find("ascend"), std::string::npos);
+}
+
+TEST(Config, MembershipFunctionsOutOfOrder) {
+  const ConfigError e = expect_config_error(
+      "controller:\n  type: fsmfc\n  fsmfc:\n    k2_membership: [[5, 10, 20], [0, 3, 8], "
+      "[14, 20, 50]]\n");
+  EXPECT_EQ(e.key(), "controller.fsmfc.k2_membership");
+}
+
+TEST(Config, FuzzyOutputOutsideEq25Bounds) {
+  const ConfigError e = expect_config_error(
+      "controller:\n  type: fsmfc\n  fsmfc:\n    k2_outputs: [12.65, 12.92, 13.5]\n");
+  EXPECT_EQ(e.key(), "controller.fsmfc.k2_outputs");
+}
+
+TEST(Config, DurationMustCoverTheReference) {
+  const ConfigError e =
+      expect_config_error("controller: {type: pid}\nrun:\n  duration_s: 100\n");
+  EXPECT_EQ(e.key(), "run.duration_s");
+  EXPECT_EQ(e.line(), 3);
+  EXPECT_NE(std::string(e.what()).find("does not cover the reference"), std::string::npos);
+}
+
+TEST(Config, WaypointTimesMustIncrease) {
+  const ConfigError e = expect_config_error(
+      "controller: {type: pid}\nreference:\n  type: waypoints\n  points: [[0, 0], [5, 10], [5, "
+      "20]]\n");
+  EXPECT_EQ(e.key(), "reference.points");
+}
+
+TEST(Config, UnknownChoiceListsTheValidOnes) {
+  const ConfigError e = expect_config_error("controller:\n  type: lqr\n");
+  EXPECT_EQ(e.key(), "controller.type");
+  EXPECT_NE(std::string(e.what()).find("pid, smc, fsmfc"), std::string::npos);
+}
+
+TEST(Config, MissingControllerType) {
+  EXPECT_EQ(expect_config_error("run: {duration_s: 300}\n").key(), "controller.type");
+}
+
+TEST(Config, BadOverrideIsReportedAsSuch) {
+  const ConfigError e = expect_config_error("controller: {type: pid}\n", {"run.seed=-3"});
+  EXPECT_EQ(e.key(), "run.seed");
+  EXPECT_EQ(e.line(), 0);
+  EXPECT_NE(std::string(e.what()).find("--set run.seed"), std::string::npos);
+  EXPECT_EQ(expect_config_error("controller: {type: pid}\n", {"no_equals_sign"}).file(), "--set");
+}
+
+TEST(Config, OverrideOfUnknownKeyIsRejected) {
+  const ConfigError e =
+      expect_config_error("controller: {type: pid}\n", {"controller.pid.kp=3"});
+  EXPECT_EQ(e.key(), "controller.pid.kp");
+  EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos);
+}
+
+TEST(Config, YamlSyntaxErrorHasLine) {
+  const ConfigError e = expect_config_error("controller:\n  type: pid\n  pid: [1, 2\n");
+  EXPECT_GT(e.line(), 0);
+  EXPECT_NE(std::string(e.what()).find("YAML syntax error"), std::string::npos);
+}
+
+TEST(Config, UnreadableFile) {
+  try {
+    load_config("/nonexistent/duav.yaml", {});
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), "/nonexistent/duav.yaml");
+    EXPECT_NE(std::string(e.what()).find("cannot read"), std::string::npos);
+  }
+}
+
+TEST(Config, ZieglerNicholsAndExplicitGainsConflict) {
+  const ConfigError e = expect_config_error(
+      "controller:\n  type: pid\n  pid:\n    kp_us_per_mm: 2\n    ziegler_nichols: {delay_L_s: "
+      "1.5}\n");
+  EXPECT_EQ(e.key(), "controller.pid.ziegler_nichols");
+}
+
+TEST(Config, ReferencesAreBuiltFromTheirSections) {
+  const ExperimentConfig c = parse_config(
+      "controller: {type: pid}\nrun: {duration_s: 20}\nreference: {type: step, z0_mm: 100, "
+      "height_mm: 50, t_step_s: 2}\n",
+      "inline", {});
+  const auto ref = make_reference(c.reference);
+  EXPECT_DOUBLE_EQ(ref->at(1.0).z_mm, 100.0);
+  EXPECT_DOUBLE_EQ(ref->at(3.0).z_mm, 150.0);
+  EXPECT_DOUBLE_EQ(ref->end_time_s(), 20.0);
+}
+
+}  // namespace
+}  // namespace duav
