@@ -1,0 +1,253 @@
+// The experiment loop against a scripted process: it must not care what the process is, keep
+// the command chain's order, land on a stop request or a safety violation, and safe-stop the
+// process before an exception leaves it.
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "duav/experiment.hpp"
+#include "duav/reference.hpp"
+
+namespace duav {
+namespace {
+
+/// A process whose altitude follows the PWM it is sent: z = (pwm - 1580) mm.
+class ScriptedProcess final : public Process {
+ public:
+  explicit ScriptedProcess(double dt) : dt_(dt) {}
+  Measurement start() override {
+    t_ = 0.0;
+    return measure(1580.0);
+  }
+  Measurement step(double pwm_us) override {
+    sent.push_back(pwm_us);
+    if (throw_at >= 0 && static_cast<int>(sent.size()) == throw_at) {
+      throw std::runtime_error("link exploded");
+    }
+    t_ += dt_;
+    return measure(pwm_us);
+  }
+  void safe_stop() noexcept override { ++safe_stops; }
+  double sample_time_s() const override { return dt_; }
+  Counters counters() const override { return {{"steps", static_cast<std::int64_t>(sent.size())}}; }
+  bool is_realtime() const override { return false; }
+
+  std::vector<double> sent;
+  int safe_stops = 0;
+  int throw_at = -1;
+  SampleStatus status = SampleStatus::kOk;
+
+ private:
+  Measurement measure(double pwm) {
+    Measurement m;
+    m.t_s = t_;
+    m.z_mm = pwm - 1580.0;
+    m.z_true_mm = m.z_mm;
+    m.applied_pwm_us = pwm;
+    m.status = status;
+    return m;
+  }
+  double dt_;
+  double t_ = 0.0;
+};
+
+/// Asks for a fixed tau_u and records what it saw.
+class ConstantController final : public Controller {
+ public:
+  explicit ConstantController(double tau_u) : tau_u_(tau_u) {}
+  const char* name() const override { return "constant"; }
+  void reset() override { inputs.clear(); }
+  double update(const ControllerInput& in) override {
+    inputs.push_back(in);
+    return tau_u_;
+  }
+  void on_applied(double applied) override { applied_.push_back(applied); }
+  const ControllerTelemetry& telemetry() const override { return telemetry_; }
+  std::vector<ControllerInput> inputs;
+  std::vector<double> applied_;
+  double tau_u_;
+
+ private:
+  ControllerTelemetry telemetry_;
+};
+
+class RecordingSink final : public TelemetrySink {
+ public:
+  void on_run_start(const RunInfo&) override { ++starts; }
+  void on_tick(const TickRecord& t) override { ticks.push_back(t); }
+  void on_phase(RunPhase p, const std::string& msg, double) override {
+    phases.push_back(p);
+    messages.push_back(msg);
+  }
+  void on_run_end(const RunSummary& s) override { summary = s; }
+  int starts = 0;
+  std::vector<TickRecord> ticks;
+  std::vector<RunPhase> phases;
+  std::vector<std::string> messages;
+  RunSummary summary;
+};
+
+ExperimentOptions options(double duration) {
+  ExperimentOptions o;
+  o.duration_s = duration;
+  return o;
+}
+
+TEST(Experiment, RunsTheRequestedNumberOfTicksThroughTheChain) {
+  ScriptedProcess process(0.01);
+  ConstantController controller(700.0);  // 1580 + 700 saturates at 2000
+  WaypointReference ref({{0.0, 0.0}, {1.0, 0.0}});
+  ActuatorLimits lim;
+  lim.max_rate_us_per_s = 10000.0;  // 100 us per 10 ms tick
+  Experiment exp(process, controller, ref, CommandChain(lim), VelocityEstimator({}), options(1.0));
+  RecordingSink sink;
+  exp.add_sink(&sink);
+  const ExperimentResult r = exp.run(RunInfo{});
+  EXPECT_FALSE(r.aborted);
+  EXPECT_EQ(r.summary.outcome, "completed");
+  ASSERT_EQ(process.sent.size(), 100u);  // every command is held for one period: [0, 1 s]
+  EXPECT_EQ(sink.ticks.size(), 100u);
+  // Rate limit after saturation: 1680, 1780, ... 2000, then held.
+  EXPECT_DOUBLE_EQ(process.sent[0], 1680.0);
+  EXPECT_DOUBLE_EQ(process.sent[3], 1980.0);
+  EXPECT_DOUBLE_EQ(process.sent[4], 2000.0);
+  EXPECT_DOUBLE_EQ(process.sent[50], 2000.0);
+  EXPECT_DOUBLE_EQ(controller.applied_[0], 100.0);
+  EXPECT_TRUE(sink.ticks[10].command.saturated);
+  EXPECT_EQ(sink.phases.front(), RunPhase::kRunning);
+  EXPECT_EQ(sink.phases.back(), RunPhase::kDone);
+  EXPECT_EQ(sink.summary.ticks, 100);
+}
+
+TEST(Experiment, ControllerSeesMeasurementReferenceAndDifferenceVelocity) {
+  ScriptedProcess process(0.01);
+  ConstantController controller(50.0);
+  WaypointReference ref({{0.0, 0.0}, {1.0, 10.0}});  // 10 mm/s ramp
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
+                 VelocityEstimator({}), options(0.1));
+  exp.run(RunInfo{});
+  ASSERT_EQ(controller.inputs.size(), 10u);
+  EXPECT_DOUBLE_EQ(controller.inputs[0].z_mm, 0.0);
+  EXPECT_DOUBLE_EQ(controller.inputs[0].zdot_mm_s, 0.0);
+  EXPECT_DOUBLE_EQ(controller.inputs[1].z_mm, 50.0);
+  EXPECT_NEAR(controller.inputs[1].zdot_mm_s, 50.0 / 0.01, 1e-9);
+  EXPECT_NEAR(controller.inputs[2].zdot_mm_s, 0.0, 1e-9);
+  EXPECT_NEAR(controller.inputs[5].ref.z_mm, 0.5, 1e-12);
+  EXPECT_NEAR(controller.inputs[5].ref.zdot_mm_s, 10.0, 1e-12);
+  EXPECT_NEAR(controller.inputs[5].t_s, 0.05, 1e-12);
+}
+
+TEST(Experiment, MetricsUseEveryTickAndSinksTheDecimatedOnes) {
+  ScriptedProcess process(0.01);
+  ConstantController controller(2.0);  // z = 2 mm from tick 1 on, reference 0
+  WaypointReference ref({{0.0, 0.0}, {1.0, 0.0}});
+  ExperimentOptions o = options(1.0);
+  o.sink_decimation = 10;
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
+                 VelocityEstimator({}), o);
+  RecordingSink sink;
+  exp.add_sink(&sink);
+  const ExperimentResult r = exp.run(RunInfo{});
+  EXPECT_EQ(sink.ticks.size(), 10u);
+  EXPECT_EQ(r.summary.overall.samples, 100);
+  // 99 of 100 samples have e = 2: RMSE = 2 sqrt(0.99).
+  EXPECT_NEAR(r.summary.overall.rmse_mm, 2.0 * std::sqrt(0.99), 1e-12);
+}
+
+TEST(Experiment, StopRequestLandsAlongTheRampAndSafeStops) {
+  ScriptedProcess process(0.01);
+  ConstantController controller(300.0);
+  WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
+  ExperimentOptions o = options(10.0);
+  o.landing.pwm_ramp_us_per_s = 10000.0;  // 100 us per tick
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
+                 VelocityEstimator({}), o);
+  RecordingSink sink;
+  exp.add_sink(&sink);
+  std::atomic<bool> stop{true};
+  const ExperimentResult r = exp.run(RunInfo{}, &stop);
+  EXPECT_TRUE(r.aborted);
+  EXPECT_NE(r.summary.outcome.find("stop requested"), std::string::npos);
+  // Stopped before the first command: descent from the initial 1580 us to 1000 us.
+  ASSERT_EQ(process.sent.size(), 6u);
+  EXPECT_DOUBLE_EQ(process.sent[0], 1480.0);
+  EXPECT_DOUBLE_EQ(process.sent.back(), 1000.0);
+  EXPECT_EQ(process.safe_stops, 1);
+  EXPECT_NE(std::find(sink.phases.begin(), sink.phases.end(), RunPhase::kLanding),
+            sink.phases.end());
+  EXPECT_EQ(sink.ticks.back().phase, RunPhase::kLanding);
+}
+
+TEST(Experiment, TrackingErrorLimitAborts) {
+  ScriptedProcess process(0.01);
+  ConstantController controller(100.0);  // z jumps to 100 mm
+  WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
+  ExperimentOptions o = options(10.0);
+  o.safety.max_tracking_error_mm = 50.0;
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
+                 VelocityEstimator({}), o);
+  const ExperimentResult r = exp.run(RunInfo{});
+  EXPECT_TRUE(r.aborted);
+  EXPECT_NE(r.summary.outcome.find("tracking error"), std::string::npos);
+  EXPECT_DOUBLE_EQ(process.sent.back(), 1000.0);
+}
+
+TEST(Experiment, FailsafeFromTheDeviceAborts) {
+  ScriptedProcess process(0.01);
+  process.status = SampleStatus::kFailsafe;
+  ConstantController controller(0.0);
+  WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
+                 VelocityEstimator({}), options(10.0));
+  RecordingSink sink;
+  exp.add_sink(&sink);
+  const ExperimentResult r = exp.run(RunInfo{});
+  EXPECT_TRUE(r.aborted);
+  EXPECT_NE(std::find(sink.phases.begin(), sink.phases.end(), RunPhase::kFailsafe),
+            sink.phases.end());
+}
+
+TEST(Experiment, NonFiniteCommandNeverReachesTheActuator) {
+  ScriptedProcess process(0.01);
+  ConstantController controller(std::nan(""));
+  WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
+                 VelocityEstimator({}), options(10.0));
+  const ExperimentResult r = exp.run(RunInfo{});
+  EXPECT_TRUE(r.aborted);
+  for (double pwm : process.sent) EXPECT_TRUE(std::isfinite(pwm));
+  EXPECT_NE(r.summary.outcome.find("non-finite"), std::string::npos);
+}
+
+TEST(Experiment, ExceptionSafeStopsFirstThenRethrows) {
+  ScriptedProcess process(0.01);
+  process.throw_at = 5;
+  ConstantController controller(10.0);
+  WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
+                 VelocityEstimator({}), options(10.0));
+  EXPECT_THROW(exp.run(RunInfo{}), std::runtime_error);
+  EXPECT_EQ(process.safe_stops, 1);
+}
+
+TEST(VelocityEstimatorTest, FilteredDifferenceConvergesToTheSlope) {
+  VelocityEstimatorParams p;
+  p.filter_time_constant_s = 0.05;
+  VelocityEstimator est(p);
+  est.reset(0.0, 0.0);
+  Measurement m;
+  double v = 0.0;
+  for (int k = 1; k <= 200; ++k) {
+    m.z_mm = 10.0 * 0.01 * k;  // 10 mm/s
+    v = est.update(m, 0.01);
+    if (k == 1) EXPECT_NEAR(v, 10.0 * (1.0 - std::exp(-0.2)), 1e-12);
+  }
+  EXPECT_NEAR(v, 10.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace duav
