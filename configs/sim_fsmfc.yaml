@@ -21,7 +21,7 @@ plant:                     # eq. (1)-(3)
   ground_z_mm: 0           # the vehicle rests on the ground at z = 0 (eq. 30: z(0) = 0)
   top_stop_z_mm: 1000      # guide-bar top stop (laser range 200-1000 mm, Table 5)
   lag:
-    placement: actuator    # the 1/(s+1) of section 4 sits on the ESC command (eq. 30 lists tau_u(0))
+    placement: reference   # the 1/(s+1) of section 4 prefilters z_d (docs/model.md); or actuator, sensor, none
     time_constant_s: 1.0   # 1/(s+1)
   initial:                 # eq. (30)
     z_mm: 0

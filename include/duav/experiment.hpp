@@ -53,6 +53,9 @@ struct ExperimentOptions {
   double realtime_factor = 0.0;
   SafetyLimits safety;
   LandingParams landing;
+  /// Time constant of the first-order prefilter on the reference (LagPlacement::kReference);
+  /// 0 = the controller tracks the reference as defined.
+  double reference_prefilter_time_constant_s = 0.0;
   /// Publish every Nth tick to the sinks (telemetry.rate_hz); metrics use every tick.
   int sink_decimation = 1;
 };
@@ -60,6 +63,22 @@ struct ExperimentOptions {
 struct ExperimentResult {
   RunSummary summary;
   bool aborted = false;
+};
+
+/// First-order prefilter T x' = r - x on a sampled reference, advanced exactly for a reference
+/// that is linear between samples (first-order hold): exact for piecewise-linear references whose
+/// corners fall on sample instants, such as eq. (31) at any sample time dividing 1 s.
+class ReferencePrefilter {
+ public:
+  explicit ReferencePrefilter(double time_constant_s) : T_(time_constant_s) {}
+  ReferenceSample start(const ReferenceSample& r0);
+  ReferenceSample update(const ReferenceSample& r, double dt_s);
+
+ private:
+  ReferenceSample output(const ReferenceSample& r) const;
+  double T_;
+  double x_ = 0.0;
+  double last_r_ = 0.0;
 };
 
 class Experiment {

@@ -17,16 +17,18 @@
 namespace duav {
 
 /// Where the paper's 1/(T s + 1) low-pass filter sits (section 4, "the low pass filter is chosen
-/// as 1/(s+1)"). Default kActuator: eq. (30) lists tau_u(0) as an initial *state*, which only a
-/// dynamic element between the controller and the plant has.
+/// as 1/(s+1)"). Default kReference, a prefilter on z_d outside the feedback loop: eq. (9), (18)
+/// and (24) feed z_d'' forward, which the trapezoid of eq. (31) lacks at its corners, and a lag
+/// inside the loop (kActuator, kSensor) makes the paper's F-SMFC unstable (docs/model.md).
 enum class LagPlacement {
-  kNone,      ///< no filter
-  kActuator,  ///< ESC/motor/thrust lag: the plant sees the filtered PWM
-  kSensor,    ///< the altitude sensor's output is the filtered altitude
+  kNone,       ///< no filter
+  kReference,  ///< prefilter on the reference; the plant itself has no lag (the loop applies it)
+  kActuator,   ///< ESC/motor/thrust lag: the plant sees the filtered PWM
+  kSensor,     ///< the altitude sensor's output is the filtered altitude
 };
 
 struct LagParams {
-  LagPlacement placement = LagPlacement::kActuator;
+  LagPlacement placement = LagPlacement::kReference;
   double time_constant_s = 1.0;  ///< T in 1/(T s + 1); section 4 gives T = 1 s
 };
 

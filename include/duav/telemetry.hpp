@@ -23,10 +23,14 @@ struct TickRecord {
   std::int64_t tick = 0;
   double t_s = 0.0;  ///< experiment time (simulated time, or rig time since start)
   std::int64_t wall_time_us = 0;  ///< wall clock (microseconds since the Unix epoch)
-  ReferenceSample ref;
+  ReferenceSample ref;      ///< the reference as defined (e.g. eq. 31)
+  ReferenceSample tracked;  ///< what the controller tracks: ref after the optional prefilter
   Measurement meas;
   double zdot_estimate_mm_s = 0.0;
-  double error_mm = 0.0;  ///< e = z_measured - z_d (what the controller sees)
+  /// Tracking error as the metrics judge it: z - z_d with the true z where known (simulation),
+  /// else the measured z (rig); z_d as defined, not prefiltered.
+  double error_mm = 0.0;
+  double control_error_mm = 0.0;  ///< what the controller sees: measured z - tracked z_d
   CommandOutput command;
   ControllerTelemetry gains;
   RunPhase phase = RunPhase::kRunning;

@@ -25,6 +25,9 @@ ExperimentOptions make_experiment_options(const ExperimentConfig& config,
   ExperimentOptions o;
   o.duration_s = settings.duration_s.value_or(config.run.duration_s);
   o.realtime_factor = settings.realtime_factor.value_or(config.run.realtime_factor);
+  if (config.plant.lag.placement == LagPlacement::kReference) {
+    o.reference_prefilter_time_constant_s = config.plant.lag.time_constant_s;
+  }
   o.safety = config.safety;
   o.landing = config.landing;
   const double rate = config.telemetry.rate_hz;

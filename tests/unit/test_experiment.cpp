@@ -244,9 +244,44 @@ TEST(VelocityEstimatorTest, FilteredDifferenceConvergesToTheSlope) {
   for (int k = 1; k <= 200; ++k) {
     m.z_mm = 10.0 * 0.01 * k;  // 10 mm/s
     v = est.update(m, 0.01);
-    if (k == 1) EXPECT_NEAR(v, 10.0 * (1.0 - std::exp(-0.2)), 1e-12);
+    if (k == 1) {
+      EXPECT_NEAR(v, 10.0 * (1.0 - std::exp(-0.2)), 1e-12);
+    }
   }
   EXPECT_NEAR(v, 10.0, 1e-9);
+}
+
+TEST(ReferencePrefilterTest, RampResponseIsExact) {
+  // T x' = r - x with r = s t, x(0) = 0:  x = s (t - T (1 - exp(-t/T))), x' = s (1 - exp(-t/T)).
+  const double T = 1.0, slope = 10.0, dt = 0.01;
+  ReferencePrefilter f(T);
+  ReferenceSample out = f.start({0.0, slope, 0.0});
+  EXPECT_DOUBLE_EQ(out.z_mm, 0.0);
+  for (int k = 1; k <= 300; ++k) {
+    const double t = k * dt;
+    out = f.update({slope * t, slope, 0.0}, dt);
+  }
+  const double t = 3.0;
+  EXPECT_NEAR(out.z_mm, slope * (t - T * (1.0 - std::exp(-t / T))), 1e-10);
+  EXPECT_NEAR(out.zdot_mm_s, slope * (1.0 - std::exp(-t / T)), 1e-10);
+  EXPECT_NEAR(out.zddot_mm_s2, slope / T * std::exp(-t / T), 1e-10);
+}
+
+TEST(ReferencePrefilterTest, SmoothsTheTrapezoidCorner) {
+  // Through the corner of eq. (31) at t = 30 s the filtered velocity is continuous and the
+  // acceleration finite: just after the corner x' = 10 (1 - e^-30) e^-(t-30) -> ~10 mm/s.
+  ReferencePrefilter f(1.0);
+  const WaypointReference ref = make_trapezoid_eq31();
+  const double dt = 0.001;
+  ReferenceSample out = f.start(ref.at(0.0));
+  double before = 0.0;
+  for (int k = 1; k <= 30001; ++k) {
+    out = f.update(ref.at(k * dt), dt);
+    if (k == 29999) before = out.zdot_mm_s;
+  }
+  EXPECT_NEAR(before, 10.0, 1e-6);
+  EXPECT_NEAR(out.zdot_mm_s, 10.0 * std::exp(-0.001), 1e-6);
+  EXPECT_NEAR(out.zddot_mm_s2, -10.0 * std::exp(-0.001), 1e-6);
 }
 
 }  // namespace

@@ -373,7 +373,8 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     {
       ConfigSection lag = s.section("lag");
       p.lag.placement = lag.choice<LagPlacement>("placement", p.lag.placement,
-                                                 {{"actuator", LagPlacement::kActuator},
+                                                 {{"reference", LagPlacement::kReference},
+                                                  {"actuator", LagPlacement::kActuator},
                                                   {"sensor", LagPlacement::kSensor},
                                                   {"none", LagPlacement::kNone}});
       p.lag.time_constant_s =

@@ -49,6 +49,29 @@ double VelocityEstimator::update(const Measurement& m, double dt_s) {
   return estimate_;
 }
 
+ReferenceSample ReferencePrefilter::output(const ReferenceSample& r) const {
+  ReferenceSample y;
+  y.z_mm = x_;
+  y.zdot_mm_s = (r.z_mm - x_) / T_;
+  y.zddot_mm_s2 = (r.zdot_mm_s - y.zdot_mm_s) / T_;
+  return y;
+}
+
+ReferenceSample ReferencePrefilter::start(const ReferenceSample& r0) {
+  // At rest on the reference's initial value, as the vehicle of eq. (30) is.
+  x_ = r0.z_mm;
+  last_r_ = r0.z_mm;
+  return output(r0);
+}
+
+ReferenceSample ReferencePrefilter::update(const ReferenceSample& r, double dt_s) {
+  // For r(t) = r0 + s t on [0, h]: x(h) = r(h) - s T + (x0 - r0 + s T) exp(-h / T).
+  const double slope = (r.z_mm - last_r_) / dt_s;
+  x_ = r.z_mm - slope * T_ + (x_ - last_r_ + slope * T_) * std::exp(-dt_s / T_);
+  last_r_ = r.z_mm;
+  return output(r);
+}
+
 Experiment::Experiment(Process& process, Controller& controller, const Reference& reference,
                        CommandChain chain, VelocityEstimator estimator, ExperimentOptions options)
     : process_(process),
@@ -87,6 +110,13 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     for (auto* s : sinks_) s->on_phase(phase, message, t_s);
   };
 
+  const bool prefilter = options_.reference_prefilter_time_constant_s > 0.0;
+  ReferencePrefilter ref_filter(prefilter ? options_.reference_prefilter_time_constant_s : 1.0);
+  auto tracked_at = [&](std::int64_t k, const ReferenceSample& r) {
+    if (!prefilter) return r;
+    return k == 0 ? ref_filter.start(r) : ref_filter.update(r, dt);
+  };
+
   TickRecord rec;
   Abort abort;
   std::int64_t tick = 0;
@@ -107,8 +137,9 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         break;
       }
       const ReferenceSample ref = reference_.at(t);
+      const ReferenceSample tracked = tracked_at(tick, ref);
       const double zdot = tick == 0 ? 0.0 : estimator_.update(m, dt);
-      ControllerInput in{t, dt, m.z_mm, zdot, ref};
+      ControllerInput in{t, dt, m.z_mm, zdot, tracked};
       const double tau_u = controller_.update(in);
       const CommandOutput cmd = chain_.process(tau_u, dt);
       controller_.on_applied(cmd.tau_u_applied_us);
@@ -116,15 +147,18 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       // Metrics judge tracking of the true altitude where the process knows it (simulation),
       // else the measurement (rig).
       const double z_for_metrics = std::isfinite(m.z_true_mm) ? m.z_true_mm : m.z_mm;
-      metrics.add(t, z_for_metrics - ref.z_mm, cmd.tau_u_applied_us, cmd.saturated, dt);
+      const double error = z_for_metrics - ref.z_mm;
+      metrics.add(t, error, cmd.tau_u_applied_us, cmd.saturated, dt);
 
       rec.tick = tick;
       rec.t_s = t;
       rec.wall_time_us = wall_clock_us();
       rec.ref = ref;
+      rec.tracked = tracked;
       rec.meas = m;
       rec.zdot_estimate_mm_s = zdot;
-      rec.error_mm = m.z_mm - ref.z_mm;
+      rec.error_mm = error;
+      rec.control_error_mm = m.z_mm - tracked.z_mm;
       rec.command = cmd;
       rec.gains = controller_.telemetry();
       rec.phase = RunPhase::kRunning;
@@ -143,9 +177,9 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
            << options_.safety.max_altitude_mm;
         abort = {true, os.str(), RunPhase::kLanding};
       } else if (options_.safety.max_tracking_error_mm > 0.0 &&
-                 std::fabs(rec.error_mm) > options_.safety.max_tracking_error_mm) {
+                 std::fabs(rec.control_error_mm) > options_.safety.max_tracking_error_mm) {
         std::ostringstream os;
-        os << "tracking error " << rec.error_mm << " mm beyond safety.max_tracking_error_mm "
+        os << "tracking error " << rec.control_error_mm << " mm beyond safety.max_tracking_error_mm "
            << options_.safety.max_tracking_error_mm;
         abort = {true, os.str(), RunPhase::kLanding};
       }
@@ -182,8 +216,10 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         rec.t_s = static_cast<double>(tick) * dt;
         rec.wall_time_us = wall_clock_us();
         rec.ref = reference_.at(rec.t_s);
+        rec.tracked = rec.ref;
         rec.meas = m;
-        rec.error_mm = m.z_mm - rec.ref.z_mm;
+        rec.error_mm = (std::isfinite(m.z_true_mm) ? m.z_true_mm : m.z_mm) - rec.ref.z_mm;
+        rec.control_error_mm = m.z_mm - rec.ref.z_mm;
         rec.command = CommandOutput{rec.command.tau_u_requested_us, pwm - lim.tau_esc0_us, pwm,
                                     false, false, CommandStatus::kOk};
         rec.phase = RunPhase::kLanding;

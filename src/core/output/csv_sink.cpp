@@ -9,7 +9,8 @@ namespace duav {
 const std::vector<std::string>& csv_columns() {
   static const std::vector<std::string> columns = {
       "t_s",         "phase",        "z_d_mm",       "zdot_d_mm_s",  "zddot_d_mm_s2",
-      "z_mm",        "zdot_mm_s",    "z_meas_mm",    "zdot_est_mm_s", "e_mm",
+      "z_cmd_mm",    "zdot_cmd_mm_s", "zddot_cmd_mm_s2",
+      "z_mm",        "zdot_mm_s",    "z_meas_mm",    "zdot_est_mm_s", "e_mm", "e_ctrl_mm",
       "tau_u_req_us", "tau_u_us",    "tau_esc_us",   "applied_pwm_us", "saturated",
       "rate_limited", "sigma",       "k",            "delta",        "kp",
       "ki",          "kd",           "integral",     "tau_v_mm_s2",  "mu_k_1",
@@ -44,8 +45,9 @@ void CsvSink::on_tick(const TickRecord& r) {
   line += ',';
   line += to_string(r.phase);
   const ReferenceSample& ref = r.ref;
-  for (double v : {ref.z_mm, ref.zdot_mm_s, ref.zddot_mm_s2, r.meas.z_true_mm,
-                   r.meas.zdot_true_mm_s, r.meas.z_mm, r.zdot_estimate_mm_s, r.error_mm,
+  for (double v : {ref.z_mm, ref.zdot_mm_s, ref.zddot_mm_s2, r.tracked.z_mm, r.tracked.zdot_mm_s,
+                   r.tracked.zddot_mm_s2, r.meas.z_true_mm, r.meas.zdot_true_mm_s, r.meas.z_mm,
+                   r.zdot_estimate_mm_s, r.error_mm, r.control_error_mm,
                    r.command.tau_u_requested_us, r.command.tau_u_applied_us, r.command.pwm_us,
                    r.meas.applied_pwm_us}) {
     put(line, v);
