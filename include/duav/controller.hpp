@@ -60,7 +60,10 @@ class Controller {
 enum class AntiWindup {
   kNone,
   kConditional,  ///< freeze the integrator while the command is saturated in the same direction
-  kBackCalculation,  ///< integrator += (applied - requested) / (K_I * T_t) (Astrom-Hagglund)
+  /// Astrom-Hagglund tracking. With u_I = -K_I int e dt the integral of e gains
+  /// (requested - applied) * dt / (K_I * T_t) per sample, which drives u_I toward what the
+  /// actuator delivers; no effect when K_I = 0.
+  kBackCalculation,
 };
 
 struct PidParams {
@@ -122,7 +125,7 @@ struct FsmfcParams {
 };
 
 /// Table 3's F-SMFC parameters, with delta_M = [0.003, 0.0035, 0.004] (the paper lists only the
-/// bounds; see docs/model.md).
+/// bounds; see docs/controllers.md).
 FsmfcParams paper_fsmfc_params();
 
 std::unique_ptr<Controller> make_pid(const PidParams& params);

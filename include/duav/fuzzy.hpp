@@ -35,7 +35,8 @@ class SugenoSystem {
   /// reports the file and key).
   explicit SugenoSystem(SugenoParams params);
   SugenoResult evaluate(double x) const;
-  /// mu_n(x) without allocating; `out` must hold size() values. Returns the weighted average.
+  /// mu_n(x) without allocating; `out` must hold size() values. Returns the weighted average,
+  /// or NaN when no rule fires (eq. 27-28 are 0/0; only without shoulders or for NaN input).
   double evaluate_into(double x, double* degrees_out) const;
   std::size_t size() const { return params_.inputs.size(); }
   const SugenoParams& params() const { return params_; }

@@ -43,7 +43,9 @@ struct SegmentMetrics {
   MetricValues values;
 };
 
-/// Whole-run metrics plus one set per reference segment.
+/// Whole-run metrics plus one set per reference segment. A sample belongs to the segment with
+/// start <= t < end (the last segment also takes t == end); samples outside every segment count
+/// only overall. Per-segment ITAE weights |e| by the time since the segment start.
 class RunMetrics {
  public:
   explicit RunMetrics(std::vector<Segment> segments);
