@@ -1,4 +1,6 @@
-add_executable(duav_run duav_run.cpp)
+# duav_run: main.cpp dispatches to one file per mode (simulation, rig, compare, ...).
+file(GLOB DUAV_RUN_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/duav_run/*.cpp")
+add_executable(duav_run ${DUAV_RUN_SOURCES})
 target_link_libraries(duav_run PRIVATE duav::all Boost::program_options)
 
 # Further applications (e.g. the Arduino emulator) add themselves through apps/*.cmake.

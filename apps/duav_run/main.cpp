@@ -1,0 +1,105 @@
+// duav_run: runs altitude-control experiments for a ducted-fan UAV. It parses the command line,
+// picks a mode and maps errors to exit codes; the work lives in the libraries.
+//
+// Exit codes: 0 success, 1 runtime failure (solver, serial, aborted run), 2 bad input.
+
+#include <atomic>
+#include <csignal>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "duav/error.hpp"
+#include "duav/version.hpp"
+#include "mode.hpp"
+
+namespace po = boost::program_options;
+
+namespace duav::cli {
+
+std::atomic<bool>& stop_flag() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+
+namespace {
+extern "C" void on_signal(int) { stop_flag().store(true); }
+
+// Modes with a trigger option come first; the simulation mode runs when none is given.
+const Mode* const kModes[] = {&kSimulationMode};
+}  // namespace
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+std::vector<std::string> overrides_from(const CommonOptions& common, const po::variables_map& vm) {
+  std::vector<std::string> overrides = common.sets;
+  if (vm.count("seed")) overrides.push_back("run.seed=" + std::to_string(vm["seed"].as<std::uint64_t>()));
+  return overrides;
+}
+
+}  // namespace duav::cli
+
+int main(int argc, char** argv) {
+  using namespace duav::cli;
+  CommonOptions common;
+  po::options_description opts("duav_run: altitude-control experiments for a ducted-fan UAV");
+  // clang-format off
+  opts.add_options()
+    ("help,h", "show this help")
+    ("version", "print the duav version")
+    ("config,c", po::value<std::string>(&common.config), "experiment config (YAML)")
+    ("output,o", po::value<std::string>(&common.output), "output folder (default out/<name>)")
+    ("set,s", po::value<std::vector<std::string>>(&common.sets)->composing(),
+        "override a config key: --set controller.smc.k1_per_s=0.2 (repeatable)")
+    ("seed", po::value<std::uint64_t>(), "random seed (overrides run.seed)")
+    ("quiet,q", "print nothing but errors and warnings");
+  // clang-format on
+  for (const Mode* mode : kModes) mode->add_options(opts);
+
+  po::variables_map vm;
+  try {
+    po::store(po::parse_command_line(argc, argv, opts), vm);
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::cerr << "duav_run: " << e.what() << "\n(see duav_run --help)\n";
+    return kExitBadInput;
+  }
+  if (vm.count("help")) {
+    std::cout << opts << "\nExample: duav_run --config configs/sim_fsmfc.yaml\n";
+    return kExitOk;
+  }
+  if (vm.count("version")) {
+    std::cout << "duav " << duav::kVersion << "\n";
+    return kExitOk;
+  }
+  common.quiet = vm.count("quiet") > 0;
+
+  const Mode* selected = nullptr;
+  for (const Mode* mode : kModes) {
+    if (mode->trigger[0] == '\0' || vm.count(mode->trigger)) {
+      selected = mode;
+      break;
+    }
+  }
+  try {
+    return selected->run(common, vm);
+  } catch (const duav::ConfigError& e) {
+    std::cerr << "duav_run: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const duav::SolverError& e) {
+    std::cerr << "duav_run: solver failure: " << e.what() << "\n";
+    return kExitFailure;
+  } catch (const duav::Error& e) {
+    std::cerr << "duav_run: " << e.what() << "\n";
+    return kExitFailure;
+  } catch (const std::exception& e) {
+    std::cerr << "duav_run: internal error: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
