@@ -117,7 +117,11 @@ class LcmMessageSink final : public TelemetrySink {
     state_.z_d_mm = tick.ref.z_mm;
     state_.zdot_d_mm_s = tick.ref.zdot_mm_s;
     state_.zddot_d_mm_s2 = tick.ref.zddot_mm_s2;
+    state_.z_cmd_mm = tick.tracked.z_mm;
+    state_.zdot_cmd_mm_s = tick.tracked.zdot_mm_s;
+    state_.zddot_cmd_mm_s2 = tick.tracked.zddot_mm_s2;
     state_.error_mm = tick.error_mm;
+    state_.control_error_mm = tick.control_error_mm;
     state_.z_measured_mm = tick.meas.z_mm;
     state_.zdot_estimate_mm_s = tick.zdot_estimate_mm_s;
     state_.mode = static_cast<std::int8_t>(tick.phase);

@@ -73,7 +73,8 @@ TickRecord make_tick(std::int64_t k, double t_s) {
   r.tick = k;
   r.t_s = t_s;
   r.wall_time_us = 1'700'000'000'500'000 + 1000 * k;
-  r.ref = {10.0 * t_s, 10.0, 0.0};  // the first ramp of eq. (31)
+  r.ref = {10.0 * t_s, 10.0, 0.0};     // the first ramp of eq. (31)
+  r.tracked = {9.0 * t_s, 9.5, 0.25};  // the same ramp behind a prefilter
   r.meas.t_s = t_s;
   r.meas.z_mm = 1.25 + k;
   r.meas.z_true_mm = 1.0 + k;
@@ -81,7 +82,8 @@ TickRecord make_tick(std::int64_t k, double t_s) {
   r.meas.applied_pwm_us = 1580.5 + k;
   r.meas.status = k == 1 ? SampleStatus::kStale : SampleStatus::kOk;
   r.zdot_estimate_mm_s = 2.25 + k;
-  r.error_mm = r.meas.z_mm - r.ref.z_mm;  // e = z - z_d, eq. (4)
+  r.error_mm = r.meas.z_true_mm - r.ref.z_mm;         // e = z - z_d, eq. (4)
+  r.control_error_mm = r.meas.z_mm - r.tracked.z_mm;  // what the controller sees
   r.command.tau_u_requested_us = 600.0 + k;
   r.command.tau_u_applied_us = 420.0;  // clipped at pwm_max 2000 = 1580 + 420
   r.command.pwm_us = 2000.0;
@@ -147,7 +149,11 @@ void expect_state(const state_t& m, std::int64_t k, double t_s, std::int64_t uti
   EXPECT_DOUBLE_EQ(m.z_d_mm, 10.0 * t_s);
   EXPECT_DOUBLE_EQ(m.zdot_d_mm_s, 10.0);
   EXPECT_DOUBLE_EQ(m.zddot_d_mm_s2, 0.0);
-  EXPECT_DOUBLE_EQ(m.error_mm, 1.25 + k - 10.0 * t_s);
+  EXPECT_DOUBLE_EQ(m.z_cmd_mm, 9.0 * t_s);
+  EXPECT_DOUBLE_EQ(m.zdot_cmd_mm_s, 9.5);
+  EXPECT_DOUBLE_EQ(m.zddot_cmd_mm_s2, 0.25);
+  EXPECT_DOUBLE_EQ(m.error_mm, 1.0 + k - 10.0 * t_s);
+  EXPECT_DOUBLE_EQ(m.control_error_mm, 1.25 + k - 9.0 * t_s);
   EXPECT_DOUBLE_EQ(m.z_measured_mm, 1.25 + k);
   EXPECT_DOUBLE_EQ(m.zdot_estimate_mm_s, 2.25 + k);
   EXPECT_EQ(m.mode, status_t::PHASE_RUNNING);

@@ -1,0 +1,128 @@
+"""duav_run publishing on a real LCM bus, through real processes, inside a private network
+namespace: lcm-logger records the run, lcm-logplayer replays it, and everything decodes with the
+generated Python types to the same messages as run.lcmlog, timeseries.csv and summary.json."""
+from __future__ import annotations
+
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+import checks
+import duav_lcm
+from conftest import BUS_URL
+
+HERE = pathlib.Path(__file__).resolve().parent
+DURATION_S = 2.0
+
+
+# A subscriber that falls behind loses datagrams: the kernel's receive buffer (LCM asks for more
+# with recv_buf_size, capped by net.core.rmem_max) and LCM's per-subscription queue of 30 messages.
+# At the configs' telemetry.rate_hz of 100 (300 messages/s) lcm-logger keeps up on a busy machine;
+# at every 1 ms tick (3000/s) it drops some there, which is why run.lcmlog is always written.
+LOGGER_URL = BUS_URL + "&recv_buf_size=4194304"
+
+
+def start_logger(ns, lcm_bin: pathlib.Path, path: pathlib.Path) -> subprocess.Popen:
+    # The native lcm-logger, not the wheel's Python wrapper: SIGINT must reach the program that
+    # holds the unflushed messages.
+    logger = subprocess.Popen(ns.cmd([lcm_bin / "lcm-logger", "-q", "-f",
+                                      f"--lcm-url={LOGGER_URL}", path]),
+                              stderr=subprocess.PIPE, text=True)
+    ready = subprocess.run(ns.cmd([sys.executable, HERE / "probe_bus.py", BUS_URL, path]))
+    if ready.returncode != 0:
+        logger.kill()
+        raise AssertionError(f"lcm-logger never received the probe: {logger.communicate()[1]}")
+    return logger
+
+
+def stop_logger(logger: subprocess.Popen) -> None:
+    time.sleep(0.3)  # let the last datagrams (the summary) arrive
+    logger.send_signal(signal.SIGINT)
+    _, err = logger.communicate(timeout=10)
+    assert logger.returncode == 0, err
+
+
+def test_logger_and_logplayer_see_exactly_what_the_run_logged(
+        bus_namespace, duav_run, lcm_bin, sim_config, tmp_path):
+    ns = bus_namespace
+    out = tmp_path / "run"
+    recorded = tmp_path / "logger.lcmlog"
+
+    logger = start_logger(ns, lcm_bin, recorded)
+    try:
+        # Watched live: real time at 100 Hz. The CSV sees the published ticks (every 10th 1 ms
+        # tick); a row for each lines the three records up row for row.
+        run = subprocess.run(ns.cmd([
+            duav_run, "--config", sim_config, "--output", out, "--duration", DURATION_S,
+            "--realtime", "--quiet", "--lcm-url", BUS_URL,
+            "--set", "telemetry.rate_hz=100", "--set", "output.csv_decimation=1",
+            "--set", "noise.std_mm=0.5"]), capture_output=True, text=True, timeout=120)
+    finally:
+        stop_logger(logger)
+    assert run.returncode == 0, run.stderr
+    assert "warning" not in run.stderr.lower(), run.stderr
+
+    own = duav_lcm.read_log(out / "run.lcmlog")
+    heard = duav_lcm.read_log(recorded)
+    assert heard.unknown == {"TEST_PROBE": heard.unknown.get("TEST_PROBE", 0)}
+
+    # 1 ms ticks over DURATION_S, every 10th published: ticks 0, 10, 20, ...
+    counts = checks.duav_counts(own)
+    ticks = own["DUAV_SUMMARY"].messages[0].ticks
+    assert ticks == round(DURATION_S / 0.001)
+    assert counts["DUAV_RUN_INFO"] == 1 and counts["DUAV_SUMMARY"] == 1
+    assert counts["DUAV_STATE"] == counts["DUAV_COMMAND"] == counts["DUAV_GAINS"] == ticks // 10
+    np.testing.assert_array_equal(own["DUAV_STATE"].tick, np.arange(0, ticks, 10))
+    np.testing.assert_array_equal(np.diff(own["DUAV_STATE"].utime), 10_000)
+    assert counts["DUAV_STATUS"] >= 1
+
+    checks.assert_same_messages(heard, own)
+    checks.assert_matches_csv(heard, out / "timeseries.csv")
+    checks.assert_matches_summary_json(heard, out / "summary.json")
+    gains = heard["DUAV_GAINS"]
+    assert set(gains.controller) == {"fsmfc"}
+    # F-SMFC's scheduled k_2 stays inside eq. (25)'s bounds of Table 3.
+    assert np.all((gains.k >= 12.5) & (gains.k <= 13.2))
+
+    # Replay: lcm-logplayer publishes run.lcmlog again (paced by the simulated utime, 4x) and a
+    # second logger hears the same messages.
+    replayed = tmp_path / "replay.lcmlog"
+    logger = start_logger(ns, lcm_bin, replayed)
+    try:
+        play = subprocess.run(ns.cmd([lcm_bin / "lcm-logplayer", "--speed=4",
+                                      f"--lcm-url={BUS_URL}", out / "run.lcmlog"]),
+                              capture_output=True, text=True, timeout=60)
+    finally:
+        stop_logger(logger)
+    assert play.returncode == 0, play.stderr
+    checks.assert_same_messages(duav_lcm.read_log(replayed), own)
+
+
+def test_two_runs_share_a_bus_by_prefix(bus_namespace, duav_run, lcm_bin, configs_dir, tmp_path):
+    ns = bus_namespace
+    recorded = tmp_path / "logger.lcmlog"
+    logger = start_logger(ns, lcm_bin, recorded)
+    runs = []
+    try:
+        for prefix, controller in (("A_", "pid"), ("B_", "smc")):
+            out = tmp_path / prefix
+            runs.append((prefix, controller, out, subprocess.Popen(ns.cmd([
+                duav_run, "--config", configs_dir / f"sim_{controller}.yaml", "--output", out,
+                "--duration", 1.0, "--realtime", "--quiet", "--lcm-url", BUS_URL,
+                "--set", f"telemetry.channel_prefix={prefix}",
+                "--set", "telemetry.rate_hz=100"]), stderr=subprocess.PIPE, text=True)))
+        for *_, proc in runs:
+            _, err = proc.communicate(timeout=60)
+            assert proc.returncode == 0, err
+    finally:
+        stop_logger(logger)
+    for prefix, controller, out, _ in runs:
+        heard = duav_lcm.read_log(recorded, prefix=prefix)
+        checks.assert_same_messages(heard, duav_lcm.read_log(out / "run.lcmlog", prefix=prefix))
+        assert heard["DUAV_RUN_INFO"].messages[0].controller == controller
+        # telemetry.rate_hz = 100 at 1 ms ticks: every 10th tick, 10 ms apart.
+        np.testing.assert_array_equal(np.diff(heard["DUAV_STATE"].utime), 10_000)
