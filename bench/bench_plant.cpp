@@ -1,0 +1,612 @@
+// bench_plant: cost and accuracy of the plant integrators on the paper's closed loop (issue 2,
+// "Speed"). The 280-s trapezoid of eq. (31) with d_sys = 0.5 sin t (eq. 29), flown by each
+// controller at a 1-ms sample time, on
+//   exact   the exact discretisation (make_exact_linear_plant), the reference for the errors;
+//   cvode   make_plant() with CVODE (the product default);
+//   rk4     make_plant() with fixed-step RK4;
+// and, for the PID loop, on bare loops written out by hand with the same settings:
+//   hand rk4           a plain RK4 loop on (z, z', p);
+//   bare split         the CVODE problem of the plant (closed-form held forcing, CVODE on the
+//                      sine remainder), one CVode call per sample, no mode logic;
+//   bare split+roots   the same with the plant's three root functions;
+//   textbook tstop     CVODE on the full state, CVodeSetStopTime at every sample, history kept;
+//   textbook reinit    CVODE on the full state, CVodeReInit at every sample.
+// Friction is 0 and the stops are out of reach so that the exact reference applies; --events
+// adds a run with the default friction and stops (no exact reference there).
+//
+// Times are the best of --repeats runs, wall clock and process CPU time (the machine is shared).
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "../src/core/plant/plant_factories.hpp"
+#include "duav/command_chain.hpp"
+#include "duav/controller.hpp"
+#include "duav/plant.hpp"
+#include "duav/plant_exact.hpp"
+#include "duav/reference.hpp"
+
+namespace {
+
+using namespace duav;
+
+struct Options {
+  std::string controllers = "pid,smc,fsmfc";
+  std::string lag = "actuator";
+  double rtol = 1e-8, atol = 1e-8;
+  double sample_time_s = 1e-3;
+  double duration_s = 280.0;
+  int repeats = 3;
+  int rk4_substeps = 1;
+  bool baselines = true;
+  bool textbook = true;
+  bool sweep = false;
+  bool events = false;
+  std::string only;  // comma list of row kinds to run (exact, cvode, rk4, hand, bare, textbook)
+  bool runs(const std::string& kind) const {
+    return only.empty() || ("," + only + ",").find("," + kind + ",") != std::string::npos;
+  }
+};
+
+double cpu_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+double wall_now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+struct Result {
+  double wall_s = 1e300, cpu_s = 1e300;
+  double rmse_mm = 0.0;
+  std::int64_t saturated = 0;  // samples at which the command chain clipped the command
+  std::vector<double> z;  // true altitude at every sample, for the deviation from the exact run
+  IntegratorStats stats;
+  bool has_stats = false;
+};
+
+std::unique_ptr<Controller> make_controller(const std::string& name) {
+  if (name == "pid") return make_pid(PidParams{});
+  if (name == "pid-noaw") {
+    PidParams p;
+    p.anti_windup = AntiWindup::kNone;
+    return make_pid(p);
+  }
+  if (name == "smc") return make_smc(SmcParams{});
+  if (name == "fsmfc") return make_fsmfc(paper_fsmfc_params());
+  throw std::invalid_argument("unknown controller " + name);
+}
+
+// The closed loop of the experiment (Experiment::run): measure, difference for z', control,
+// command chain, ZOH over one sample. advance(t_end, pwm) integrates and returns the true z.
+template <class Advance>
+Result closed_loop(const Options& o, Controller& ctl, Advance&& advance, bool keep_z) {
+  const WaypointReference ref = make_trapezoid_eq31();
+  CommandChain chain{ActuatorLimits{}};
+  const double dt = o.sample_time_s;
+  const auto n = static_cast<std::int64_t>(std::llround(o.duration_s / dt));
+  Result r;
+  if (keep_z) r.z.reserve(static_cast<std::size_t>(n));
+  ctl.reset();
+  chain.reset(ActuatorLimits{}.tau_esc0_us);
+  double z = 0.0, last_z = 0.0, sum_e2 = 0.0;
+  for (std::int64_t k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    const ReferenceSample rs = ref.at(t);
+    const double zdot = k == 0 ? 0.0 : (z - last_z) / dt;
+    last_z = z;
+    const double tau_u = ctl.update(ControllerInput{t, dt, z, zdot, rs});
+    const CommandOutput cmd = chain.process(tau_u, dt);
+    ctl.on_applied(cmd.tau_u_applied_us);
+    if (cmd.saturated) ++r.saturated;
+    const double e = z - rs.z_mm;
+    sum_e2 += e * e;
+    if (keep_z) r.z.push_back(z);
+    z = advance(static_cast<double>(k + 1) * dt, cmd.pwm_us);
+  }
+  r.rmse_mm = std::sqrt(sum_e2 / static_cast<double>(n));
+  return r;
+}
+
+// Best of o.repeats runs of make_run() (each builds a fresh plant and controller).
+Result timed(const Options& o, const std::function<Result()>& make_run, int repeats) {
+  Result best;
+  for (int i = 0; i < repeats; ++i) {
+    const double w0 = wall_now(), c0 = cpu_now();
+    Result r = make_run();
+    const double w = wall_now() - w0, c = cpu_now() - c0;
+    if (i == 0) best = std::move(r);
+    best.wall_s = std::min(best.wall_s, w);
+    best.cpu_s = std::min(best.cpu_s, c);
+  }
+  (void)o;
+  return best;
+}
+
+PlantParams reference_plant(const Options& o) {
+  PlantParams p;
+  p.friction_force_N = 0.0;
+  // Out of reach: the exact reference has no stops, and the loop starts by sinking below 0.
+  p.ground_z_mm = -1e9;
+  p.top_stop_z_mm = 1e9;
+  if (o.lag == "actuator") {
+    p.lag.placement = LagPlacement::kActuator;
+  } else if (o.lag == "sensor") {
+    p.lag.placement = LagPlacement::kSensor;
+  } else if (o.lag == "none") {
+    p.lag.placement = LagPlacement::kNone;
+  } else {
+    throw std::invalid_argument("--lag must be actuator, sensor or none");
+  }
+  return p;
+}
+
+Disturbance paper_disturbance() {
+  DisturbanceTerm d;
+  d.kind = DisturbanceTerm::Kind::kSine;
+  d.amplitude_mm_s2 = 0.5;  // eq. (29)
+  d.frequency_rad_s = 1.0;
+  return Disturbance({d});
+}
+
+Result run_plant(const Options& o, const std::string& controller,
+                 const std::function<std::unique_ptr<Plant>()>& make, int repeats) {
+  Result last_stats;
+  Result r = timed(
+      o,
+      [&] {
+        auto plant = make();
+        plant->reset(PlantState{});
+        auto ctl = make_controller(controller);
+        Plant* p = plant.get();
+        Result res = closed_loop(
+            o, *ctl,
+            [p](double t, double pwm) {
+              p->advance_to(t, pwm);
+              return p->state().z_mm;
+            },
+            true);
+        res.stats = p->stats();
+        res.has_stats = true;
+        return res;
+      },
+      repeats);
+  return r;
+}
+
+// ------------------------------------------------------------------------------------------
+// Bare loops, written out by hand for the paper's plant (b, c, tau0 of eq. 1, d = 0.5 sin t).
+
+constexpr double kB = 0.024674, kC = -0.442705, kTau0 = 1580.0, kT = 1.0;
+
+Result hand_rk4(const Options& o, Controller& ctl, bool actuator_lag) {
+  double z = 0.0, v = 0.0, p = kTau0;
+  const int m = o.rk4_substeps;
+  return closed_loop(
+      o, ctl,
+      [&, t = 0.0](double t_end, double u) mutable {
+        auto f = [&](double ts, double zz, double vv, double pp, double* d) {
+          (void)zz;
+          d[0] = vv;
+          d[1] = kB * ((actuator_lag ? pp : u) - kTau0) + kC + 0.5 * std::sin(ts);
+          d[2] = actuator_lag ? (u - pp) / kT : 0.0;
+        };
+        const double h = (t_end - t) / m;
+        for (int j = 0; j < m; ++j) {
+          const double ts = t + j * h;
+          double k1[3], k2[3], k3[3], k4[3];
+          f(ts, z, v, p, k1);
+          f(ts + 0.5 * h, z + 0.5 * h * k1[0], v + 0.5 * h * k1[1], p + 0.5 * h * k1[2], k2);
+          f(ts + 0.5 * h, z + 0.5 * h * k2[0], v + 0.5 * h * k2[1], p + 0.5 * h * k2[2], k3);
+          f(ts + h, z + h * k3[0], v + h * k3[1], p + h * k3[2], k4);
+          z += h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+          v += h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+          p += h / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+        }
+        t = t_end;
+        return z;
+      },
+      true);
+}
+
+struct Cvode {
+  SUNContext ctx = nullptr;
+  N_Vector y = nullptr;
+  void* mem = nullptr;
+  SUNNonlinearSolver nls = nullptr;
+  SUNMatrix A = nullptr;
+  SUNLinearSolver ls = nullptr;
+  Cvode(int n, CVRhsFn f, void* user, const Options& o, bool adams, int max_order) {
+    SUNContext_Create(nullptr, &ctx);
+    y = N_VNew_Serial(n, ctx);
+    N_VConst(0.0, y);
+    mem = CVodeCreate(adams ? CV_ADAMS : CV_BDF, ctx);
+    CVodeInit(mem, f, 0.0, y);
+    CVodeSetUserData(mem, user);
+    CVodeSStolerances(mem, o.rtol, o.atol);
+    if (adams) {
+      nls = SUNNonlinSol_FixedPoint(y, 0, ctx);
+      CVodeSetNonlinearSolver(mem, nls);
+    } else {
+      A = SUNDenseMatrix(n, n, ctx);
+      ls = SUNLinSol_Dense(y, A, ctx);
+      CVodeSetLinearSolver(mem, ls, A);
+    }
+    if (max_order > 0) CVodeSetMaxOrd(mem, max_order);
+    CVodeSetMaxNumSteps(mem, 1000000);
+  }
+  ~Cvode() {
+    CVodeFree(&mem);
+    if (nls) SUNNonlinSolFree(nls);
+    if (ls) SUNLinSolFree(ls);
+    if (A) SUNMatDestroy(A);
+    N_VDestroy(y);
+    SUNContext_Free(&ctx);
+  }
+  void run_to(double t) {
+    sunrealtype tret = 0.0;
+    int flag;
+    while ((flag = CVode(mem, t, y, &tret, CV_NORMAL)) == CV_ROOT_RETURN) {
+    }
+    if (flag < 0) throw std::runtime_error("CVode failed with flag " + std::to_string(flag));
+  }
+  IntegratorStats stats() const {
+    long nst = 0, nfe = 0;
+    CVodeGetNumSteps(mem, &nst);
+    CVodeGetNumRhsEvals(mem, &nfe);
+    IntegratorStats s;
+    s.steps = nst;
+    s.rhs_evals = nfe;
+    return s;
+  }
+};
+
+// The held forcing of one sample in closed form (as detail::HeldChannel, written out).
+struct Held {
+  double t0 = 0.0, z0 = 0.0, v0 = 0.0, p0 = kTau0, u = kTau0;
+  bool actuator = true;
+  void at(double t, double* z, double* v, double* p) const {
+    const double tau = t - t0;
+    if (actuator) {
+      const double x = tau / kT, om = -std::expm1(-x);
+      const double a = kB * (u - kTau0) + kC, g = kB * (p0 - u);
+      *p = u + (p0 - u) * (1.0 - om);
+      *v = v0 + a * tau + g * kT * om;
+      *z = z0 + v0 * tau + 0.5 * a * tau * tau + g * kT * kT * (x - om);
+    } else {
+      const double a = kB * (u - kTau0) + kC;
+      *p = u;
+      *v = v0 + a * tau;
+      *z = z0 + v0 * tau + 0.5 * a * tau * tau;
+    }
+  }
+};
+
+struct SplitData {
+  Held held;
+};
+
+int split_rhs(sunrealtype t, N_Vector y, N_Vector yd, void*) {
+  const sunrealtype* x = N_VGetArrayPointer(y);
+  sunrealtype* f = N_VGetArrayPointer(yd);
+  f[0] = x[1];
+  f[1] = 0.5 * std::sin(t);
+  return 0;
+}
+
+int split_roots(sunrealtype t, N_Vector y, sunrealtype* g, void* user) {
+  const auto* d = static_cast<const SplitData*>(user);
+  const sunrealtype* x = N_VGetArrayPointer(y);
+  double z, v, p;
+  d->held.at(t, &z, &v, &p);
+  g[0] = 1.0;  // the plant's z' = 0 slot: inactive without friction
+  g[1] = z + x[0] + 1e9;
+  g[2] = z + x[0] - 1e9;
+  return 0;
+}
+
+Result bare_split(const Options& o, Controller& ctl, bool actuator_lag, bool roots,
+                  IntegratorStats* stats) {
+  SplitData data;
+  data.held.actuator = actuator_lag;
+  Cvode cv(2, split_rhs, &data, o, true, detail::kCvodeMaxOrder);
+  if (roots) {
+    CVodeRootInit(cv.mem, 3, split_roots);
+    int dirs[3] = {0, -1, +1};
+    CVodeSetRootDirection(cv.mem, dirs);
+  }
+  const sunrealtype* y = N_VGetArrayPointer(cv.y);
+  double t_prev = 0.0;
+  Result r = closed_loop(
+      o, ctl,
+      [&](double t_end, double u) {
+        double z, v, p;
+        data.held.at(t_prev, &z, &v, &p);  // the held parts at the start of this sample
+        data.held = Held{t_prev, z, v, p, u, actuator_lag};
+        t_prev = t_end;
+        cv.run_to(t_end);
+        data.held.at(t_end, &z, &v, &p);
+        return z + y[0];
+      },
+      true);
+  *stats = cv.stats();
+  return r;
+}
+
+struct FullData {
+  double u = kTau0;
+  bool actuator = true;
+};
+
+int full_rhs(sunrealtype t, N_Vector y, N_Vector yd, void* user) {
+  const auto* d = static_cast<const FullData*>(user);
+  const sunrealtype* x = N_VGetArrayPointer(y);
+  sunrealtype* f = N_VGetArrayPointer(yd);
+  f[0] = x[1];
+  f[1] = kB * ((d->actuator ? x[2] : d->u) - kTau0) + kC + 0.5 * std::sin(t);
+  f[2] = d->actuator ? (d->u - x[2]) / kT : 0.0;
+  return 0;
+}
+
+Result textbook(const Options& o, Controller& ctl, bool actuator_lag, bool reinit,
+                IntegratorStats* stats) {
+  FullData data;
+  data.actuator = actuator_lag;
+  Cvode cv(3, full_rhs, &data, o, true, 0);
+  sunrealtype* y = N_VGetArrayPointer(cv.y);
+  y[2] = kTau0;
+  CVodeReInit(cv.mem, 0.0, cv.y);
+  IntegratorStats acc;
+  double t_prev = 0.0;
+  Result r = closed_loop(
+      o, ctl,
+      [&](double t_end, double u) {
+        data.u = u;
+        if (reinit) {
+          const IntegratorStats s = cv.stats();
+          acc.steps += s.steps;
+          acc.rhs_evals += s.rhs_evals;
+          ++acc.reinits;
+          CVodeReInit(cv.mem, t_prev, cv.y);
+        }
+        t_prev = t_end;
+        CVodeSetStopTime(cv.mem, t_end);
+        cv.run_to(t_end);
+        return y[0];
+      },
+      true);
+  const IntegratorStats s = cv.stats();
+  acc.steps += s.steps;
+  acc.rhs_evals += s.rhs_evals;
+  *stats = acc;
+  return r;
+}
+
+// ------------------------------------------------------------------------------------------
+
+double max_deviation(const Result& a, const Result& exact) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < std::min(a.z.size(), exact.z.size()); ++i) {
+    m = std::max(m, std::abs(a.z[i] - exact.z[i]));
+  }
+  return m;
+}
+
+void header() {
+  std::printf("%-6s %-22s %8s %8s %9s %9s %6s %7s %14s %10s %10s\n", "ctl", "integrator", "wall_s",
+              "cpu_s", "steps/smp", "rhs/smp", "events", "reinits", "rmse_mm", "|d rmse|",
+              "max|dz|mm");
+}
+
+void row(const Options& o, const std::string& ctl, const std::string& what, const Result& r,
+         const Result* exact) {
+  const double n = o.duration_s / o.sample_time_s;
+  std::printf("%-6s %-22s %8.4f %8.4f %9.4f %9.4f %6lld %7lld %14.9f %10.2e %10.2e sat=%lld\n",
+              ctl.c_str(), what.c_str(), r.wall_s, r.cpu_s, static_cast<double>(r.stats.steps) / n,
+              static_cast<double>(r.stats.rhs_evals) / n,
+              static_cast<long long>(r.stats.root_events), static_cast<long long>(r.stats.reinits),
+              r.rmse_mm, exact ? std::abs(r.rmse_mm - exact->rmse_mm) : 0.0,
+              exact ? max_deviation(r, *exact) : 0.0, static_cast<long long>(r.saturated));
+  std::fflush(stdout);
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t comma = s.find(',', start);
+    out.push_back(s.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+void usage() {
+  std::printf(
+      "usage: bench_plant [--controllers pid,smc,fsmfc] [--lag actuator|sensor|none]\n"
+      "                   [--rtol X] [--atol X] [--repeats N] [--rk4-substeps N]\n"
+      "                   [--duration S] [--sample-time S] [--no-baselines] [--no-textbook]\n"
+      "                   [--sweep] [--events] [--only exact,cvode,rk4,hand,bare,textbook]\n");
+}
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--controllers") {
+      o.controllers = value();
+    } else if (a == "--lag") {
+      o.lag = value();
+    } else if (a == "--rtol") {
+      o.rtol = std::stod(value());
+    } else if (a == "--atol") {
+      o.atol = std::stod(value());
+    } else if (a == "--repeats") {
+      o.repeats = std::max(1, std::stoi(value()));
+    } else if (a == "--rk4-substeps") {
+      o.rk4_substeps = std::max(1, std::stoi(value()));
+    } else if (a == "--duration") {
+      o.duration_s = std::stod(value());
+    } else if (a == "--sample-time") {
+      o.sample_time_s = std::stod(value());
+    } else if (a == "--no-baselines") {
+      o.baselines = false;
+    } else if (a == "--no-textbook") {
+      o.textbook = false;
+    } else if (a == "--sweep") {
+      o.sweep = true;
+    } else if (a == "--only") {
+      o.only = value();
+    } else if (a == "--events") {
+      o.events = true;
+    } else if (a == "--help" || a == "-h") {
+      usage();
+      std::exit(0);
+    } else {
+      usage();
+      throw std::invalid_argument("unknown option " + a);
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const Options o = parse(argc, argv);
+    const PlantParams plant = reference_plant(o);
+    const Disturbance dist = paper_disturbance();
+    const bool actuator = o.lag == "actuator";
+    std::printf(
+        "# 280-s eq. (31) loop, d = 0.5 sin t, dt = %g s, lag %s, rtol %g, atol %g, "
+        "friction 0, stops out of reach; best of %d\n",
+        o.sample_time_s, o.lag.c_str(), o.rtol, o.atol, o.repeats);
+    header();
+    IntegratorParams cv;
+    cv.rtol = o.rtol;
+    cv.atol = o.atol;
+    IntegratorParams rk;
+    rk.method = IntegratorMethod::kRk4;
+    rk.rk4_substeps = o.rk4_substeps;
+    for (const std::string& c : split_list(o.controllers)) {
+      const Result exact = run_plant(
+          o, c, [&] { return make_exact_linear_plant(plant, dist); }, 1);
+      row(o, c, "exact (expm)", exact, nullptr);
+      Result rcv, rrk;
+      if (o.runs("cvode")) {
+        rcv = run_plant(
+            o, c, [&] { return make_plant(plant, dist, cv); }, o.repeats);
+        row(o, c, "cvode (plant)", rcv, &exact);
+      }
+      if (o.runs("rk4")) {
+        rrk = run_plant(
+            o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);
+        row(o, c, "rk4 x" + std::to_string(o.rk4_substeps) + " (plant)", rrk, &exact);
+      }
+      if (o.sweep) {
+        for (int q : {2, 3, 4, 5, 7, 12}) {
+          for (double tol : {1e-6, 1e-7, 1e-8, 1e-9, 1e-10}) {
+            IntegratorParams s = cv;
+            s.rtol = s.atol = tol;
+            const Result r = run_plant(
+                o, c, [&] { return detail::make_cvode_plant(plant, dist, s, q); }, o.repeats);
+            char name[64];
+            std::snprintf(name, sizeof name, "cvode q<=%d tol %.0e", q, tol);
+            row(o, c, name, r, &exact);
+          }
+        }
+      }
+      if (o.baselines && c.rfind("pid", 0) == 0 && o.lag != "sensor" && o.runs("hand")) {
+        Result r = timed(
+            o,
+            [&] {
+              auto ctl = make_controller(c);
+              return hand_rk4(o, *ctl, actuator);
+            },
+            o.repeats);
+        r.stats.steps = static_cast<std::int64_t>(std::llround(o.duration_s / o.sample_time_s)) *
+                        o.rk4_substeps;
+        r.stats.rhs_evals = 4 * r.stats.steps;
+        row(o, c, "hand rk4 x" + std::to_string(o.rk4_substeps), r, &exact);
+        std::printf("#   rk4 plant / hand rk4: cpu %.2fx, wall %.2fx\n", rrk.cpu_s / r.cpu_s,
+                    rrk.wall_s / r.wall_s);
+      }
+      if (o.baselines && c.rfind("pid", 0) == 0 && o.lag != "sensor" && o.runs("bare")) {
+        for (bool roots : {false, true}) {
+          IntegratorStats st;
+          Result b = timed(
+              o,
+              [&] {
+                auto ctl = make_controller(c);
+                return bare_split(o, *ctl, actuator, roots, &st);
+              },
+              o.repeats);
+          b.stats = st;
+          row(o, c, roots ? "bare split+roots" : "bare split", b, &exact);
+          std::printf("#   cvode plant / %s: cpu %.2fx, wall %.2fx\n",
+                      roots ? "bare split+roots" : "bare split", rcv.cpu_s / b.cpu_s,
+                      rcv.wall_s / b.wall_s);
+        }
+      }
+      if (o.baselines && c.rfind("pid", 0) == 0 && o.lag != "sensor" && o.textbook &&
+          o.runs("textbook")) {
+        {
+          for (bool reinit : {false, true}) {
+            IntegratorStats st;
+            Result b = timed(
+                o,
+                [&] {
+                  auto ctl = make_controller(c);
+                  return textbook(o, *ctl, actuator, reinit, &st);
+                },
+                1);
+            b.stats = st;
+            row(o, c, reinit ? "textbook reinit" : "textbook tstop", b, &exact);
+          }
+        }
+      }
+      if (o.events) {
+        PlantParams with_events = plant;
+        const PlantParams defaults;
+        with_events.friction_force_N = defaults.friction_force_N;
+        with_events.ground_z_mm = defaults.ground_z_mm;
+        with_events.top_stop_z_mm = defaults.top_stop_z_mm;
+        const Result e1 = run_plant(
+            o, c, [&] { return make_plant(with_events, dist, cv); }, o.repeats);
+        row(o, c, "cvode friction+stops", e1, nullptr);
+        const Result e2 = run_plant(
+            o, c, [&] { return make_plant(with_events, dist, rk); }, o.repeats);
+        row(o, c, "rk4 friction+stops", e2, nullptr);
+        std::printf("#   max|z_cvode - z_rk4| with friction and stops: %.3e mm\n",
+                    max_deviation(e1, e2));
+      }
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_plant: %s\n", e.what());
+    return 1;
+  }
+}

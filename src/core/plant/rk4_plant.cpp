@@ -1,0 +1,300 @@
+// Fixed-step classical RK4 on the full state (z, z', lag), for sweeps. Each control sample is cut
+// into rk4_substeps equal substeps (and at step-disturbance switching times), so the ZOH command
+// is constant over every RK4 step and the method keeps its fourth order. Events are resolved per
+// substep: a substep whose end has crossed an event function is redone up to the crossing,
+// located by regula falsi (Illinois) on the RK4 solution as a function of the step length, and
+// finished in the new regime. So friction and contact are not smeared either, but the event time
+// is that of the RK4 solution, not of the exact one (docs/model.md, "Integrators").
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "duav/error.hpp"
+#include "plant_factories.hpp"
+#include "plant_model.hpp"
+
+namespace duav::detail {
+namespace {
+
+// More events than this inside one substep means the regimes chatter on the same instant.
+constexpr int kMaxEventsPerSubstep = 64;
+
+struct X {
+  double z, v, lag;
+};
+
+class Rk4Plant final : public Plant {
+ public:
+  Rk4Plant(const PlantParams& params, const Disturbance& disturbance, int substeps)
+      : m_(params), d_(disturbance), substeps_(substeps), inv_lag_T_(1.0 / m_.lag_T) {
+    reset(PlantState{});
+  }
+
+  void reset(const PlantState& initial) override {
+    check_initial_state(m_, initial);
+    t_ = initial.t_s;
+    u_ = initial.applied_pwm_us;
+    d_held_ = d_.held(t_);
+    x_.z = initial.z_mm;
+    x_.v = initial.zdot_mm_s;
+    x_.lag = m_.lag == PlantLag::kSensor ? initial.sensed_z_mm : initial.applied_pwm_us;
+    ds_ = smooth(t_);
+    regime_ = settle(m_, x_.z, x_.v, a_net(x_, ds_));
+    update_forcing();
+    stats_ = IntegratorStats{};
+    publish();
+  }
+
+  void advance_to(double t_end_s, double commanded_pwm_us) override {
+    if (!std::isfinite(t_end_s) || !std::isfinite(commanded_pwm_us)) {
+      throw std::invalid_argument("Plant::advance_to: time and PWM must be finite");
+    }
+    if (t_end_s < t_) {
+      throw std::invalid_argument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
+                                  " s is before the plant time " + std::to_string(t_) + " s");
+    }
+    if (t_end_s == t_) return;
+    u_ = commanded_pwm_us;
+    double t = t_;
+    while (t < t_end_s) {
+      const double t1 = std::min(t_end_s, d_.next_switch_after(t));
+      begin_piece(t);
+      const double h = (t1 - t) / substeps_;
+      for (int j = 0; j < substeps_; ++j) {
+        substep(t + j * h, j + 1 == substeps_ ? t1 : t + (j + 1) * h);
+      }
+      t = t1;
+    }
+    t_ = t_end_s;
+    publish();
+  }
+
+  const PlantState& state() const override { return state_; }
+  IntegratorStats stats() const override { return stats_; }
+
+ private:
+  double smooth(double t) const { return d_.has_smooth() ? d_.smooth(t) : 0.0; }
+  double thrust_pwm(const X& x) const { return m_.lag == PlantLag::kActuator ? x.lag : u_; }
+  double a_net(const X& x, double ds) const {
+    return m_.b * (thrust_pwm(x) - m_.tau0) + m_.c + d_held_ + ds;
+  }
+
+  // z'' = b (thrust - tau0) + c - fbar_b/m dir + d_held + d_sine as  lag_coeff * lag + accel_.
+  void update_forcing() {
+    const double f = m_.friction * regime_.dir;
+    if (m_.lag == PlantLag::kActuator) {
+      lag_coeff_ = m_.b;
+      accel_ = -m_.b * m_.tau0 + m_.c - f + d_held_;
+    } else {
+      lag_coeff_ = 0.0;
+      accel_ = m_.b * (u_ - m_.tau0) + m_.c - f + d_held_;
+    }
+  }
+
+  // The right-hand side, specialised at compile time on the lag and on whether the vehicle moves
+  // (this loop is the sweep path, so it must stay close to a hand-written RK4).
+  template <PlantLag L, bool Held>
+  X deriv(const X& x, double ds) const {
+    X d;
+    if constexpr (Held) {
+      d.z = 0.0;
+      d.v = 0.0;
+    } else {
+      d.z = x.v;
+      d.v = (L == PlantLag::kActuator ? lag_coeff_ * x.lag : 0.0) + accel_ + ds;
+    }
+    if constexpr (L == PlantLag::kActuator) {
+      d.lag = (u_ - x.lag) * inv_lag_T_;
+    } else if constexpr (L == PlantLag::kSensor) {
+      d.lag = (x.z - x.lag) * inv_lag_T_;
+    } else {
+      d.lag = 0.0;
+    }
+    return d;
+  }
+
+  template <PlantLag L, bool Held>
+  X rk4_step(double t, const X& x, double h, double ds0, double* ds1) const {
+    const double hh = 0.5 * h;
+    const double dsm = smooth(t + hh);
+    *ds1 = smooth(t + h);
+    const X k1 = deriv<L, Held>(x, ds0);
+    const X k2 = deriv<L, Held>({x.z + hh * k1.z, x.v + hh * k1.v, x.lag + hh * k1.lag}, dsm);
+    const X k3 = deriv<L, Held>({x.z + hh * k2.z, x.v + hh * k2.v, x.lag + hh * k2.lag}, dsm);
+    const X k4 = deriv<L, Held>({x.z + h * k3.z, x.v + h * k3.v, x.lag + h * k3.lag}, *ds1);
+    const double s = h / 6.0;
+    return {x.z + s * (k1.z + 2.0 * k2.z + 2.0 * k3.z + k4.z),
+            x.v + s * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
+            x.lag + s * (k1.lag + 2.0 * k2.lag + 2.0 * k3.lag + k4.lag)};
+  }
+
+  // One classical RK4 step of length h from (t, x) in the current regime, d_sine(t) = ds0.
+  X rk4(double t, const X& x, double h, double ds0, double* ds1) {
+    ++stats_.steps;
+    stats_.rhs_evals += 4;
+    const bool held = regime_.held();
+    switch (m_.lag) {
+      case PlantLag::kActuator:
+        return held ? rk4_step<PlantLag::kActuator, true>(t, x, h, ds0, ds1)
+                    : rk4_step<PlantLag::kActuator, false>(t, x, h, ds0, ds1);
+      case PlantLag::kSensor:
+        return held ? rk4_step<PlantLag::kSensor, true>(t, x, h, ds0, ds1)
+                    : rk4_step<PlantLag::kSensor, false>(t, x, h, ds0, ds1);
+      case PlantLag::kNone:
+        break;
+    }
+    return held ? rk4_step<PlantLag::kNone, true>(t, x, h, ds0, ds1)
+                : rk4_step<PlantLag::kNone, false>(t, x, h, ds0, ds1);
+  }
+
+  void events(const X& x, double ds, double* g) const {
+    event_functions(m_, regime_, x.z, x.v, regime_.held() ? a_net(x, ds) : 0.0, g);
+  }
+
+  // Cheap test at the end of a step: can any event function have crossed? The start of a step is
+  // always on the regime's own side, so the end alone decides (crossed() then confirms).
+  bool may_have_crossed(const X& x1, double ds1) const {
+    if (!regime_.held()) {
+      return (regime_.dir != 0 && x1.v * regime_.dir <= 0.0) || x1.z < m_.ground || x1.z > m_.top;
+    }
+    EventKind kind;
+    return releases(m_, regime_, a_net(x1, ds1), &kind);
+  }
+
+  // Whether g went from g0 to g1 across zero in the direction that counts for the slot. The
+  // start side includes 0 (a regime may start on its own boundary, e.g. z' = 0 after release).
+  static bool crossed(double g0, double g1, int dir) {
+    if (dir > 0) return g0 <= 0.0 && g1 > 0.0;
+    if (dir < 0) return g0 >= 0.0 && g1 < 0.0;
+    return (g0 <= 0.0 && g1 > 0.0) || (g0 >= 0.0 && g1 < 0.0);
+  }
+
+  void substep(double ta, double tb) {
+    double t = ta;
+    for (int n = 0; t < tb; ++n) {
+      if (n > kMaxEventsPerSubstep) {
+        throw Error("RK4 plant: more than " + std::to_string(kMaxEventsPerSubstep) +
+                    " events in one substep at t = " + std::to_string(t) + " s");
+      }
+      const double h = tb - t;
+      double ds1 = 0.0;
+      const X x1 = rk4(t, x_, h, ds_, &ds1);
+      if (!may_have_crossed(x1, ds1)) {
+        x_ = x1;
+        ds_ = ds1;
+        return;
+      }
+      double g0[kNumEventFunctions], g1[kNumEventFunctions];
+      int dirs[kNumEventFunctions];
+      events(x_, ds_, g0);
+      events(x1, ds1, g1);
+      event_directions(m_, regime_, dirs);
+      double theta = 2.0;
+      int slot = -1;
+      for (int s = 0; s < kNumEventFunctions; ++s) {
+        if (!crossed(g0[s], g1[s], dirs[s])) continue;
+        const double th = locate(t, h, s, dirs[s]);
+        // Contact wins over a simultaneous z' = 0, as in the CVODE plant.
+        if (th < theta || (th == theta && s != 0)) {
+          theta = th;
+          slot = s;
+        }
+      }
+      if (slot < 0) {
+        x_ = x1;
+        ds_ = ds1;
+        return;
+      }
+      const double te = theta >= 1.0 ? tb : t + theta * h;
+      double dse = 0.0;
+      X xe = rk4(t, x_, te - t, ds_, &dse);
+      regime_ = after_event(m_, event_kind(regime_, slot), xe.z, xe.v, a_net(xe, dse));
+      update_forcing();
+      ++stats_.root_events;
+      x_ = xe;
+      ds_ = dse;
+      t = te;
+    }
+  }
+
+  // Smallest fraction theta of the step h from (t, x_) at which event function `slot` has
+  // crossed: g(theta) on the crossed side, found by Illinois regula falsi on [0, 1].
+  double locate(double t, double h, int slot, int dir) {
+    auto g_at = [&](double theta) {
+      double ds1 = 0.0;
+      const X x = rk4(t, x_, theta * h, ds_, &ds1);
+      double g[kNumEventFunctions];
+      events(x, ds1, g);
+      return g[slot];
+    };
+    auto on_crossed_side = [dir](double g) { return dir > 0 ? g > 0.0 : g < 0.0; };
+    double g_start[kNumEventFunctions];
+    events(x_, ds_, g_start);
+    double lo = 0.0, hi = 1.0;
+    double g_lo = g_start[slot], g_hi = g_at(1.0);
+    int side = 0;
+    for (int it = 0; it < 200 && hi - lo > 1e-14; ++it) {
+      double mid = lo - g_lo * (hi - lo) / (g_hi - g_lo);
+      if (!(mid > lo && mid < hi)) mid = 0.5 * (lo + hi);
+      const double g_mid = g_at(mid);
+      if (on_crossed_side(g_mid)) {
+        hi = mid;
+        g_hi = g_mid;
+        if (side == -1) g_lo *= 0.5;  // Illinois: halve the stale end so the bracket shrinks
+        side = -1;
+      } else {
+        lo = mid;
+        g_lo = g_mid;
+        if (side == +1) g_hi *= 0.5;
+        side = +1;
+      }
+    }
+    return hi;
+  }
+
+  void begin_piece(double t) {
+    d_held_ = d_.held(t);
+    update_forcing();
+    if (!regime_.held()) return;
+    EventKind kind;
+    if (releases(m_, regime_, a_net(x_, ds_), &kind)) {
+      regime_ = after_event(m_, kind, x_.z, x_.v, a_net(x_, ds_));
+      update_forcing();
+      ++stats_.root_events;
+    }
+  }
+
+  void publish() {
+    state_.t_s = t_;
+    state_.z_mm = x_.z;
+    state_.zdot_mm_s = x_.v;
+    state_.applied_pwm_us = thrust_pwm(x_);
+    state_.sensed_z_mm = m_.lag == PlantLag::kSensor ? x_.lag : x_.z;
+    state_.mode = regime_.mode;
+  }
+
+  ModelConstants m_;
+  DisturbanceSplit d_;
+  int substeps_;
+  double t_ = 0.0;
+  double u_ = 0.0;
+  double d_held_ = 0.0;
+  double ds_ = 0.0;  // d_sine at t_ (carried from one step's end to the next step's start)
+  double lag_coeff_ = 0.0;
+  double accel_ = 0.0;
+  double inv_lag_T_ = 1.0;
+  X x_{0.0, 0.0, 0.0};
+  Regime regime_;
+  PlantState state_;
+  IntegratorStats stats_;
+};
+
+}  // namespace
+
+std::unique_ptr<Plant> make_rk4_plant(const PlantParams& params, const Disturbance& disturbance,
+                                      int substeps) {
+  return std::make_unique<Rk4Plant>(params, disturbance, substeps);
+}
+
+}  // namespace duav::detail
