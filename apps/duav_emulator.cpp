@@ -1,0 +1,266 @@
+// duav_emulator: the rig's Arduino as a program. It opens a pseudo-terminal pair, prints the
+// device path (first line of stdout), and behaves as the firmware does — the same protocol code
+// and watchdog — with the core library's plant in real time behind an ADC and an ESC model, and
+// faults injected on request (docs/rig.md, "Emulator").
+//
+//   duav_emulator --config configs/hw_fsmfc.yaml --link /tmp/duav-rig &
+//   duav_run --config configs/hw_fsmfc.yaml --hw /tmp/duav-rig
+//
+// Exit codes: 0 stopped (signal, --duration, or after the disconnect fault), 2 bad input,
+// 1 runtime failure.
+
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/prctl.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <boost/program_options.hpp>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "duav/config.hpp"
+#include "duav/error.hpp"
+#include "duav/pacer.hpp"
+#include "duav/rig.hpp"
+#include "duav/rig_emulator.hpp"
+
+namespace po = boost::program_options;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) {
+  g_stop.store(true);
+}
+
+struct Pty {
+  int master = -1;
+  int slave = -1;  // held open so the master never sees a hang-up between host sessions
+  std::string path;
+};
+
+Pty open_pty() {
+  Pty p;
+  p.master = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (p.master < 0 || grantpt(p.master) != 0 || unlockpt(p.master) != 0) {
+    throw duav::SerialError(std::string("cannot open a pseudo-terminal: ") + std::strerror(errno));
+  }
+  char name[128];
+  if (ptsname_r(p.master, name, sizeof name) != 0) {
+    throw duav::SerialError(std::string("ptsname: ") + std::strerror(errno));
+  }
+  p.path = name;
+  p.slave = ::open(name, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (p.slave < 0) throw duav::SerialError("cannot open " + p.path + ": " + std::strerror(errno));
+  // Raw from the start: a line discipline that echoes would bounce the host's frames back.
+  termios tio{};
+  tcgetattr(p.slave, &tio);
+  cfmakeraw(&tio);
+  tcsetattr(p.slave, TCSANOW, &tio);
+  return p;
+}
+
+void write_trace(const std::string& path, const std::vector<duav::EmulatorSample>& trace) {
+  std::ofstream out(path);
+  out << "t_s,z_true_mm,zdot_true_mm_s,device_pwm_us,esc_pwm_us,esc_armed,device_state,flags,"
+         "laser_adc,load_adc\n";
+  for (const auto& s : trace) {
+    out << s.t_s << ',' << s.z_true_mm << ',' << s.zdot_true_mm_s << ',' << s.device_pwm_us << ','
+        << s.esc_pwm_us << ',' << (s.esc_armed ? 1 : 0) << ',' << static_cast<int>(s.device_state)
+        << ',' << static_cast<int>(s.flags) << ',' << s.laser_adc << ',' << s.load_adc << '\n';
+  }
+}
+
+int run(const po::variables_map& vm) {
+  const std::string config_path = vm["config"].as<std::string>();
+  std::vector<std::string> sets;
+  if (vm.count("set")) sets = vm["set"].as<std::vector<std::string>>();
+  const duav::ExperimentConfig config = duav::load_config(config_path, sets);
+  duav::RigParams rig;
+  if (config.hardware) rig = duav::parse_rig_section(*config.hardware, config.source_file, rig);
+
+  duav::EmulatorParams params;
+  params.baud = vm.count("baud") ? vm["baud"].as<int>() : rig.baud;
+  params.seed = vm.count("seed") ? vm["seed"].as<std::uint64_t>() : config.run.seed + 1000;
+  params.noise_std_mm = config.noise.std_mm;
+  params.esc_arming_s = vm["esc-arming-s"].as<double>();
+  duav::EmulatorFaults& f = params.faults;
+  f.drop_fraction = vm["drop"].as<double>();
+  f.corrupt_fraction = vm["corrupt"].as<double>();
+  f.delay_fraction = vm["delay"].as<double>();
+  f.delay_s = vm["delay-ms"].as<double>() / 1000.0;
+  f.stall_at_s = vm["stall-at"].as<double>();
+  f.stall_duration_s = vm["stall-for"].as<double>();
+  f.disconnect_after_s = vm["disconnect-after"].as<double>();
+  f.stuck_sensor_at_s = vm["stuck-sensor-at"].as<double>();
+  f.esc_ignore_at_s = vm["esc-ignore-at"].as<double>();
+  for (double p : {f.drop_fraction, f.corrupt_fraction, f.delay_fraction}) {
+    if (!(p >= 0.0 && p <= 1.0)) {
+      std::cerr << "duav_emulator: --drop, --corrupt and --delay are fractions in [0, 1]\n";
+      return 2;
+    }
+  }
+  if (params.baud <= 0) {
+    std::cerr << "duav_emulator: --baud must be positive\n";
+    return 2;
+  }
+
+  auto plant =
+      duav::make_plant(config.plant, duav::Disturbance(config.disturbance), config.integrator);
+  const duav::RigCalibration calibration(rig.adc, rig.laser, rig.load_cell);
+
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  Pty pty = open_pty();
+  std::string link;
+  if (vm.count("link")) {
+    link = vm["link"].as<std::string>();
+    ::unlink(link.c_str());
+    if (::symlink(pty.path.c_str(), link.c_str()) != 0) {
+      std::cerr << "duav_emulator: cannot create " << link << ": " << std::strerror(errno) << "\n";
+      return 1;
+    }
+  }
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+
+  const std::int64_t start_ns = duav::monotonic_ns();
+  duav::EmulatedRig rig_model(params, calibration, config.plant, std::move(plant), config.initial,
+                              start_ns);
+  const std::string trace_path = vm.count("trace") ? vm["trace"].as<std::string>() : "";
+  rig_model.set_tracing(!trace_path.empty());
+
+  std::cout << (link.empty() ? pty.path : link) << std::endl;
+  std::cerr << "duav_emulator: device " << pty.path << (link.empty() ? "" : " (" + link + ")")
+            << ", " << params.baud << " baud wire model, ESC arming " << params.esc_arming_s
+            << " s, ADC resolution " << calibration.z_resolution_mm() << " mm\n";
+
+  const double duration_s = vm["duration"].as<double>();
+  // After the cable is pulled the device keeps running (its watchdog must still act); the trace
+  // covers that before the emulator exits.
+  constexpr double kAfterDisconnect_s = 1.0;
+  std::int64_t disconnected_ns = 0;
+  std::vector<std::uint8_t> pending;
+  std::vector<std::uint8_t> buf(4096);
+  while (!g_stop.load()) {
+    const std::int64_t now = duav::monotonic_ns();
+    if (duration_s > 0.0 && now - start_ns > static_cast<std::int64_t>(duration_s * 1e9)) break;
+    if (rig_model.disconnected()) {
+      if (pty.master >= 0) {
+        ::close(pty.master);
+        ::close(pty.slave);
+        pty.master = pty.slave = -1;
+        disconnected_ns = now;
+        std::cerr << "duav_emulator: disconnect fault: pseudo-terminal closed\n";
+      }
+      if (now - disconnected_ns > static_cast<std::int64_t>(kAfterDisconnect_s * 1e9)) break;
+    }
+    const std::int64_t wake = std::max(now, rig_model.next_event_ns());
+    pollfd p{pty.master, static_cast<short>(POLLIN | (pending.empty() ? 0 : POLLOUT)), 0};
+    const std::int64_t wait_ns = wake - now;
+    timespec ts{static_cast<time_t>(wait_ns / 1000000000), static_cast<long>(wait_ns % 1000000000)};
+    const int r = ::ppoll(pty.master >= 0 ? &p : nullptr, pty.master >= 0 ? 1 : 0, &ts, nullptr);
+    if (r < 0 && errno != EINTR) {
+      std::cerr << "duav_emulator: poll: " << std::strerror(errno) << "\n";
+      return 1;
+    }
+    const std::int64_t t = duav::monotonic_ns();
+    if (pty.master >= 0 && r > 0 && (p.revents & POLLIN)) {
+      const ssize_t n = ::read(pty.master, buf.data(), buf.size());
+      if (n > 0) rig_model.receive_from_host(buf.data(), static_cast<std::size_t>(n), t);
+    }
+    rig_model.advance(t);
+    std::vector<std::uint8_t> out = rig_model.take_output(t);
+    pending.insert(pending.end(), out.begin(), out.end());
+    if (pty.master >= 0 && !pending.empty()) {
+      const ssize_t n = ::write(pty.master, pending.data(), pending.size());
+      if (n > 0) pending.erase(pending.begin(), pending.begin() + n);
+      // Nobody reads the other end: a real UART would simply lose the bytes as well.
+      if (pending.size() > 65536) pending.clear();
+    } else if (pty.master < 0) {
+      pending.clear();
+    }
+  }
+
+  if (!link.empty()) ::unlink(link.c_str());
+  if (!trace_path.empty()) write_trace(trace_path, rig_model.trace());
+  const duav::EmulatorStats& s = rig_model.stats();
+  std::cerr << "duav_emulator: frames from host " << s.frames_from_host << " (rejected "
+            << s.rejected_from_host << "), to host " << s.frames_to_host << "; dropped "
+            << s.dropped_from_host << " from / " << s.dropped_to_host << " to host, corrupted "
+            << s.corrupted_from_host << " / " << s.corrupted_to_host << ", delayed " << s.delayed
+            << ", tx overruns " << s.tx_overruns << ", rx overruns " << s.rx_overruns
+            << "; watchdog trips " << s.watchdog_trips << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  po::options_description opts(
+      "duav_emulator: the rig's Arduino (protocol, watchdog, ADC, ESC, plant) on a "
+      "pseudo-terminal");
+  // clang-format off
+  opts.add_options()
+    ("help,h", "show this help")
+    ("config,c", po::value<std::string>(), "experiment config: plant, noise and hardware: sections")
+    ("set,s", po::value<std::vector<std::string>>()->composing(), "override a config key")
+    ("link", po::value<std::string>(), "also create this symlink to the device (removed on exit)")
+    ("baud", po::value<int>(), "baud rate of the wire-time model (default hardware.baud)")
+    ("seed", po::value<std::uint64_t>(), "seed of noise and faults (default run.seed + 1000)")
+    ("esc-arming-s", po::value<double>()->default_value(1.0),
+        "the ESC spins only after this long at minimum pulse")
+    ("duration", po::value<double>()->default_value(0.0), "exit after this many seconds (0 = never)")
+    ("trace", po::value<std::string>(), "write the true state every ADC sample to this CSV on exit")
+    ("drop", po::value<double>()->default_value(0.0), "fraction of frames lost (each direction)")
+    ("corrupt", po::value<double>()->default_value(0.0), "fraction of frames with a flipped bit")
+    ("delay", po::value<double>()->default_value(0.0), "fraction of device frames delayed")
+    ("delay-ms", po::value<double>()->default_value(20.0), "how long a delayed frame is held")
+    ("stall-at", po::value<double>()->default_value(-1.0),
+        "firmware stops running this many s after the first host frame")
+    ("stall-for", po::value<double>()->default_value(0.5), "stall duration in s")
+    ("disconnect-after", po::value<double>()->default_value(-1.0),
+        "close the device this many s after the first host frame (cable pulled)")
+    ("stuck-sensor-at", po::value<double>()->default_value(-1.0),
+        "laser reading freezes this many s after the first host frame")
+    ("esc-ignore-at", po::value<double>()->default_value(-1.0),
+        "ESC ignores the pulse from this many s after the first host frame");
+  // clang-format on
+  po::variables_map vm;
+  try {
+    po::store(po::parse_command_line(argc, argv, opts), vm);
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::cerr << "duav_emulator: " << e.what() << "\n";
+    return 2;
+  }
+  if (vm.count("help")) {
+    std::cout << opts << "\n";
+    return 0;
+  }
+  if (!vm.count("config")) {
+    std::cerr << "duav_emulator: give --config FILE (the plant to emulate)\n";
+    return 2;
+  }
+  try {
+    return run(vm);
+  } catch (const duav::ConfigError& e) {
+    std::cerr << "duav_emulator: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "duav_emulator: " << e.what() << "\n";
+    return 1;
+  }
+}

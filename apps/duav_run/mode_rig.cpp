@@ -1,0 +1,75 @@
+// Rig mode (--hw DEVICE): the same experiment as a simulation, flown through the Arduino (or
+// duav_emulator, or the firmware in simavr) by RigProcess (docs/rig.md).
+
+#include <iostream>
+#include <optional>
+
+#include "duav/config.hpp"
+#include "duav/rig.hpp"
+#include "duav/runner.hpp"
+#include "mode.hpp"
+
+namespace po = boost::program_options;
+
+namespace duav::cli {
+namespace {
+
+void add_options(po::options_description& opts) {
+  // clang-format off
+  opts.add_options()
+    ("hw", po::value<std::string>(), "fly the rig at DEVICE (e.g. /dev/ttyACM0) instead of simulating")
+    ("baud", po::value<int>(), "serial baud rate for --hw (default hardware.baud)")
+    ("dry-run", "with --hw: talk to the device but never arm it; the ESC stays at minimum");
+  // clang-format on
+}
+
+int run(const CommonOptions& common, const po::variables_map& vm) {
+  if (common.config.empty()) {
+    std::cerr << "duav_run: give --config FILE with --hw (e.g. configs/hw_fsmfc.yaml)\n";
+    return kExitBadInput;
+  }
+  RunSettings settings;
+  settings.quiet = common.quiet;
+  if (const int rc = run_settings_from(vm, settings); rc != kExitOk) return rc;
+  if (settings.realtime_factor) {
+    std::cerr << "duav_run: --realtime does not apply to --hw: the rig always runs in real time\n";
+    return kExitBadInput;
+  }
+  ExperimentConfig config = load_config(common.config, overrides_from(common, vm));
+  settings.output_dir = common.output.empty() ? default_output_dir(config) : common.output;
+
+  RigCommandLine rig;
+  rig.device = vm["hw"].as<std::string>();
+  if (vm.count("baud")) rig.baud = vm["baud"].as<int>();
+  rig.dry_run = vm.count("dry-run") > 0;
+  if (rig.dry_run) {
+    // The vehicle stays on the ground, so the tracking error grows by design.
+    config.safety.max_tracking_error_mm = 0.0;
+  }
+  auto process = make_rig_process(config, rig);
+  if (!common.quiet) {
+    std::cerr << "duav_run: rig at " << rig.device << ", " << process->params().baud << " baud"
+              << (rig.dry_run ? ", dry run (ESC held at minimum)" : "") << "; arming takes "
+              << (rig.dry_run ? 0.0 : process->params().esc_arming_time_s) << " s\n";
+  }
+  install_signal_handlers();
+  const ExperimentResult result =
+      run_experiment(config, *process, settings, std::cerr, &stop_flag());
+  // A completed run ends with the vehicle wherever the reference left it: descend and disarm.
+  process->safe_stop();
+  if (!common.quiet) {
+    print_summary_table(std::cout, result.summary);
+    std::cout << "  outputs in " << settings.output_dir << "\n";
+  }
+  if (result.aborted) {
+    std::cerr << "duav_run: run aborted: " << result.summary.outcome << "\n";
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+const Mode kRigMode{"rig", "hw", add_options, run};
+
+}  // namespace duav::cli

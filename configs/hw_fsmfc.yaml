@@ -1,0 +1,118 @@
+# F-SMFC on the rig (Tran et al. 2021, section 5, Table 5): duav_run --hw DEVICE.
+# Units: z in mm, t in s, PWM in microseconds (docs/model.md says why).
+name: hw_fsmfc
+# The same file without --hw simulates the identical scenario; docs/rig.md compares the two.
+
+run:
+  duration_s: 280          # eq. (31) ends at t = 280 s
+  sample_time_s: 0.002     # 500 Hz: one SET_PWM + TELEMETRY per tick fits 115200 baud (docs/protocol.md)
+  seed: 1                  # seeds the sensing noise d_s
+  realtime_factor: 0       # ignored with --hw: the rig always runs in real time
+
+output:
+  csv: true                # timeseries.csv beside summary.json and run.lcmlog
+  csv_decimation: 10       # one CSV row per 10 ms
+
+plant:                     # eq. (1)-(3)
+  b_mm_s2_per_us: 0.024674 # b of eq. (1), identified in section 2
+  c_mm_s2: -0.442705       # c of eq. (1), identified in section 2
+  mass_kg: 2.39            # m, section 4
+  friction_force_N: 0.0005 # fbar_b of eq. (2); the paper gives no value (docs/model.md)
+  tau_esc0_us: 1580        # tau_ESC(0) of eq. (30): tau_u = tau_ESC - 1580
+  ground_z_mm: 0           # the vehicle rests on the ground at z = 0 (eq. 30: z(0) = 0)
+  top_stop_z_mm: 1000      # guide-bar top stop (laser range 200-1000 mm, Table 5)
+  lag:
+    placement: reference   # the 1/(s+1) of section 4 prefilters z_d (docs/model.md); or actuator, sensor, none
+    time_constant_s: 1.0   # 1/(s+1)
+  initial:                 # eq. (30)
+    z_mm: 0
+    zdot_mm_s: 0
+    pwm_us: 1580
+
+integrator:
+  method: cvode            # SUNDIALS CVODE with root finding for friction and contact; or rk4
+  rtol: 1.0e-8
+  atol: 1.0e-8
+  rk4_substeps: 1          # only for method: rk4
+  max_step_s: 0            # 0 = no limit
+
+disturbance:               # d_sys(t) of eq. (29): 0.5 sin(t) mm/s^2
+  - {type: sine, amplitude_mm_s2: 0.5, frequency_rad_s: 1.0, phase_rad: 0.0}
+
+noise:
+  std_mm: 0.0              # d_s of eq. (3), on the measurement only; the paper gives no level
+
+actuator:                  # the command chain: saturation -> rate limit -> finite check
+  tau_esc0_us: 1580        # eq. (30)
+  pwm_min_us: 1000         # ESC pulse range
+  pwm_max_us: 2000
+  max_rate_us_per_s: 0     # 0 = no rate limit
+
+estimator:
+  velocity: difference     # z' from the measured z, as on the rig; or true_state (simulation only)
+  filter_time_constant_s: 0.0
+
+reference:
+  type: trapezoid_eq31     # eq. (31)
+
+controller:
+  type: fsmfc              # section 3.3
+  fsmfc:
+    xi2_mm_s: 360          # xi_2 of eq. (19), Table 3
+    k2_bounds: [12.5, 13.2]        # eq. (25), Table 3
+    delta2_bounds: [0.003, 0.004]  # eq. (26), Table 3
+    k2_membership:         # Fig. 6 / Table 3: [left, peak, right] of L, M, H
+      - [0, 3, 8]
+      - [5, 10, 20]
+      - [14, 20, 50]
+    k2_outputs: [12.65, 12.92, 13.15]        # k_M of eq. (28), Table 3
+    delta2_membership:     # Fig. 7 / Table 3
+      - [0, 3, 10]
+      - [4, 10, 16]
+      - [14, 20, 50]
+    delta2_outputs: [0.003, 0.0035, 0.004]   # delta_M of eq. (27): not in the paper, evenly spaced in eq. (26)
+    shoulders: true        # first/last membership open-ended, so |e| = 0 and |e| > 50 fire a rule
+    fuzzy_input: abs_error # Table 3's breakpoints are all >= 0
+    mapping: inverse_dynamics      # tau_u = (tau_v - c - f_b) / b from eq. (1) and (23)
+    compensate_friction: true
+
+safety:                    # limits that end a run in a controlled descent (docs/rig.md, "Failsafes")
+  max_altitude_mm: 750     # below the top of the laser's span (800 mm above ground, Table 5) and the top stop
+  max_tracking_error_mm: 100   # ~8x Table 4's RMSE: past this the loop is not tracking, something failed
+  max_stale_ticks: 25      # lost link: 25 ticks (50 ms) in a row without telemetry
+
+landing:                   # the controlled descent after an abort or SIGINT/SIGTERM
+  pwm_ramp_us_per_s: 100   # PWM ramps to actuator.pwm_min_us at this rate ...
+  max_duration_s: 10       # ... for at most this long, then the device is disarmed
+
+hardware:                  # the rig (docs/rig.md); read by duav_run --hw and duav_emulator only
+  baud: 1000000            # 16 MHz / (8 x 2) with U2X: exact on the Mega; 115200 has 2.1 % error
+  adc:
+    bits: 10               # ATmega2560 ADC
+    reference_v: 5.0       # AVcc; measure it on the board for a better z
+  laser:                   # Table 5: 200-1000 mm over 0-10 V
+    divider_ratio: 0.5     # 10 k + 10 k divider: 0-10 V onto the ADC's 0-5 V (docs/rig.md, "Wiring")
+    mm_at_zero_v: 200      # Table 5: the range starts at 200 mm
+    mm_per_v: 80           # (1000 - 200) mm / 10 V, Table 5
+    ground_distance_mm: 200          # reading with the vehicle on the ground, z = 0 of eq. (30)
+    distance_grows_with_altitude: true   # laser under the vehicle, looking up
+    output_max_v: 10       # Table 5
+  load_cell:               # Table 5: 20 kgf at 10 V
+    divider_ratio: 0.5
+    kgf_per_v: 2.0         # 20 kgf / 10 V
+    zero_v: 0.0            # tare: output with the motor off
+    output_max_v: 10
+  esc_arming_time_s: 3.0   # ESC: minimum pulse this long before it follows commands
+  watchdog_timeout_s: 0.1  # device: no valid frame for 100 ms (50 ticks) -> ESC to minimum, failsafe
+  error_storm:             # more than max_errors rejected frames within window_ticks end the run
+    max_errors: 20
+    window_ticks: 100      # 0.2 s
+  handshake:
+    timeout_s: 0.5         # per HELLO attempt
+    attempts: 6            # the Mega resets when the port opens; its bootloader takes ~1 s
+
+telemetry:
+  rate_hz: 100             # LCM messages (and run.lcmlog events) per second; 0 = every tick
+  channel_prefix: ""       # "" gives DUAV_STATE, DUAV_COMMAND, ...
+  lcm_url: ""              # "" = $LCM_DEFAULT_URL, else LCM's default
+  publish: true

@@ -1,0 +1,157 @@
+#pragma once
+// The Arduino as software (duav_emulator, docs/rig.md "Emulator"): the protocol's device state
+// machine, the ADC with the rig's sensor model and quantisation, an ESC with its arming
+// behaviour, the core library's plant, a model of the UART's wire time, and fault injection.
+//
+// EmulatedRig is driven by explicit times (ns on any monotonic clock), so that tests run it in
+// virtual time; duav_emulator drives it from CLOCK_MONOTONIC through a pseudo-terminal.
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "duav/plant.hpp"
+#include "duav/protocol.h"
+#include "duav/rig.hpp"
+
+namespace duav {
+
+/// Faults, each off by default. Times are seconds after the first valid host frame (the
+/// handshake), so that they fall at the same point of a flight whatever the start-up took.
+struct EmulatorFaults {
+  double drop_fraction = 0.0;     ///< frames lost, each direction independently
+  double corrupt_fraction = 0.0;  ///< frames with one flipped bit, each direction
+  double delay_fraction = 0.0;    ///< device frames held back by delay_s (later frames queue)
+  double delay_s = 0.02;
+  double stall_at_s = -1.0;  ///< the firmware stops running (PWM output keeps its last value)
+  double stall_duration_s = 0.0;
+  double disconnect_after_s = -1.0;  ///< the USB cable is pulled (duav_emulator closes the pty)
+  double stuck_sensor_at_s = -1.0;   ///< the laser reading freezes
+  double esc_ignore_at_s = -1.0;     ///< the ESC keeps its output whatever the pulse says
+};
+
+struct EmulatorParams {
+  int baud = 1000000;                     ///< for the wire-time model (10 bits per byte, 8N1)
+  std::uint16_t sample_period_us = 1000;  ///< ADC sampling, as in the firmware
+  /// The ESC spins only after seeing a pulse <= esc_idle_max_us for esc_arming_s.
+  double esc_arming_s = 1.0;
+  double esc_idle_max_us = 1050.0;
+  /// The UART transmit buffer: a reply that does not fit is dropped rather than block the
+  /// device's loop (the firmware's ring buffer behaves the same way).
+  std::size_t tx_buffer_bytes = 128;
+  /// Receive FIFO while stalled: what does not fit is lost (hardware overrun).
+  std::size_t rx_overrun_bytes = 64;
+  double noise_std_mm = 0.0;  ///< d_s of eq. (3), on the laser before quantisation
+  std::uint64_t seed = 1;
+  EmulatorFaults faults;
+};
+
+struct EmulatorStats {
+  std::int64_t frames_from_host = 0;  ///< valid frames the device processed
+  std::int64_t rejected_from_host = 0;
+  std::int64_t frames_to_host = 0;
+  std::int64_t dropped_from_host = 0;
+  std::int64_t dropped_to_host = 0;
+  std::int64_t corrupted_from_host = 0;
+  std::int64_t corrupted_to_host = 0;
+  std::int64_t delayed = 0;
+  std::int64_t tx_overruns = 0;
+  std::int64_t rx_overruns = 0;  ///< bytes lost while stalled
+  std::int64_t watchdog_trips = 0;
+};
+
+/// One row of the emulator's trace (the truth the host cannot see).
+struct EmulatorSample {
+  double t_s = 0.0;  ///< since the emulator started
+  double z_true_mm = 0.0;
+  double zdot_true_mm_s = 0.0;
+  std::uint16_t device_pwm_us = 0;  ///< what the firmware generates
+  double esc_pwm_us = 0.0;          ///< what the motor follows
+  bool esc_armed = false;
+  std::uint8_t device_state = 0;  ///< duav_device_state_t
+  std::uint8_t flags = 0;
+  std::uint16_t laser_adc = 0;
+  std::uint16_t load_adc = 0;
+};
+
+class EmulatedRig {
+ public:
+  EmulatedRig(EmulatorParams params, RigCalibration calibration, PlantParams plant_params,
+              std::unique_ptr<Plant> plant, PlantState initial, std::int64_t start_ns);
+
+  /// Bytes the host wrote, arriving at the device's pin from now on (wire time applies).
+  void receive_from_host(const std::uint8_t* data, std::size_t size, std::int64_t now_ns);
+  /// Runs everything due up to now_ns: received bytes, ADC samples, plant, replies.
+  void advance(std::int64_t now_ns);
+  /// Bytes whose last bit has left the device's TX pin by now (moved out of the emulator).
+  std::vector<std::uint8_t> take_output(std::int64_t now_ns);
+  /// When advance() or take_output() next has something to do.
+  std::int64_t next_event_ns() const;
+
+  /// True once the disconnect fault has fired.
+  bool disconnected() const { return disconnected_; }
+  const EmulatorStats& stats() const { return stats_; }
+  const std::vector<EmulatorSample>& trace() const { return trace_; }
+  void set_tracing(bool on) { tracing_ = on; }
+  /// The latest ADC sample and ESC state.
+  const EmulatorSample& last_sample() const { return last_; }
+  const duav_device_t& device() const { return device_; }
+
+  /// Seconds per byte on the wire at `baud` (8N1: start, 8 data, stop bit).
+  static double byte_time_s(int baud) { return 10.0 / baud; }
+
+ private:
+  struct TxFrame {
+    std::vector<std::uint8_t> bytes;
+    std::int64_t done_ns = 0;     ///< last bit on the wire
+    std::int64_t deliver_ns = 0;  ///< readable by the host (after any injected delay)
+  };
+  double since_start_s(std::int64_t t_ns) const;
+  double since_first_frame_s(std::int64_t t_ns) const;
+  bool stalled(std::int64_t t_ns) const;
+  void process_byte(std::uint8_t byte, std::int64_t t_ns);
+  void handle_frame_bytes(std::vector<std::uint8_t>& frame, std::int64_t t_ns);
+  void sample(std::int64_t t_ns);
+  void send(const duav_message_t& msg, std::int64_t t_ns);
+  std::uint32_t device_us(std::int64_t t_ns) const;
+  bool chance(double p);
+
+  EmulatorParams params_;
+  RigCalibration calibration_;
+  PlantParams plant_params_;
+  std::unique_ptr<Plant> plant_;
+  std::int64_t start_ns_;
+  std::int64_t byte_ns_;
+  std::int64_t period_ns_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> gauss_{0.0, 1.0};
+
+  duav_device_t device_{};
+  duav_decoder_t decoder_{};
+  duav_sample_t adc_{};
+
+  std::deque<std::pair<std::int64_t, std::uint8_t>> rx_wire_;  ///< (available at, byte)
+  std::int64_t rx_wire_free_ns_;
+  std::vector<std::uint8_t> rx_frame_;  ///< bytes since the last delimiter (for drop/corrupt)
+  std::deque<TxFrame> tx_wire_;
+  std::int64_t tx_wire_free_ns_;
+  std::int64_t next_sample_ns_;
+  std::optional<std::int64_t> first_frame_ns_;
+
+  bool esc_armed_ = false;
+  double esc_idle_since_s_ = -1.0;
+  double esc_output_us_ = DUAV_PWM_HARD_MIN_US;
+  std::optional<std::uint16_t> stuck_laser_;
+  bool disconnected_ = false;
+  bool tracing_ = false;
+  std::uint32_t last_watchdog_trips_ = 0;
+  EmulatorSample last_;
+  std::vector<EmulatorSample> trace_;
+  EmulatorStats stats_;
+};
+
+}  // namespace duav

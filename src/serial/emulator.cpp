@@ -1,0 +1,283 @@
+// The emulated Arduino of duav_emulator (include/duav/rig_emulator.hpp, docs/rig.md).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "duav/rig_emulator.hpp"
+
+namespace duav {
+
+namespace {
+constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+constexpr double kStandardGravity_mm_s2 = 9806.65;
+/// Bytes between delimiters kept for the per-frame fault decision; longer runs are garbage and
+/// go to the decoder unjudged.
+constexpr std::size_t kMaxJudgedFrame = 64;
+}  // namespace
+
+EmulatedRig::EmulatedRig(EmulatorParams params, RigCalibration calibration,
+                         PlantParams plant_params, std::unique_ptr<Plant> plant, PlantState initial,
+                         std::int64_t start_ns)
+    : params_(params),
+      calibration_(calibration),
+      plant_params_(plant_params),
+      plant_(std::move(plant)),
+      start_ns_(start_ns),
+      byte_ns_(std::llround(byte_time_s(params.baud) * 1e9)),
+      period_ns_(static_cast<std::int64_t>(params.sample_period_us) * 1000),
+      rng_(params.seed),
+      rx_wire_free_ns_(start_ns),
+      tx_wire_free_ns_(start_ns),
+      next_sample_ns_(start_ns + period_ns_) {
+  const duav_device_config_t config{
+      1, 0, static_cast<std::uint8_t>(calibration_.adc().bits),
+      static_cast<std::uint16_t>(std::lround(calibration_.adc().reference_v * 1000.0)),
+      params_.sample_period_us};
+  duav_device_init(&device_, &config, 0);
+  duav_decoder_init(&decoder_);
+  initial.t_s = 0.0;
+  plant_->reset(initial);
+  adc_.time_us = 0;
+  adc_.laser_adc = calibration_.laser_code(plant_->state().sensed_z_mm);
+  adc_.load_adc = calibration_.load_code(0.0);
+  last_.z_true_mm = plant_->state().z_mm;
+  last_.device_pwm_us = duav_device_pwm_us(&device_);
+  last_.esc_pwm_us = esc_output_us_;
+  last_.laser_adc = adc_.laser_adc;
+  last_.load_adc = adc_.load_adc;
+}
+
+double EmulatedRig::since_start_s(std::int64_t t_ns) const {
+  return static_cast<double>(t_ns - start_ns_) * 1e-9;
+}
+
+double EmulatedRig::since_first_frame_s(std::int64_t t_ns) const {
+  if (!first_frame_ns_) return -1.0;
+  return static_cast<double>(t_ns - *first_frame_ns_) * 1e-9;
+}
+
+bool EmulatedRig::stalled(std::int64_t t_ns) const {
+  const EmulatorFaults& f = params_.faults;
+  if (f.stall_at_s < 0.0 || !first_frame_ns_) return false;
+  const double s = since_first_frame_s(t_ns);
+  return s >= f.stall_at_s && s < f.stall_at_s + f.stall_duration_s;
+}
+
+std::uint32_t EmulatedRig::device_us(std::int64_t t_ns) const {
+  // The device clock wraps like micros() on the AVR.
+  return static_cast<std::uint32_t>(static_cast<std::uint64_t>((t_ns - start_ns_) / 1000));
+}
+
+bool EmulatedRig::chance(double p) {
+  if (p <= 0.0) return false;
+  return std::uniform_real_distribution<double>(0.0, 1.0)(rng_) < p;
+}
+
+void EmulatedRig::receive_from_host(const std::uint8_t* data, std::size_t size,
+                                    std::int64_t now_ns) {
+  if (disconnected_) return;
+  for (std::size_t i = 0; i < size; ++i) {
+    if (stalled(now_ns) && rx_wire_.size() >= params_.rx_overrun_bytes) {
+      ++stats_.rx_overruns;
+      continue;
+    }
+    const std::int64_t at = std::max(now_ns, rx_wire_free_ns_) + byte_ns_;
+    rx_wire_free_ns_ = at;
+    rx_wire_.emplace_back(at, data[i]);
+  }
+}
+
+void EmulatedRig::send(const duav_message_t& msg, std::int64_t t_ns) {
+  TxFrame f;
+  f.bytes.resize(DUAV_MAX_FRAME_SIZE);
+  f.bytes.resize(duav_encode_frame(&msg, f.bytes.data(), DUAV_MAX_FRAME_SIZE));
+  const EmulatorFaults& faults = params_.faults;
+  if (chance(faults.drop_fraction)) {
+    ++stats_.dropped_to_host;
+    return;
+  }
+  if (chance(faults.corrupt_fraction)) {
+    ++stats_.corrupted_to_host;
+    const std::size_t at = 1 + rng_() % (f.bytes.size() - 2);  // not the delimiters
+    f.bytes[at] ^= static_cast<std::uint8_t>(1u << (rng_() % 8));
+  }
+  // UART transmit buffer: bytes still waiting for the wire at t.
+  std::size_t backlog = 0;
+  for (const TxFrame& q : tx_wire_) {
+    if (q.done_ns > t_ns) backlog += q.bytes.size();
+  }
+  if (backlog + f.bytes.size() > params_.tx_buffer_bytes) {
+    ++stats_.tx_overruns;
+    return;
+  }
+  const std::int64_t start = std::max(t_ns, tx_wire_free_ns_);
+  f.done_ns = start + static_cast<std::int64_t>(f.bytes.size()) * byte_ns_;
+  tx_wire_free_ns_ = f.done_ns;
+  // A delay models the USB bridge or the host holding data back after the wire; later frames
+  // cannot overtake it.
+  f.deliver_ns = f.done_ns;
+  if (chance(faults.delay_fraction)) {
+    ++stats_.delayed;
+    f.deliver_ns += std::llround(faults.delay_s * 1e9);
+  }
+  if (!tx_wire_.empty()) f.deliver_ns = std::max(f.deliver_ns, tx_wire_.back().deliver_ns);
+  ++stats_.frames_to_host;
+  tx_wire_.push_back(std::move(f));
+}
+
+void EmulatedRig::handle_frame_bytes(std::vector<std::uint8_t>& frame, std::int64_t t_ns) {
+  const EmulatorFaults& faults = params_.faults;
+  if (!frame.empty()) {
+    if (chance(faults.drop_fraction)) {
+      ++stats_.dropped_from_host;
+      frame.clear();
+    } else if (chance(faults.corrupt_fraction)) {
+      ++stats_.corrupted_from_host;
+      frame[rng_() % frame.size()] ^= static_cast<std::uint8_t>(1u << (rng_() % 8));
+    }
+  }
+  frame.push_back(0);
+  for (std::uint8_t b : frame) {
+    duav_message_t msg{};
+    duav_message_t reply{};
+    const duav_status_t status = duav_decoder_push(&decoder_, b, &msg);
+    if (status == DUAV_OK) {
+      if (!first_frame_ns_) first_frame_ns_ = t_ns;
+      ++stats_.frames_from_host;
+      if (duav_device_handle(&device_, &msg, device_us(t_ns), &adc_, &reply)) send(reply, t_ns);
+    } else if (status != DUAV_NEED_MORE) {
+      ++stats_.rejected_from_host;
+      if (duav_device_rx_error(&device_, status, &msg, &reply)) send(reply, t_ns);
+    }
+  }
+  frame.clear();
+}
+
+void EmulatedRig::process_byte(std::uint8_t byte, std::int64_t t_ns) {
+  if (byte == 0) {
+    handle_frame_bytes(rx_frame_, t_ns);
+    return;
+  }
+  rx_frame_.push_back(byte);
+  if (rx_frame_.size() > kMaxJudgedFrame) {
+    for (std::uint8_t b : rx_frame_) {
+      duav_message_t msg{};
+      if (duav_decoder_push(&decoder_, b, &msg) < 0) ++stats_.rejected_from_host;
+    }
+    rx_frame_.clear();
+  }
+}
+
+void EmulatedRig::sample(std::int64_t t_ns) {
+  const double t_s = since_start_s(t_ns);
+  const EmulatorFaults& faults = params_.faults;
+  const double since_first = since_first_frame_s(t_ns);
+
+  // ESC: arms after a continuous idle pulse; the motor stays off until then.
+  const bool ignoring = faults.esc_ignore_at_s >= 0.0 && since_first >= faults.esc_ignore_at_s;
+  const double pulse_us = duav_device_pwm_us(&device_);
+  if (!ignoring) {
+    if (pulse_us <= params_.esc_idle_max_us) {
+      if (esc_idle_since_s_ < 0.0) esc_idle_since_s_ = t_s;
+      if (t_s - esc_idle_since_s_ >= params_.esc_arming_s - 1e-9) esc_armed_ = true;
+    } else {
+      esc_idle_since_s_ = -1.0;
+    }
+    esc_output_us_ = esc_armed_ ? pulse_us : static_cast<double>(DUAV_PWM_HARD_MIN_US);
+  }
+  plant_->advance_to(t_s, esc_output_us_);
+  const PlantState& x = plant_->state();
+
+  const bool running = !stalled(t_ns);
+  if (running) {
+    const double z_sensed = x.sensed_z_mm + params_.noise_std_mm * gauss_(rng_);
+    std::uint16_t laser = calibration_.laser_code(z_sensed);
+    if (faults.stuck_sensor_at_s >= 0.0 && since_first >= faults.stuck_sensor_at_s) {
+      if (!stuck_laser_) stuck_laser_ = laser;
+      laser = *stuck_laser_;
+    }
+    // The load cell carries the weight the thrust of eq. (1) supports: m (g + b tau_u + c),
+    // with tau_u = tau_ESC - tau_ESC0 (eq. 30); nothing while the motor is off.
+    double thrust_kgf = 0.0;
+    if (esc_armed_) {
+      const double accel_mm_s2 =
+          plant_params_.b_mm_s2_per_us * (x.applied_pwm_us - plant_params_.tau_esc0_us) +
+          plant_params_.c_mm_s2;
+      thrust_kgf = plant_params_.mass_kg * (1.0 + accel_mm_s2 / kStandardGravity_mm_s2);
+    }
+    adc_.time_us = device_us(t_ns);
+    adc_.laser_adc = laser;
+    adc_.load_adc = calibration_.load_code(thrust_kgf);
+    duav_message_t reply{};
+    if (duav_device_poll(&device_, device_us(t_ns), &adc_, &reply)) send(reply, t_ns);
+    if (device_.watchdog_trips != last_watchdog_trips_) {
+      stats_.watchdog_trips += device_.watchdog_trips - last_watchdog_trips_;
+      last_watchdog_trips_ = device_.watchdog_trips;
+    }
+  }
+
+  last_.t_s = t_s;
+  last_.z_true_mm = x.z_mm;
+  last_.zdot_true_mm_s = x.zdot_mm_s;
+  last_.device_pwm_us = duav_device_pwm_us(&device_);
+  last_.esc_pwm_us = esc_output_us_;
+  last_.esc_armed = esc_armed_;
+  last_.device_state = device_.state;
+  last_.flags = duav_device_flags(&device_);
+  last_.laser_adc = adc_.laser_adc;
+  last_.load_adc = adc_.load_adc;
+  if (tracing_) trace_.push_back(last_);
+
+  if (faults.disconnect_after_s >= 0.0 && since_first >= faults.disconnect_after_s) {
+    disconnected_ = true;
+    rx_wire_.clear();
+    tx_wire_.clear();
+  }
+}
+
+void EmulatedRig::advance(std::int64_t now_ns) {
+  const EmulatorFaults& f = params_.faults;
+  for (;;) {
+    std::int64_t t_rx = rx_wire_.empty() ? kNever : rx_wire_.front().first;
+    if (t_rx != kNever && stalled(t_rx)) {
+      // The firmware is not running: the bytes wait in the receive FIFO until it resumes.
+      t_rx = *first_frame_ns_ + std::llround((f.stall_at_s + f.stall_duration_s) * 1e9);
+    }
+    const std::int64_t t = std::min(t_rx, next_sample_ns_);
+    if (t > now_ns) break;
+    if (t_rx <= next_sample_ns_) {
+      const std::uint8_t b = rx_wire_.front().second;
+      rx_wire_.pop_front();
+      process_byte(b, t_rx);
+    } else {
+      sample(next_sample_ns_);
+      next_sample_ns_ += period_ns_;
+    }
+  }
+}
+
+std::vector<std::uint8_t> EmulatedRig::take_output(std::int64_t now_ns) {
+  std::vector<std::uint8_t> out;
+  if (disconnected_) return out;
+  while (!tx_wire_.empty() && tx_wire_.front().deliver_ns <= now_ns) {
+    out.insert(out.end(), tx_wire_.front().bytes.begin(), tx_wire_.front().bytes.end());
+    tx_wire_.pop_front();
+  }
+  return out;
+}
+
+std::int64_t EmulatedRig::next_event_ns() const {
+  std::int64_t t = next_sample_ns_;
+  if (!rx_wire_.empty()) {
+    std::int64_t t_rx = rx_wire_.front().first;
+    if (stalled(t_rx)) {
+      const EmulatorFaults& f = params_.faults;
+      t_rx = *first_frame_ns_ + std::llround((f.stall_at_s + f.stall_duration_s) * 1e9);
+    }
+    t = std::min(t, t_rx);
+  }
+  if (!tx_wire_.empty()) t = std::min(t, tx_wire_.front().deliver_ns);
+  return t;
+}
+
+}  // namespace duav

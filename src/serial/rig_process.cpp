@@ -1,0 +1,409 @@
+// The rig as a duav::Process: handshake, arming, one SET_PWM per tick on absolute deadlines,
+// telemetry -> Measurement through the calibration, and the descent in safe_stop()
+// (docs/rig.md, "Arming and landing").
+#include <sys/prctl.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <limits>
+#include <random>
+#include <sstream>
+
+#include "duav/error.hpp"
+#include "duav/pacer.hpp"
+#include "duav/rig.hpp"
+
+namespace duav {
+
+namespace {
+
+constexpr std::int64_t kNsPerS = 1'000'000'000;
+
+/// Replies to ARM and DISARM come within a few ms on any baud rate we support.
+constexpr double kCommandReplyTimeout_s = 0.2;
+
+/// The last stretch before a deadline is slept with clock_nanosleep (TIMER_ABSTIME), whose
+/// wake-up is more precise than ppoll's timeout; input arriving in it is read right after.
+constexpr std::int64_t kPreciseSleep_ns = 200'000;
+
+std::int64_t percentile(std::vector<std::int64_t> v, double p) {
+  if (v.empty()) return 0;
+  const auto k = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(v.size())));
+  const std::size_t idx = std::min(v.size() - 1, k == 0 ? 0 : k - 1);
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(idx), v.end());
+  return v[idx];
+}
+
+std::string flags_text(std::uint8_t flags) {
+  std::string s;
+  const std::pair<std::uint8_t, const char*> names[] = {
+      {DUAV_FLAG_ARMED, "armed"},         {DUAV_FLAG_ARMING, "arming"},
+      {DUAV_FLAG_FAILSAFE, "failsafe"},   {DUAV_FLAG_WATCHDOG, "watchdog"},
+      {DUAV_FLAG_PWM_CLAMPED, "clamped"}, {DUAV_FLAG_RX_ERROR, "rx_error"}};
+  for (const auto& [bit, name] : names) {
+    if (flags & bit) s += (s.empty() ? "" : "|") + std::string(name);
+  }
+  return s.empty() ? "disarmed" : s;
+}
+
+void sleep_until_ns(std::int64_t deadline_ns) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(deadline_ns / kNsPerS);
+  ts.tv_nsec = static_cast<long>(deadline_ns % kNsPerS);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+}  // namespace
+
+RigProcess::RigProcess(RigParams params)
+    : params_(std::move(params)),
+      calibration_(params_.adc, params_.laser, params_.load_cell),
+      period_ns_(std::llround(params_.sample_time_s * 1e9)),
+      load_kgf_(std::numeric_limits<double>::quiet_NaN()) {
+  if (!(params_.sample_time_s > 0.0)) throw SerialError("rig sample time must be positive");
+  errors_per_tick_.assign(static_cast<std::size_t>(std::max(1, params_.error_storm_window_ticks)),
+                          0);
+}
+
+RigProcess::~RigProcess() {
+  safe_stop();
+}
+
+std::uint16_t RigProcess::to_wire_pwm(double pwm_us) const {
+  if (!std::isfinite(pwm_us)) pwm_us = params_.pwm_min_us;
+  pwm_us = std::clamp(pwm_us, params_.pwm_min_us, params_.pwm_max_us);
+  return static_cast<std::uint16_t>(std::lround(pwm_us));
+}
+
+void RigProcess::handshake() {
+  std::random_device entropy;
+  const std::string& dev = params_.device;
+  for (int attempt = 0; attempt < params_.handshake_attempts; ++attempt) {
+    duav_message_t hello{};
+    hello.type = DUAV_MSG_HELLO;
+    hello.body.hello.nonce = entropy();
+    link_->send(hello);
+    std::optional<duav_device_info_t> info;
+    const std::int64_t deadline = monotonic_ns() + std::llround(params_.handshake_timeout_s * 1e9);
+    link_->receive_until(deadline, [&](const duav_message_t& m) {
+      if (m.type == DUAV_MSG_DEVICE_INFO && m.body.device_info.nonce == hello.body.hello.nonce) {
+        info = m.body.device_info;
+        return true;
+      }
+      return false;
+    });
+    if (link_->foreign_version()) {
+      throw SerialError("device at " + dev + " speaks protocol version " +
+                        std::to_string(*link_->foreign_version()) + "; this host speaks version " +
+                        std::to_string(DUAV_PROTOCOL_VERSION) +
+                        " (flash the firmware of this duav release)");
+    }
+    if (!info) continue;
+    DeviceInfo d;
+    d.firmware_major = info->firmware_major;
+    d.firmware_minor = info->firmware_minor;
+    d.adc_bits = info->adc_bits;
+    d.adc_reference_mv = info->adc_reference_mv;
+    d.sample_period_us = info->sample_period_us;
+    d.pwm_hard_min_us = info->pwm_hard_min_us;
+    d.pwm_hard_max_us = info->pwm_hard_max_us;
+    device_info_ = d;
+    if (d.adc_bits != params_.adc.bits) {
+      throw SerialError("device at " + dev + " has a " + std::to_string(d.adc_bits) +
+                        "-bit ADC; hardware.adc.bits is " + std::to_string(params_.adc.bits));
+    }
+    if (params_.pwm_min_us < d.pwm_hard_min_us || params_.pwm_max_us > d.pwm_hard_max_us) {
+      std::ostringstream os;
+      os << "actuator PWM range [" << params_.pwm_min_us << ", " << params_.pwm_max_us
+         << "] us exceeds the device's limits [" << d.pwm_hard_min_us << ", " << d.pwm_hard_max_us
+         << "] us";
+      throw SerialError(os.str());
+    }
+    return;
+  }
+  std::ostringstream os;
+  os << "no reply to HELLO from " << dev << " after " << params_.handshake_attempts << " x "
+     << params_.handshake_timeout_s << " s at " << params_.baud
+     << " baud (is it the rig, at this baud rate? an Arduino resets when its port opens: raise "
+        "hardware.handshake.attempts if it boots slowly)";
+  throw SerialError(os.str());
+}
+
+void RigProcess::arm() {
+  duav_message_t arm{};
+  arm.type = DUAV_MSG_ARM;
+  arm.body.arm.watchdog_ms =
+      static_cast<std::uint16_t>(std::lround(params_.watchdog_timeout_s * 1000.0));
+  arm.body.arm.arming_ms =
+      static_cast<std::uint16_t>(std::lround(params_.esc_arming_time_s * 1000.0));
+  arm.body.arm.pwm_min_us = to_wire_pwm(params_.pwm_min_us);
+  arm.body.arm.pwm_max_us = to_wire_pwm(params_.pwm_max_us);
+
+  bool accepted = false;
+  for (int attempt = 0; attempt < 3 && !accepted; ++attempt) {
+    const std::uint16_t seq = link_->send(arm);
+    std::optional<duav_message_t> reply;
+    link_->receive_until(monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
+                         [&](const duav_message_t& m) {
+                           if ((m.type == DUAV_MSG_TELEMETRY && m.body.telemetry.ack_seq == seq) ||
+                               (m.type == DUAV_MSG_ERROR && m.body.error.ref_seq == seq)) {
+                             reply = m;
+                             return true;
+                           }
+                           return false;
+                         });
+    if (!reply) continue;
+    if (reply->type == DUAV_MSG_TELEMETRY) {
+      accepted = (reply->body.telemetry.flags & (DUAV_FLAG_ARMING | DUAV_FLAG_ARMED)) != 0;
+      continue;
+    }
+    if (reply->body.error.code == DUAV_ERR_CODE_BAD_STATE) {
+      // Still armed from an earlier session that died: disarm first (ESC to minimum), re-arm.
+      duav_message_t disarm{};
+      disarm.type = DUAV_MSG_DISARM;
+      const std::uint16_t dseq = link_->send(disarm);
+      link_->receive_until(monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
+                           [&](const duav_message_t& m) {
+                             return m.type == DUAV_MSG_TELEMETRY &&
+                                    m.body.telemetry.ack_seq == dseq;
+                           });
+      continue;
+    }
+    throw SerialError("device refused ARM (error code " + std::to_string(reply->body.error.code) +
+                      "): check hardware.watchdog_timeout_s, hardware.esc_arming_time_s and the "
+                      "actuator PWM range against docs/protocol.md");
+  }
+  if (!accepted) throw SerialError("device at " + params_.device + " did not accept ARM");
+  armed_ = true;
+
+  // ESC arming: the device holds the minimum pulse; the heartbeats feed its watchdog meanwhile.
+  const std::int64_t give_up =
+      monotonic_ns() + std::llround((params_.esc_arming_time_s + 1.0) * 1e9);
+  for (;;) {
+    duav_message_t hb{};
+    hb.type = DUAV_MSG_HEARTBEAT;
+    link_->send(hb);
+    link_->receive_until(monotonic_ns() + period_ns_);
+    const auto& t = link_->latest_telemetry();
+    if (t && (t->body.flags & DUAV_FLAG_FAILSAFE)) {
+      throw SerialError("device went to failsafe while arming (flags " + flags_text(t->body.flags) +
+                        ")");
+    }
+    if (t && (t->body.flags & DUAV_FLAG_ARMED)) return;
+    if (monotonic_ns() > give_up) {
+      throw SerialError("device did not report ARMED within hardware.esc_arming_time_s + 1 s");
+    }
+  }
+}
+
+Measurement RigProcess::start() {
+  if (link_) throw SerialError("RigProcess::start called twice");
+  // Timer slack defaults to 50 us, which would show up as tick jitter of the same size.
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  link_ = std::make_unique<RigLink>(std::make_unique<SerialPort>(params_.device, params_.baud));
+  handshake();
+  if (params_.dry_run) {
+    duav_message_t hb{};
+    hb.type = DUAV_MSG_HEARTBEAT;
+    link_->send(hb);
+    link_->receive_until(monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
+                         [](const duav_message_t& m) { return m.type == DUAV_MSG_TELEMETRY; });
+  } else {
+    arm();
+  }
+  if (!link_->latest_telemetry()) throw SerialError("no telemetry from " + params_.device);
+  start_ns_ = monotonic_ns();
+  tick_ = 0;
+  last_ = measure();
+  last_.status = SampleStatus::kOk;
+  last_pwm_us_ = last_.applied_pwm_us;
+  return last_;
+}
+
+void RigProcess::wait_for_tick(std::int64_t tick) {
+  const std::int64_t deadline = start_ns_ + tick * period_ns_;
+  link_->receive_until(deadline - std::min(kPreciseSleep_ns, period_ns_ / 4));
+  sleep_until_ns(deadline);
+  const std::int64_t late = monotonic_ns() - deadline;
+  lateness_ns_.push_back(late);
+  if (late > period_ns_ / 2) ++missed_ticks_;
+  link_->receive_until(0);  // what arrived during the precise sleep
+}
+
+Measurement RigProcess::measure() {
+  const auto& t = link_->latest_telemetry();
+  Measurement m = last_;
+  m.t_s = static_cast<double>(tick_) * params_.sample_time_s;
+  m.z_true_mm = std::numeric_limits<double>::quiet_NaN();
+  m.zdot_true_mm_s = std::numeric_limits<double>::quiet_NaN();
+  if (!t) {
+    m.status = SampleStatus::kStale;
+    return m;
+  }
+  const bool fresh = t->serial != returned_serial_;
+  returned_serial_ = t->serial;
+  const std::uint8_t flags = t->body.flags;
+  m.z_mm = calibration_.z_mm(t->body.laser_adc);
+  m.applied_pwm_us = t->body.pwm_us;
+  load_kgf_ = calibration_.load_kgf(t->body.load_adc);
+
+  const bool watchdog = (flags & DUAV_FLAG_WATCHDOG) != 0;
+  if (watchdog && !was_watchdog_) ++watchdog_trips_;
+  was_watchdog_ = watchdog;
+  if (fresh && (flags & DUAV_FLAG_RX_ERROR)) ++device_rx_error_ticks_;
+  if (fresh && (flags & DUAV_FLAG_PWM_CLAMPED)) ++clamped_ticks_;
+
+  // A device that is no longer armed (failsafe, or a reset that lost the arming) does not
+  // follow the commands any more: the loop must land and stop.
+  const bool following = params_.dry_run || (flags & DUAV_FLAG_ARMED);
+  if ((flags & DUAV_FLAG_FAILSAFE) || !following) {
+    m.status = SampleStatus::kFailsafe;
+    ++failsafe_ticks_;
+  } else if (!fresh) {
+    m.status = SampleStatus::kStale;
+    ++stale_ticks_;
+  } else {
+    m.status = SampleStatus::kOk;
+  }
+  return m;
+}
+
+void RigProcess::check_error_storm() {
+  const LinkCounters& c = link_->counters();
+  const std::int64_t total = c.rejected_frames() + c.device_errors;
+  const std::int64_t now = total - errors_seen_;
+  errors_seen_ = total;
+  errors_per_tick_[static_cast<std::size_t>(tick_) % errors_per_tick_.size()] = now;
+  std::int64_t sum = 0;
+  for (std::int64_t e : errors_per_tick_) sum += e;
+  if (sum > params_.error_storm_max_errors) {
+    storm_ = true;
+    std::ostringstream os;
+    os << "protocol error storm: " << sum << " rejected frames in the last "
+       << errors_per_tick_.size() << " ticks (hardware.error_storm.max_errors is "
+       << params_.error_storm_max_errors << "); check the cable, the baud rate and the ground";
+    throw SerialError(os.str());
+  }
+}
+
+Measurement RigProcess::step(double pwm_us) {
+  if (!link_ || !link_->is_open()) throw SerialError("rig link is not open");
+  try {
+    duav_message_t cmd{};
+    if (params_.dry_run) {
+      cmd.type = DUAV_MSG_HEARTBEAT;
+    } else {
+      cmd.type = DUAV_MSG_SET_PWM;
+      cmd.body.set_pwm.pwm_us = to_wire_pwm(pwm_us);
+    }
+    last_pwm_us_ = params_.dry_run ? params_.pwm_min_us : cmd.body.set_pwm.pwm_us;
+    link_->send(cmd);
+    ++tick_;
+    wait_for_tick(tick_);
+  } catch (const SerialError&) {
+    disconnected_ = true;
+    throw;
+  }
+  last_ = measure();
+  check_error_storm();
+  return last_;
+}
+
+void RigProcess::safe_stop() noexcept {
+  if (stopped_) return;
+  stopped_ = true;
+  if (!link_ || !link_->is_open()) return;
+  if (disconnected_) {
+    // Nothing reaches the device any more; its watchdog brings the ESC to minimum.
+    link_->close();
+    return;
+  }
+  try {
+    const auto& t = link_->latest_telemetry();
+    const bool following = t && (t->body.flags & DUAV_FLAG_ARMED);
+    if (armed_ && !params_.dry_run && following) {
+      // Controlled descent from the last command, one SET_PWM per tick.
+      double pwm = last_pwm_us_;
+      const auto max_ticks = static_cast<std::int64_t>(
+          std::ceil(params_.safe_stop_max_duration_s / params_.sample_time_s));
+      // The deadlines continue from now: the exception that led here may have come mid-tick.
+      start_ns_ = monotonic_ns() - tick_ * period_ns_;
+      for (std::int64_t k = 0; k < max_ticks && pwm > params_.pwm_min_us; ++k) {
+        pwm = std::max(params_.pwm_min_us,
+                       pwm - params_.safe_stop_ramp_us_per_s * params_.sample_time_s);
+        duav_message_t cmd{};
+        cmd.type = DUAV_MSG_SET_PWM;
+        cmd.body.set_pwm.pwm_us = to_wire_pwm(pwm);
+        link_->send(cmd);
+        ++tick_;
+        ++safe_stop_ticks_;
+        wait_for_tick(tick_);
+      }
+      last_pwm_us_ = pwm;
+    }
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      duav_message_t disarm{};
+      disarm.type = DUAV_MSG_DISARM;
+      const std::uint16_t seq = link_->send(disarm);
+      const bool ok = link_->receive_until(
+          monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
+          [&](const duav_message_t& m) {
+            return m.type == DUAV_MSG_TELEMETRY && m.body.telemetry.ack_seq == seq &&
+                   !(m.body.telemetry.flags & (DUAV_FLAG_ARMED | DUAV_FLAG_ARMING));
+          });
+      if (ok) {
+        armed_ = false;
+        break;
+      }
+    }
+  } catch (...) {
+    // safe_stop never throws; the device's watchdog covers whatever did not get through.
+  }
+  link_->close();
+}
+
+Counters RigProcess::counters() const {
+  Counters c;
+  if (link_) {
+    const LinkCounters& l = link_->counters();
+    c.emplace_back("link_frames_sent", l.frames_sent);
+    c.emplace_back("link_bytes_sent", l.bytes_sent);
+    c.emplace_back("link_frames_received", l.frames_received);
+    c.emplace_back("link_bytes_received", l.bytes_received);
+    c.emplace_back("link_telemetry_received", l.telemetry_received);
+    c.emplace_back("link_acked_commands", l.acked_commands);
+    c.emplace_back("link_lost_device_frames", l.lost_device_frames);
+    c.emplace_back("link_device_errors", l.device_errors);
+    c.emplace_back("link_rejected_frames", l.rejected_frames());
+    c.emplace_back("link_cobs_errors", l.decoder.cobs_errors);
+    c.emplace_back("link_short_errors", l.decoder.short_errors);
+    c.emplace_back("link_crc_errors", l.decoder.crc_errors);
+    c.emplace_back("link_version_errors", l.decoder.version_errors);
+    c.emplace_back("link_type_errors", l.decoder.type_errors);
+    c.emplace_back("link_length_errors", l.decoder.length_errors);
+    c.emplace_back("link_overflow_errors", l.decoder.overflow_errors);
+    c.emplace_back("link_bytes_discarded", l.decoder.bytes_discarded);
+    const auto& lat = link_->latencies_ns();
+    c.emplace_back("link_latency_p50_us", percentile(lat, 50.0) / 1000);
+    c.emplace_back("link_latency_p99_us", percentile(lat, 99.0) / 1000);
+    c.emplace_back("link_latency_max_us", percentile(lat, 100.0) / 1000);
+  }
+  c.emplace_back("rig_stale_ticks", stale_ticks_);
+  c.emplace_back("rig_failsafe_ticks", failsafe_ticks_);
+  c.emplace_back("rig_watchdog_trips", watchdog_trips_);
+  c.emplace_back("rig_device_rx_error_ticks", device_rx_error_ticks_);
+  c.emplace_back("rig_pwm_clamped_ticks", clamped_ticks_);
+  c.emplace_back("rig_missed_ticks", missed_ticks_);
+  c.emplace_back("rig_tick_late_p50_us", percentile(lateness_ns_, 50.0) / 1000);
+  c.emplace_back("rig_tick_late_p99_us", percentile(lateness_ns_, 99.0) / 1000);
+  c.emplace_back("rig_tick_late_max_us", percentile(lateness_ns_, 100.0) / 1000);
+  c.emplace_back("rig_error_storm", storm_ ? 1 : 0);
+  c.emplace_back("rig_link_lost", disconnected_ ? 1 : 0);
+  c.emplace_back("rig_safe_stop_ticks", safe_stop_ticks_);
+  c.emplace_back("rig_disarmed", (stopped_ && !armed_) ? 1 : 0);
+  return c;
+}
+
+}  // namespace duav

@@ -1,0 +1,150 @@
+// A raw termios serial port with deadline-based, non-blocking I/O.
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <utility>
+
+#include "duav/error.hpp"
+#include "duav/pacer.hpp"
+#include "duav/rig.hpp"
+
+namespace duav {
+
+namespace {
+
+const std::pair<int, speed_t> kSpeeds[] = {
+    {9600, B9600},     {19200, B19200},     {38400, B38400},     {57600, B57600},
+    {115200, B115200}, {230400, B230400},   {460800, B460800},   {500000, B500000},
+    {921600, B921600}, {1000000, B1000000}, {2000000, B2000000},
+};
+
+std::string errno_text(int err) {
+  return std::strerror(err);
+}
+
+timespec to_timespec(std::int64_t ns) {
+  timespec ts{};
+  if (ns < 0) ns = 0;
+  ts.tv_sec = static_cast<time_t>(ns / 1000000000);
+  ts.tv_nsec = static_cast<long>(ns % 1000000000);
+  return ts;
+}
+
+}  // namespace
+
+std::vector<int> SerialPort::supported_bauds() {
+  std::vector<int> out;
+  for (const auto& [baud, speed] : kSpeeds) out.push_back(baud);
+  return out;
+}
+
+SerialPort::SerialPort(const std::string& path, int baud) : path_(path), baud_(baud) {
+  speed_t speed = 0;
+  bool known = false;
+  for (const auto& [b, s] : kSpeeds) {
+    if (b == baud) {
+      speed = s;
+      known = true;
+    }
+  }
+  if (!known) {
+    std::string list;
+    for (int b : supported_bauds()) list += (list.empty() ? "" : ", ") + std::to_string(b);
+    throw SerialError("unsupported baud rate " + std::to_string(baud) + " (supported: " + list +
+                      ")");
+  }
+  fd_ = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd_ < 0) throw SerialError("cannot open " + path + ": " + errno_text(errno));
+  auto fail = [&](const std::string& what) {
+    const int err = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw SerialError(path + ": " + what + ": " + errno_text(err));
+  };
+  if (!::isatty(fd_)) {
+    ::close(fd_);
+    fd_ = -1;
+    throw SerialError(path + " is not a serial device (not a tty)");
+  }
+  // Exclusive: a second duav_run on the same rig would interleave commands with ours.
+  if (::ioctl(fd_, TIOCEXCL) != 0 && errno != ENOTTY) fail("TIOCEXCL");
+  termios tio{};
+  if (::tcgetattr(fd_, &tio) != 0) fail("tcgetattr");
+  ::cfmakeraw(&tio);
+  tio.c_cflag |= CLOCAL | CREAD;
+  tio.c_cflag &= ~static_cast<tcflag_t>(CSTOPB | CRTSCTS | PARENB);
+  tio.c_cflag = (tio.c_cflag & ~static_cast<tcflag_t>(CSIZE)) | CS8;
+  tio.c_iflag &= ~static_cast<tcflag_t>(IXON | IXOFF | IXANY);
+  tio.c_cc[VMIN] = 0;
+  tio.c_cc[VTIME] = 0;
+  if (::cfsetispeed(&tio, speed) != 0 || ::cfsetospeed(&tio, speed) != 0) fail("cfsetspeed");
+  if (::tcsetattr(fd_, TCSANOW, &tio) != 0) fail("tcsetattr");
+  flush_input();
+}
+
+SerialPort::~SerialPort() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void SerialPort::flush_input() {
+  ::tcflush(fd_, TCIFLUSH);
+}
+
+void SerialPort::write_all(const std::uint8_t* data, std::size_t size, double timeout_s) {
+  const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  std::size_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::write(fd_, data + done, size - done);
+    if (n > 0) {
+      done += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) {
+      throw SerialError("serial link lost: write to " + path_ + ": " + errno_text(errno));
+    }
+    const std::int64_t left = deadline - monotonic_ns();
+    if (left <= 0) {
+      throw SerialError("serial link stalled: " + path_ + " accepted no data for " +
+                        std::to_string(timeout_s) + " s");
+    }
+    pollfd p{fd_, POLLOUT, 0};
+    const timespec ts = to_timespec(left);
+    if (::ppoll(&p, 1, &ts, nullptr) < 0 && errno != EINTR) {
+      throw SerialError("poll on " + path_ + ": " + errno_text(errno));
+    }
+    if (p.revents & (POLLHUP | POLLERR | POLLNVAL)) {
+      throw SerialError("serial link lost: " + path_ + " hung up");
+    }
+  }
+}
+
+std::size_t SerialPort::read_until(std::uint8_t* buffer, std::size_t capacity,
+                                   std::int64_t deadline_ns) {
+  for (;;) {
+    const ssize_t n = ::read(fd_, buffer, capacity);
+    if (n > 0) return static_cast<std::size_t>(n);
+    // With VMIN = VTIME = 0 a tty returns 0, not EAGAIN, when nothing is there; a hang-up shows
+    // as EIO or as POLLHUP below.
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) {
+      throw SerialError("serial link lost: read from " + path_ + ": " + errno_text(errno));
+    }
+    const std::int64_t left = deadline_ns - monotonic_ns();
+    if (left <= 0) return 0;
+    pollfd p{fd_, POLLIN, 0};
+    const timespec ts = to_timespec(left);
+    const int r = ::ppoll(&p, 1, &ts, nullptr);
+    if (r < 0 && errno != EINTR) throw SerialError("poll on " + path_ + ": " + errno_text(errno));
+    if (r > 0 && !(p.revents & POLLIN) && (p.revents & (POLLHUP | POLLERR | POLLNVAL))) {
+      throw SerialError("serial link lost: " + path_ + " hung up");
+    }
+  }
+}
+
+}  // namespace duav
