@@ -80,7 +80,7 @@ class CvodePlant final : public Plant {
       check(CVodeSetMaxStep(mem_, integrator.max_step_s), "CVodeSetMaxStep");
     }
     check(CVodeRootInit(mem_, kNumEventFunctions, &CvodePlant::roots), "CVodeRootInit");
-    reset(PlantState{});
+    reset(default_state(m_));
   }
 
   CvodePlant(const CvodePlant&) = delete;

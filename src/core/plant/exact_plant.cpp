@@ -62,7 +62,7 @@ class ExactLinearPlant final : public Plant {
     }
     w_ = Eigen::VectorXd::Zero(n_);
     tmp_ = Eigen::VectorXd::Zero(n_);
-    reset(PlantState{});
+    reset(detail::default_state(m_));
   }
 
   void reset(const PlantState& initial) override {

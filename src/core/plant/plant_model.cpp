@@ -241,6 +241,13 @@ HeldChannel start_channel(const ModelConstants& m, const Regime& r, double t0, d
   return ch;
 }
 
+PlantState default_state(const ModelConstants& m) {
+  PlantState s;
+  s.z_mm = std::min(std::max(s.z_mm, m.ground), m.top);
+  s.sensed_z_mm = s.z_mm;
+  return s;
+}
+
 void check_initial_state(const ModelConstants& m, const PlantState& s) {
   if (!std::isfinite(s.t_s) || !std::isfinite(s.z_mm) || !std::isfinite(s.zdot_mm_s) ||
       !std::isfinite(s.applied_pwm_us) || !std::isfinite(s.sensed_z_mm)) {

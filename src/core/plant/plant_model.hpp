@@ -182,6 +182,10 @@ inline double net_accel(const ModelConstants& m, const DisturbanceSplit& d, doub
 HeldChannel start_channel(const ModelConstants& m, const Regime& r, double t0, double z,
                           double zdot, double lag, double u, double d_held);
 
+/// The state a plant holds before its first reset(): eq. (30), moved onto the nearer stop when the
+/// rig's stops do not include z = 0.
+PlantState default_state(const ModelConstants& m);
+
 /// Throws duav::Error unless the state is finite and within the stops.
 void check_initial_state(const ModelConstants& m, const PlantState& s);
 

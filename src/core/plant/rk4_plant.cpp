@@ -28,7 +28,7 @@ class Rk4Plant final : public Plant {
  public:
   Rk4Plant(const PlantParams& params, const Disturbance& disturbance, int substeps)
       : m_(params), d_(disturbance), substeps_(substeps), inv_lag_T_(1.0 / m_.lag_T) {
-    reset(PlantState{});
+    reset(default_state(m_));
   }
 
   void reset(const PlantState& initial) override {
