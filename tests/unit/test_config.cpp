@@ -143,6 +143,13 @@ TEST(Config, WaypointTimesMustIncrease) {
   EXPECT_EQ(e.key(), "reference.points");
 }
 
+TEST(Config, StepMustHappenBeforeTheReferenceEnds) {
+  const ConfigError e = expect_config_error(
+      "controller: {type: pid}\nrun: {duration_s: 20}\nreference:\n  type: step\n  t_step_s: 30\n");
+  EXPECT_EQ(e.key(), "reference.t_step_s");
+  EXPECT_EQ(e.line(), 5);
+}
+
 TEST(Config, UnknownChoiceListsTheValidOnes) {
   const ConfigError e = expect_config_error("controller:\n  type: lqr\n");
   EXPECT_EQ(e.key(), "controller.type");

@@ -292,6 +292,7 @@ ReferenceParams parse_reference(ConfigSection s, double duration_s) {
       r.z0_mm = s.number("z0_mm", 0.0);
       r.height_mm = s.number("height_mm", 100.0);
       r.t_step_s = s.number("t_step_s", 1.0, NumberRange::non_negative());
+      if (!(r.t_step_s < r.end_s)) s.fail("t_step_s", "must be before reference.end_s");
       break;
     case K::kSine:
       r.offset_mm = s.number("offset_mm", 300.0);
