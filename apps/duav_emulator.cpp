@@ -9,17 +9,16 @@
 // Exit codes: 0 stopped (signal, --duration, or after the disconnect fault), 2 bad input,
 // 1 runtime failure.
 
-#include <fcntl.h>
-#include <poll.h>
+#include <sched.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
-#include <termios.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <boost/program_options.hpp>
 #include <cerrno>
 #include <csignal>
-#include <cstdio>
+
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -40,33 +39,6 @@ namespace {
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) {
   g_stop.store(true);
-}
-
-struct Pty {
-  int master = -1;
-  int slave = -1;  // held open so the master never sees a hang-up between host sessions
-  std::string path;
-};
-
-Pty open_pty() {
-  Pty p;
-  p.master = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (p.master < 0 || grantpt(p.master) != 0 || unlockpt(p.master) != 0) {
-    throw duav::SerialError(std::string("cannot open a pseudo-terminal: ") + std::strerror(errno));
-  }
-  char name[128];
-  if (ptsname_r(p.master, name, sizeof name) != 0) {
-    throw duav::SerialError(std::string("ptsname: ") + std::strerror(errno));
-  }
-  p.path = name;
-  p.slave = ::open(name, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (p.slave < 0) throw duav::SerialError("cannot open " + p.path + ": " + std::strerror(errno));
-  // Raw from the start: a line discipline that echoes would bounce the host's frames back.
-  termios tio{};
-  tcgetattr(p.slave, &tio);
-  cfmakeraw(&tio);
-  tcsetattr(p.slave, TCSANOW, &tio);
-  return p;
 }
 
 void write_trace(const std::string& path, const std::vector<duav::EmulatorSample>& trace) {
@@ -119,12 +91,21 @@ int run(const po::variables_map& vm) {
   const duav::RigCalibration calibration(rig.adc, rig.laser, rig.load_cell);
 
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
-  Pty pty = open_pty();
+  if (const int prio = vm["realtime-priority"].as<int>(); prio > 0) {
+    sched_param sp{};
+    sp.sched_priority = prio;
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0 || sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::cerr << "duav_emulator: cannot run at SCHED_FIFO priority " << prio << ": "
+                << std::strerror(errno) << "\n";
+      return 1;
+    }
+  }
+  duav::PtyEmulator pty;
   std::string link;
   if (vm.count("link")) {
     link = vm["link"].as<std::string>();
     ::unlink(link.c_str());
-    if (::symlink(pty.path.c_str(), link.c_str()) != 0) {
+    if (::symlink(pty.device_path().c_str(), link.c_str()) != 0) {
       std::cerr << "duav_emulator: cannot create " << link << ": " << std::strerror(errno) << "\n";
       return 1;
     }
@@ -142,57 +123,15 @@ int run(const po::variables_map& vm) {
   const std::string trace_path = vm.count("trace") ? vm["trace"].as<std::string>() : "";
   rig_model.set_tracing(!trace_path.empty());
 
-  std::cout << (link.empty() ? pty.path : link) << std::endl;
-  std::cerr << "duav_emulator: device " << pty.path << (link.empty() ? "" : " (" + link + ")")
-            << ", " << params.baud << " baud wire model, ESC arming " << params.esc_arming_s
-            << " s, ADC resolution " << calibration.z_resolution_mm() << " mm\n";
-
-  const double duration_s = vm["duration"].as<double>();
-  // After the cable is pulled the device keeps running (its watchdog must still act); the trace
-  // covers that before the emulator exits.
-  constexpr double kAfterDisconnect_s = 1.0;
-  std::int64_t disconnected_ns = 0;
-  std::vector<std::uint8_t> pending;
-  std::vector<std::uint8_t> buf(4096);
-  while (!g_stop.load()) {
-    const std::int64_t now = duav::monotonic_ns();
-    if (duration_s > 0.0 && now - start_ns > static_cast<std::int64_t>(duration_s * 1e9)) break;
-    if (rig_model.disconnected()) {
-      if (pty.master >= 0) {
-        ::close(pty.master);
-        ::close(pty.slave);
-        pty.master = pty.slave = -1;
-        disconnected_ns = now;
-        std::cerr << "duav_emulator: disconnect fault: pseudo-terminal closed\n";
-      }
-      if (now - disconnected_ns > static_cast<std::int64_t>(kAfterDisconnect_s * 1e9)) break;
-    }
-    const std::int64_t wake = std::max(now, rig_model.next_event_ns());
-    pollfd p{pty.master, static_cast<short>(POLLIN | (pending.empty() ? 0 : POLLOUT)), 0};
-    const std::int64_t wait_ns = wake - now;
-    timespec ts{static_cast<time_t>(wait_ns / 1000000000), static_cast<long>(wait_ns % 1000000000)};
-    const int r = ::ppoll(pty.master >= 0 ? &p : nullptr, pty.master >= 0 ? 1 : 0, &ts, nullptr);
-    if (r < 0 && errno != EINTR) {
-      std::cerr << "duav_emulator: poll: " << std::strerror(errno) << "\n";
-      return 1;
-    }
-    const std::int64_t t = duav::monotonic_ns();
-    if (pty.master >= 0 && r > 0 && (p.revents & POLLIN)) {
-      const ssize_t n = ::read(pty.master, buf.data(), buf.size());
-      if (n > 0) rig_model.receive_from_host(buf.data(), static_cast<std::size_t>(n), t);
-    }
-    rig_model.advance(t);
-    std::vector<std::uint8_t> out = rig_model.take_output(t);
-    pending.insert(pending.end(), out.begin(), out.end());
-    if (pty.master >= 0 && !pending.empty()) {
-      const ssize_t n = ::write(pty.master, pending.data(), pending.size());
-      if (n > 0) pending.erase(pending.begin(), pending.begin() + n);
-      // Nobody reads the other end: a real UART would simply lose the bytes as well.
-      if (pending.size() > 65536) pending.clear();
-    } else if (pty.master < 0) {
-      pending.clear();
-    }
-  }
+  std::cout << (link.empty() ? pty.device_path() : link) << std::endl;
+  std::cerr << "duav_emulator: device " << pty.device_path()
+            << (link.empty() ? "" : " (" + link + ")") << ", " << params.baud
+            << " baud wire model, ESC arming " << params.esc_arming_s << " s, ADC resolution "
+            << calibration.z_resolution_mm() << " mm\n";
+  // After the cable is pulled the device keeps running (its watchdog must still act) for a
+  // second, which the trace covers.
+  pty.run(rig_model, g_stop, vm["duration"].as<double>(), 1.0);
+  if (rig_model.disconnected()) std::cerr << "duav_emulator: disconnect fault: device closed\n";
 
   if (!link.empty()) ::unlink(link.c_str());
   if (!trace_path.empty()) write_trace(trace_path, rig_model.trace());
@@ -223,6 +162,8 @@ int main(int argc, char** argv) {
     ("esc-arming-s", po::value<double>()->default_value(1.0),
         "the ESC spins only after this long at minimum pulse")
     ("duration", po::value<double>()->default_value(0.0), "exit after this many seconds (0 = never)")
+    ("realtime-priority", po::value<int>()->default_value(0),
+        "run at this SCHED_FIFO priority (1-99; 0 = normal scheduling)")
     ("trace", po::value<std::string>(), "write the true state every ADC sample to this CSV on exit")
     ("drop", po::value<double>()->default_value(0.0), "fraction of frames lost (each direction)")
     ("corrupt", po::value<double>()->default_value(0.0), "fraction of frames with a flipped bit")

@@ -96,6 +96,7 @@ hardware:                  # the rig (docs/rig.md); read by duav_run --hw and du
   error_storm:             # more than max_errors rejected frames within window_ticks end the run
     max_errors: 20
     window_ticks: 100      # 0.2 s
+  realtime_priority: 0     # SCHED_FIFO priority of the control loop, 0 = normal; 80 on the rig PC (docs/rig.md, "Timing")
   handshake:
     timeout_s: 0.5         # per HELLO attempt
     attempts: 6            # the Mega resets when the port opens; its bootloader takes ~1 s

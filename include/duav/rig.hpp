@@ -212,6 +212,9 @@ struct RigParams {
 
   /// An Arduino resets when its port is opened (DTR) and runs its bootloader for about a second
   /// before it answers; the attempts must cover that.
+  /// SCHED_FIFO priority of the control thread (1-99), with the memory locked; 0 = leave the
+  /// scheduling alone. Needs CAP_SYS_NICE or an rtprio limit (docs/rig.md, "Timing").
+  int realtime_priority = 0;
   double handshake_timeout_s = 0.5;  ///< per HELLO attempt
   int handshake_attempts = 6;
   /// Descent in safe_stop() when the run ends on an exception (the loop's own landing has not

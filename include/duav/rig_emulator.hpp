@@ -6,6 +6,7 @@
 // EmulatedRig is driven by explicit times (ns on any monotonic clock), so that tests run it in
 // virtual time; duav_emulator drives it from CLOCK_MONOTONIC through a pseudo-terminal.
 
+#include <atomic>
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -152,6 +153,32 @@ class EmulatedRig {
   EmulatorSample last_;
   std::vector<EmulatorSample> trace_;
   EmulatorStats stats_;
+};
+
+/// A pseudo-terminal pair whose far end is an EmulatedRig, run in real time (CLOCK_MONOTONIC).
+/// The slave side stays open here too, so that the master never sees a hang-up between host
+/// sessions.
+class PtyEmulator {
+ public:
+  /// Opens the pair (raw mode). Throws SerialError.
+  PtyEmulator();
+  ~PtyEmulator();
+  PtyEmulator(const PtyEmulator&) = delete;
+  PtyEmulator& operator=(const PtyEmulator&) = delete;
+
+  /// The path a host opens (/dev/pts/N).
+  const std::string& device_path() const { return path_; }
+  /// Moves bytes between the pty and `rig` until `stop` is set, `duration_s` (> 0) has passed,
+  /// or `linger_s` after the disconnect fault closed the pty. `rig` must have been built with
+  /// start_ns = monotonic_ns() just before.
+  void run(EmulatedRig& rig, const std::atomic<bool>& stop, double duration_s = 0.0,
+           double linger_s = 1.0);
+
+ private:
+  void close_pty();
+  int master_ = -1;
+  int slave_ = -1;
+  std::string path_;
 };
 
 }  // namespace duav

@@ -1,8 +1,18 @@
 // The emulated Arduino of duav_emulator (include/duav/rig_emulator.hpp, docs/rig.md).
+#include <fcntl.h>
+#include <poll.h>
+#include <termios.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
 
+#include "duav/error.hpp"
+#include "duav/pacer.hpp"
 #include "duav/rig_emulator.hpp"
 
 namespace duav {
@@ -278,6 +288,86 @@ std::int64_t EmulatedRig::next_event_ns() const {
   }
   if (!tx_wire_.empty()) t = std::min(t, tx_wire_.front().deliver_ns);
   return t;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+PtyEmulator::PtyEmulator() {
+  master_ = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (master_ < 0 || grantpt(master_) != 0 || unlockpt(master_) != 0) {
+    const int err = errno;
+    if (master_ >= 0) ::close(master_);
+    throw SerialError(std::string("cannot open a pseudo-terminal: ") + std::strerror(err));
+  }
+  char name[128];
+  if (ptsname_r(master_, name, sizeof name) != 0) {
+    ::close(master_);
+    throw SerialError(std::string("ptsname: ") + std::strerror(errno));
+  }
+  path_ = name;
+  slave_ = ::open(name, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (slave_ < 0) {
+    ::close(master_);
+    throw SerialError("cannot open " + path_ + ": " + std::strerror(errno));
+  }
+  // Raw from the start: a line discipline that echoes would bounce the host's frames back.
+  termios tio{};
+  tcgetattr(slave_, &tio);
+  cfmakeraw(&tio);
+  tcsetattr(slave_, TCSANOW, &tio);
+}
+
+PtyEmulator::~PtyEmulator() {
+  close_pty();
+}
+
+void PtyEmulator::close_pty() {
+  if (master_ >= 0) ::close(master_);
+  if (slave_ >= 0) ::close(slave_);
+  master_ = slave_ = -1;
+}
+
+void PtyEmulator::run(EmulatedRig& rig, const std::atomic<bool>& stop, double duration_s,
+                      double linger_s) {
+  const std::int64_t start_ns = monotonic_ns();
+  std::int64_t disconnected_ns = 0;
+  std::vector<std::uint8_t> pending;
+  std::vector<std::uint8_t> buf(4096);
+  while (!stop.load()) {
+    const std::int64_t now = monotonic_ns();
+    if (duration_s > 0.0 && now - start_ns > std::llround(duration_s * 1e9)) break;
+    if (rig.disconnected()) {
+      if (master_ >= 0) {
+        close_pty();
+        disconnected_ns = now;
+      }
+      if (now - disconnected_ns > std::llround(linger_s * 1e9)) break;
+    }
+    // Wake for the next device event, but at least every 10 ms to notice `stop`.
+    const std::int64_t wake = std::min(std::max(now, rig.next_event_ns()), now + 10'000'000);
+    pollfd p{master_, static_cast<short>(POLLIN | (pending.empty() ? 0 : POLLOUT)), 0};
+    const std::int64_t wait_ns = wake - now;
+    const timespec ts{static_cast<time_t>(wait_ns / 1000000000),
+                      static_cast<long>(wait_ns % 1000000000)};
+    const int r = ::ppoll(master_ >= 0 ? &p : nullptr, master_ >= 0 ? 1 : 0, &ts, nullptr);
+    if (r < 0 && errno != EINTR) throw SerialError(std::string("poll: ") + std::strerror(errno));
+    const std::int64_t t = monotonic_ns();
+    if (master_ >= 0 && r > 0 && (p.revents & POLLIN)) {
+      const ssize_t n = ::read(master_, buf.data(), buf.size());
+      if (n > 0) rig.receive_from_host(buf.data(), static_cast<std::size_t>(n), t);
+    }
+    rig.advance(t);
+    const std::vector<std::uint8_t> out = rig.take_output(t);
+    pending.insert(pending.end(), out.begin(), out.end());
+    if (master_ < 0) {
+      pending.clear();
+    } else if (!pending.empty()) {
+      const ssize_t n = ::write(master_, pending.data(), pending.size());
+      if (n > 0) pending.erase(pending.begin(), pending.begin() + n);
+      // Nobody reads the other end: a real UART would lose the bytes as well.
+      if (pending.size() > 65536) pending.clear();
+    }
+  }
 }
 
 }  // namespace duav

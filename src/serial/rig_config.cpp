@@ -71,6 +71,8 @@ RigParams parse_rig_section(const YAML::Node& hardware, const std::string& sourc
         static_cast<int>(s.integer("window_ticks", p.error_storm_window_ticks, 1, 1000000));
     s.finish();
   }
+  p.realtime_priority =
+      static_cast<int>(hw.integer("realtime_priority", p.realtime_priority, 0, 99));
   {
     ConfigSection s = hw.section("handshake");
     p.handshake_timeout_s =

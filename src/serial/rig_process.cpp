@@ -1,7 +1,12 @@
 // The rig as a duav::Process: handshake, arming, one SET_PWM per tick on absolute deadlines,
 // telemetry -> Measurement through the calibration, and the descent in safe_stop()
 // (docs/rig.md, "Arming and landing").
+#include <sched.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <cmath>
@@ -142,7 +147,8 @@ void RigProcess::arm() {
   arm.body.arm.pwm_max_us = to_wire_pwm(params_.pwm_max_us);
 
   bool accepted = false;
-  for (int attempt = 0; attempt < 3 && !accepted; ++attempt) {
+  const int attempts = std::max(3, params_.handshake_attempts);
+  for (int attempt = 0; attempt < attempts && !accepted; ++attempt) {
     const std::uint16_t seq = link_->send(arm);
     std::optional<duav_message_t> reply;
     link_->receive_until(monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
@@ -202,6 +208,17 @@ Measurement RigProcess::start() {
   if (link_) throw SerialError("RigProcess::start called twice");
   // Timer slack defaults to 50 us, which would show up as tick jitter of the same size.
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  if (params_.realtime_priority > 0) {
+    // Page faults and preemption by ordinary processes are what make a tick late.
+    sched_param sp{};
+    sp.sched_priority = params_.realtime_priority;
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0 || sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      throw Error("cannot run the control loop at SCHED_FIFO priority " +
+                  std::to_string(params_.realtime_priority) + ": " + std::strerror(errno) +
+                  " (grant rtprio in /etc/security/limits.conf, or set "
+                  "hardware.realtime_priority: 0)");
+    }
+  }
   link_ = std::make_unique<RigLink>(std::make_unique<SerialPort>(params_.device, params_.baud));
   handshake();
   if (params_.dry_run) {
@@ -216,6 +233,8 @@ Measurement RigProcess::start() {
   if (!link_->latest_telemetry()) throw SerialError("no telemetry from " + params_.device);
   start_ns_ = monotonic_ns();
   tick_ = 0;
+  // The storm window judges the flight; what the handshake weathered is in the counters.
+  errors_seen_ = link_->counters().rejected_frames() + link_->counters().device_errors;
   last_ = measure();
   last_.status = SampleStatus::kOk;
   last_pwm_us_ = last_.applied_pwm_us;

@@ -141,7 +141,10 @@ std::size_t SerialPort::read_until(std::uint8_t* buffer, std::size_t capacity,
     const timespec ts = to_timespec(left);
     const int r = ::ppoll(&p, 1, &ts, nullptr);
     if (r < 0 && errno != EINTR) throw SerialError("poll on " + path_ + ": " + errno_text(errno));
-    if (r > 0 && !(p.revents & POLLIN) && (p.revents & (POLLHUP | POLLERR | POLLNVAL))) {
+    if (r > 0 && (p.revents & (POLLHUP | POLLERR | POLLNVAL))) {
+      // A hung-up tty also reports POLLIN; what is still buffered is delivered first.
+      const ssize_t rest = ::read(fd_, buffer, capacity);
+      if (rest > 0) return static_cast<std::size_t>(rest);
       throw SerialError("serial link lost: " + path_ + " hung up");
     }
   }

@@ -1,0 +1,501 @@
+// Host side of the rig (include/duav/rig.hpp): calibration against hand-computed values, the
+// hardware: config section, the termios port on a real pseudo-terminal, and RigProcess against
+// the emulated Arduino running in a thread (real time, at most a second per test).
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <termios.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <thread>
+
+#include "duav/config.hpp"
+#include "duav/error.hpp"
+#include "duav/pacer.hpp"
+#include "duav/protocol.h"
+#include "duav/rig.hpp"
+#include "duav/rig_emulator.hpp"
+
+namespace duav {
+namespace {
+
+RigCalibration table5() {
+  return RigCalibration(AdcParams{}, LaserParams{}, LoadCellParams{});
+}
+
+// --------------------------------------------------------------------------------------------
+// Calibration (Table 5: laser 200-1000 mm over 0-10 V, load cell 20 kgf at 10 V; 10-bit ADC at
+// 5 V behind a 1:2 divider).
+
+TEST(Calibration, AdcCodeCentres) {
+  const RigCalibration c = table5();
+  EXPECT_DOUBLE_EQ(c.adc_volts(0), 0.5 * 5.0 / 1024.0);
+  EXPECT_DOUBLE_EQ(c.adc_volts(1023), 1023.5 * 5.0 / 1024.0);
+  EXPECT_EQ(c.adc_code(2.5), 512);
+  EXPECT_EQ(c.adc_code(2.5 - 1e-9), 511);
+  EXPECT_EQ(c.adc_code(-1.0), 0);
+  EXPECT_EQ(c.adc_code(5.0), 1023);  // the ADC saturates at full scale
+}
+
+TEST(Calibration, LaserByHand) {
+  const RigCalibration c = table5();
+  // Code 512: 512.5 x 5/1024 V at the ADC = 5.0048828125 V at the sensor = 200 + 80 x that mm;
+  // minus the 200 mm ground reading.
+  EXPECT_DOUBLE_EQ(c.z_mm(512), 80.0 * 5.0048828125);
+  EXPECT_DOUBLE_EQ(c.z_resolution_mm(), 0.78125);  // 5 V / 1024 / 0.5 x 80 mm/V
+  EXPECT_EQ(c.laser_code(400.0), 512);
+  EXPECT_EQ(c.laser_code(-50.0), 0);     // below the laser's range: 0 V
+  EXPECT_EQ(c.laser_code(900.0), 1023);  // above: 10 V, full scale
+}
+
+TEST(Calibration, QuantisationErrorIsAtMostHalfAStep) {
+  const RigCalibration c = table5();
+  for (double z = 0.0; z < 799.0; z += 0.173) {
+    EXPECT_LE(std::fabs(c.z_mm(c.laser_code(z)) - z), 0.5 * 0.78125 + 1e-9) << z;
+  }
+}
+
+TEST(Calibration, LaserLookingDown) {
+  LaserParams down;
+  down.distance_grows_with_altitude = false;
+  down.ground_distance_mm = 900.0;  // mounted above: 900 mm to the vehicle on the ground
+  const RigCalibration c(AdcParams{}, down, LoadCellParams{});
+  // 300 mm up: 600 mm distance = 5 V = code 512.
+  EXPECT_EQ(c.laser_code(300.0), 512);
+  EXPECT_NEAR(c.z_mm(512), 300.0, 0.78125);
+}
+
+TEST(Calibration, LoadCellByHand) {
+  const RigCalibration c = table5();
+  // 2.39 kgf (the vehicle's mass, section 4) = 1.195 V = 0.5975 V at the ADC = code 122.
+  EXPECT_EQ(c.load_code(2.39), 122);
+  EXPECT_DOUBLE_EQ(c.load_kgf(122), 122.5 * 5.0 / 1024.0 / 0.5 * 2.0);
+}
+
+// --------------------------------------------------------------------------------------------
+// The hardware: section
+
+RigParams parse_hw(const std::string& yaml) {
+  return parse_rig_section(YAML::Load(yaml), "test.yaml", RigParams{});
+}
+
+TEST(RigConfig, ReadsEveryKey) {
+  const RigParams p = parse_hw(R"(
+baud: 115200
+adc: {bits: 12, reference_v: 4.96}
+laser: {divider_ratio: 0.49, mm_at_zero_v: 210, mm_per_v: 79, ground_distance_mm: 215,
+        distance_grows_with_altitude: false, output_max_v: 10}
+load_cell: {divider_ratio: 0.5, kgf_per_v: 2.1, zero_v: 0.02, output_max_v: 10}
+esc_arming_time_s: 2.5
+watchdog_timeout_s: 0.2
+realtime_priority: 70
+error_storm: {max_errors: 5, window_ticks: 50}
+handshake: {timeout_s: 0.3, attempts: 9}
+)");
+  EXPECT_EQ(p.baud, 115200);
+  EXPECT_EQ(p.adc.bits, 12);
+  EXPECT_DOUBLE_EQ(p.adc.reference_v, 4.96);
+  EXPECT_DOUBLE_EQ(p.laser.adc.divider_ratio, 0.49);
+  EXPECT_DOUBLE_EQ(p.laser.mm_at_zero_v, 210);
+  EXPECT_DOUBLE_EQ(p.laser.mm_per_v, 79);
+  EXPECT_DOUBLE_EQ(p.laser.ground_distance_mm, 215);
+  EXPECT_FALSE(p.laser.distance_grows_with_altitude);
+  EXPECT_DOUBLE_EQ(p.load_cell.kgf_per_v, 2.1);
+  EXPECT_DOUBLE_EQ(p.load_cell.zero_v, 0.02);
+  EXPECT_DOUBLE_EQ(p.esc_arming_time_s, 2.5);
+  EXPECT_DOUBLE_EQ(p.watchdog_timeout_s, 0.2);
+  EXPECT_EQ(p.realtime_priority, 70);
+  EXPECT_EQ(p.error_storm_max_errors, 5);
+  EXPECT_EQ(p.error_storm_window_ticks, 50);
+  EXPECT_DOUBLE_EQ(p.handshake_timeout_s, 0.3);
+  EXPECT_EQ(p.handshake_attempts, 9);
+}
+
+TEST(RigConfig, ErrorsNameTheKeyAndLine) {
+  try {
+    parse_hw("baud: 1000000\nlaser:\n  mm_per_vv: 80\n");
+    FAIL() << "unknown key accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "hardware.laser.mm_per_vv");
+    EXPECT_EQ(e.line(), 3);
+  }
+  EXPECT_THROW(parse_hw("watchdog_timeout_s: 5\n"), ConfigError);  // device maximum is 2 s
+  EXPECT_THROW(parse_hw("esc_arming_time_s: 11\n"), ConfigError);
+  // 0.6 x 10 V = 6 V into a 5 V ADC: the top of the range would clip.
+  EXPECT_THROW(parse_hw("laser: {divider_ratio: 0.6}\n"), ConfigError);
+}
+
+const char* kMinimalExperiment = R"(
+name: t
+run: {duration_s: 280, sample_time_s: 0.002}
+reference: {type: trapezoid_eq31}
+controller: {type: pid}
+safety: {max_altitude_mm: 700, max_stale_ticks: 20}
+hardware: {baud: 115200, watchdog_timeout_s: 0.1}
+)";
+
+TEST(RigConfig, CombinesConfigAndCommandLine) {
+  const ExperimentConfig cfg = parse_config(kMinimalExperiment, "t.yaml", {});
+  RigCommandLine cli;
+  cli.device = "/dev/ttyACM0";
+  RigParams p = parse_rig_params(cfg, cli);
+  EXPECT_EQ(p.device, "/dev/ttyACM0");
+  EXPECT_EQ(p.baud, 115200);
+  EXPECT_DOUBLE_EQ(p.sample_time_s, 0.002);
+  EXPECT_EQ(p.link_timeout_ticks, 20);
+  EXPECT_DOUBLE_EQ(p.pwm_min_us, cfg.actuator.pwm_min_us);
+  EXPECT_DOUBLE_EQ(p.safe_stop_ramp_us_per_s, cfg.landing.pwm_ramp_us_per_s);
+  cli.baud = 1000000;
+  EXPECT_EQ(parse_rig_params(cfg, cli).baud, 1000000);
+}
+
+TEST(RigConfig, RefusesToFlyWithoutLimits) {
+  RigCommandLine cli;
+  cli.device = "/dev/ttyACM0";
+  auto expect_key = [&](const std::vector<std::string>& sets, const std::string& key) {
+    const ExperimentConfig cfg = parse_config(kMinimalExperiment, "t.yaml", sets);
+    try {
+      parse_rig_params(cfg, cli);
+      ADD_FAILURE() << "accepted " << sets[0];
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.key(), key) << e.what();
+    }
+  };
+  expect_key({"safety.max_stale_ticks=0"}, "safety.max_stale_ticks");
+  expect_key({"safety.max_altitude_mm=0"}, "safety.max_altitude_mm");
+  expect_key({"run.sample_time_s=0.0005"}, "run.sample_time_s");
+  // 0.05 s < 5 periods of 0.02 s: jitter alone would trip the device.
+  expect_key({"run.sample_time_s=0.02", "hardware.watchdog_timeout_s=0.05"},
+             "hardware.watchdog_timeout_s");
+  expect_key({"actuator.pwm_min_us=900"}, "actuator.pwm_min_us");
+  // A dry run keeps the ESC at minimum: no altitude limit needed.
+  cli.dry_run = true;
+  EXPECT_NO_THROW(parse_rig_params(
+      parse_config(kMinimalExperiment, "t.yaml", {"safety.max_altitude_mm=0"}), cli));
+}
+
+// --------------------------------------------------------------------------------------------
+// SerialPort on a pseudo-terminal
+
+struct RawPty {
+  int master = -1;
+  std::string slave;
+  RawPty() {
+    master = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK);
+    grantpt(master);
+    unlockpt(master);
+    slave = ptsname(master);
+  }
+  ~RawPty() {
+    if (master >= 0) close(master);
+  }
+};
+
+TEST(SerialPort, RejectsWhatIsNotASerialPort) {
+  EXPECT_THROW(SerialPort("/nonexistent/tty", 115200), SerialError);
+  try {
+    SerialPort("/dev/null", 115200);
+    FAIL();
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a serial device"), std::string::npos);
+  }
+  RawPty pty;
+  try {
+    SerialPort(pty.slave, 12345);
+    FAIL();
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("unsupported baud rate 12345"), std::string::npos);
+  }
+}
+
+TEST(SerialPort, ConfiguresRawModeAndSpeed) {
+  RawPty pty;
+  SerialPort port(pty.slave, 1000000);
+  const int fd = ::open(pty.slave.c_str(), O_RDWR | O_NOCTTY);
+  termios tio{};
+  ASSERT_EQ(tcgetattr(fd, &tio), 0);
+  EXPECT_EQ(cfgetospeed(&tio), static_cast<speed_t>(B1000000));
+  EXPECT_EQ(tio.c_lflag & (ICANON | ECHO), 0u);
+  EXPECT_EQ(tio.c_cflag & CSIZE, static_cast<tcflag_t>(CS8));
+  close(fd);
+}
+
+TEST(SerialPort, MovesBytesBothWaysAndHonoursDeadlines) {
+  RawPty pty;
+  SerialPort port(pty.slave, 115200);
+  const std::uint8_t out[] = {0, 1, 2, 0xFF, 0};
+  port.write_all(out, sizeof out, 0.1);
+  std::uint8_t got[16];
+  ASSERT_EQ(read(pty.master, got, sizeof got), 5);  // raw: 0xFF and 0 pass unchanged
+  EXPECT_EQ(std::memcmp(got, out, 5), 0);
+  ASSERT_EQ(write(pty.master, out, 3), 3);
+  EXPECT_EQ(port.read_until(got, sizeof got, monotonic_ns() + 50'000'000), 3u);
+  const std::int64_t t0 = monotonic_ns();
+  EXPECT_EQ(port.read_until(got, sizeof got, t0 + 30'000'000), 0u);
+  const double waited_s = static_cast<double>(monotonic_ns() - t0) * 1e-9;
+  EXPECT_GE(waited_s, 0.030);
+  EXPECT_LT(waited_s, 0.5);
+}
+
+TEST(SerialPort, HangUpIsALostLink) {
+  auto pty = std::make_unique<RawPty>();
+  SerialPort port(pty->slave, 115200);
+  pty.reset();  // the other end goes away, as when the USB cable is pulled
+  std::uint8_t buf[8];
+  try {
+    port.read_until(buf, sizeof buf, monotonic_ns() + 100'000'000);
+    FAIL() << "no error after hang-up";
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("link lost"), std::string::npos) << e.what();
+  }
+}
+
+// --------------------------------------------------------------------------------------------
+// RigProcess against the emulated Arduino, in real time
+
+class EmulatorThread {
+ public:
+  explicit EmulatorThread(EmulatorParams params) {
+    IntegratorParams integrator;
+    integrator.method = IntegratorMethod::kRk4;
+    PlantParams plant;
+    plant.lag.placement = LagPlacement::kNone;
+    rig_ = std::make_unique<EmulatedRig>(params, table5(), plant,
+                                         make_plant(plant, Disturbance(), integrator), PlantState{},
+                                         monotonic_ns());
+    rig_->set_tracing(true);
+    thread_ = std::thread([this] { pty_.run(*rig_, stop_, 0.0, 0.2); });
+  }
+  ~EmulatorThread() { stop(); }
+  void stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  const std::string& device() const { return pty_.device_path(); }
+  EmulatedRig& rig() { return *rig_; }  // only after stop()
+
+ private:
+  PtyEmulator pty_;
+  std::unique_ptr<EmulatedRig> rig_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+RigParams rig_params(const std::string& device) {
+  RigParams p;
+  p.device = device;
+  p.sample_time_s = 0.01;  // 100 Hz: robust on a loaded test machine
+  p.esc_arming_time_s = 0.2;
+  p.watchdog_timeout_s = 0.15;
+  p.handshake_timeout_s = 0.2;
+  p.handshake_attempts = 3;
+  p.error_storm_window_ticks = 50;
+  p.error_storm_max_errors = 10;
+  p.safe_stop_ramp_us_per_s = 2500.0;
+  return p;
+}
+
+std::int64_t counter(const Counters& c, const std::string& name) {
+  for (const auto& [k, v] : c) {
+    if (k == name) return v;
+  }
+  ADD_FAILURE() << "no counter " << name;
+  return -1;
+}
+
+TEST(RigProcess, HandshakeArmsAndFlies) {
+  EmulatorParams ep;
+  ep.esc_arming_s = 0.1;
+  EmulatorThread emu(ep);
+  RigProcess rig(rig_params(emu.device()));
+  const std::int64_t t0 = monotonic_ns();
+  const Measurement m0 = rig.start();
+  // ESC arming: held at minimum for esc_arming_time_s before start() returns.
+  EXPECT_GE(static_cast<double>(monotonic_ns() - t0) * 1e-9, 0.2);
+  ASSERT_TRUE(rig.device_info());
+  EXPECT_EQ(rig.device_info()->adc_bits, 10);
+  EXPECT_EQ(rig.device_info()->sample_period_us, 1000);
+  EXPECT_EQ(m0.status, SampleStatus::kOk);
+  EXPECT_DOUBLE_EQ(m0.applied_pwm_us, 1000.0);
+  EXPECT_DOUBLE_EQ(m0.z_mm, table5().z_mm(0));  // on the ground: code 0, its centre 0.39 mm
+  EXPECT_TRUE(std::isnan(m0.z_true_mm));
+
+  int ok = 0;
+  Measurement m;
+  for (int k = 1; k <= 60; ++k) {
+    m = rig.step(1900.0);
+    EXPECT_DOUBLE_EQ(m.t_s, k * 0.01);
+    ok += m.status == SampleStatus::kOk;
+  }
+  // At full climb, eq. (1) gives ~7.4 mm/s^2: about 1.3 mm after 0.6 s; the telemetry shows
+  // the commanded pulse, and most ticks had fresh telemetry.
+  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1900.0);
+  EXPECT_GE(ok, 50);
+  const Counters c = rig.counters();
+  EXPECT_EQ(counter(c, "link_rejected_frames"), 0);
+  EXPECT_GE(counter(c, "link_acked_commands"), 60);
+  EXPECT_GT(counter(c, "link_latency_p50_us"), 0);
+  rig.safe_stop();
+  emu.stop();
+  EXPECT_GT(emu.rig().last_sample().z_true_mm, 0.5);
+  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
+}
+
+TEST(RigProcess, SafeStopRampsDownThenDisarms) {
+  EmulatorThread emu(EmulatorParams{});
+  RigProcess rig(rig_params(emu.device()));
+  rig.start();
+  for (int k = 0; k < 10; ++k) rig.step(1500.0);
+  rig.safe_stop();
+  const Counters c = rig.counters();
+  // 500 us at 2500 us/s and 100 Hz: 25 us per tick, 20 ticks.
+  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
+  EXPECT_EQ(counter(c, "rig_disarmed"), 1);
+  emu.stop();
+  // The device saw a monotone descent from 1500 to 1000 before it was disarmed.
+  int last = 1500;
+  bool flying = false;
+  bool reached_min = false;
+  bool disarmed_at_end = false;
+  for (const auto& s : emu.rig().trace()) {
+    flying = flying || s.device_pwm_us == 1500;
+    if (flying && s.device_state == DUAV_DEVICE_ARMED && s.device_pwm_us < 1500) {
+      EXPECT_LE(s.device_pwm_us, last);
+      last = s.device_pwm_us;
+      reached_min = reached_min || s.device_pwm_us == 1000;
+    }
+    disarmed_at_end = s.device_state == DUAV_DEVICE_DISARMED;
+  }
+  EXPECT_TRUE(reached_min);
+  EXPECT_TRUE(disarmed_at_end);
+}
+
+TEST(RigProcess, DryRunNeverArms) {
+  EmulatorThread emu(EmulatorParams{});
+  RigParams p = rig_params(emu.device());
+  p.dry_run = true;
+  RigProcess rig(p);
+  EXPECT_EQ(rig.start().status, SampleStatus::kOk);
+  for (int k = 0; k < 20; ++k) {
+    const Measurement m = rig.step(1800.0);
+    EXPECT_NE(m.status, SampleStatus::kFailsafe);
+    EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1000.0);
+  }
+  rig.safe_stop();
+  emu.stop();
+  for (const auto& s : emu.rig().trace()) {
+    EXPECT_EQ(s.device_state, DUAV_DEVICE_DISARMED);
+    EXPECT_EQ(s.device_pwm_us, 1000);
+  }
+}
+
+TEST(RigProcess, HostPauseTripsTheDeviceWatchdog) {
+  EmulatorThread emu(EmulatorParams{});
+  RigProcess rig(rig_params(emu.device()));
+  rig.start();
+  rig.step(1600.0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // > 0.15 s watchdog
+  Measurement m;
+  for (int k = 0; k < 3; ++k) m = rig.step(1600.0);
+  EXPECT_EQ(m.status, SampleStatus::kFailsafe);
+  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1000.0);
+  EXPECT_EQ(counter(rig.counters(), "rig_watchdog_trips"), 1);
+  rig.safe_stop();
+  emu.stop();
+  EXPECT_EQ(emu.rig().stats().watchdog_trips, 1);
+}
+
+TEST(RigProcess, DisconnectThrowsLinkLost) {
+  EmulatorParams ep;
+  ep.faults.disconnect_after_s = 0.4;  // after the handshake, before 0.2 s arming + 0.5 s flight
+  EmulatorThread emu(ep);
+  RigProcess rig(rig_params(emu.device()));
+  rig.start();
+  try {
+    for (int k = 0; k < 100; ++k) rig.step(1000.0);
+    FAIL() << "no error after the disconnect";
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("link lost"), std::string::npos) << e.what();
+  }
+  const std::int64_t t0 = monotonic_ns();
+  rig.safe_stop();  // nothing to talk to: returns at once
+  EXPECT_LT(static_cast<double>(monotonic_ns() - t0) * 1e-9, 0.1);
+  EXPECT_EQ(counter(rig.counters(), "rig_link_lost"), 1);
+}
+
+TEST(RigProcess, CorruptionStormEndsTheRun) {
+  EmulatorParams ep;
+  ep.faults.corrupt_fraction = 0.3;
+  EmulatorThread emu(ep);
+  RigParams p = rig_params(emu.device());
+  p.handshake_attempts = 20;  // the handshake itself must get through the noise
+  p.esc_arming_time_s = 0.0;
+  RigProcess rig(p);
+  rig.start();
+  try {
+    for (int k = 0; k < 300; ++k) rig.step(1000.0);
+    FAIL() << "no error storm";
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("error storm"), std::string::npos) << e.what();
+  }
+  const Counters c = rig.counters();
+  EXPECT_EQ(counter(c, "rig_error_storm"), 1);
+  EXPECT_GT(counter(c, "link_crc_errors") + counter(c, "link_cobs_errors"), 10);
+}
+
+TEST(RigProcess, NoDeviceNoHandshake) {
+  RawPty silent;  // nobody answers
+  RigParams p = rig_params(silent.slave);
+  p.handshake_timeout_s = 0.05;
+  p.handshake_attempts = 2;
+  RigProcess rig(p);
+  try {
+    rig.start();
+    FAIL();
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("no reply to HELLO"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RigProcess, OtherProtocolVersionIsNamed) {
+  RawPty pty;
+  std::atomic<bool> stop{false};
+  // A device of protocol version 2: answers every frame with a version-2 DEVICE_INFO.
+  std::thread device([&] {
+    std::uint8_t payload[DUAV_MAX_PAYLOAD_SIZE];
+    std::uint8_t length = 0;
+    duav_message_t info{};
+    info.type = DUAV_MSG_DEVICE_INFO;
+    duav_encode_payload(&info, payload, sizeof payload, &length);
+    payload[0] = 2;
+    const std::uint16_t crc = duav_crc16(payload, static_cast<std::uint8_t>(length - 2));
+    payload[length - 2] = static_cast<std::uint8_t>(crc & 0xFF);
+    payload[length - 1] = static_cast<std::uint8_t>(crc >> 8);
+    std::uint8_t frame[DUAV_MAX_FRAME_SIZE] = {0};
+    const int n = duav_cobs_encode(payload, length, frame + 1, DUAV_MAX_FRAME_SIZE - 2);
+    frame[n + 1] = 0;
+    std::uint8_t in[64];
+    while (!stop) {
+      if (read(pty.master, in, sizeof in) > 0) (void)!write(pty.master, frame, n + 2);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  });
+  RigProcess rig(rig_params(pty.slave));
+  try {
+    rig.start();
+    ADD_FAILURE();
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("protocol version 2"), std::string::npos) << e.what();
+  }
+  stop = true;
+  device.join();
+}
+
+}  // namespace
+}  // namespace duav
