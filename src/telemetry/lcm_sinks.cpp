@@ -5,16 +5,24 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <pthread.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
+#include <functional>
+#include <sstream>
+#include <thread>
 #include <vector>
+
+#include <boost/lockfree/spsc_queue.hpp>
 
 #include <lcm/lcm.h>
 
@@ -49,6 +57,13 @@ constexpr const char* kLcmDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
 constexpr const char* kLcmDefaultGroup = "239.255.76.67";
 constexpr int kLcmDefaultPort = 7667;
 
+// Queues of the publishing threads, in bytes (a tick's three messages take about 450). The bus:
+// 1 MiB is about 2 s of every-tick telemetry at 1 kHz, far more than a scheduling hiccup; beyond
+// that the bus cannot keep up and messages are dropped. The log: 4 MiB before the loop waits for
+// the disk.
+constexpr std::size_t kBusQueueBytes = 1 << 20;
+constexpr std::size_t kLogQueueBytes = 4 << 20;
+
 constexpr const char* kMulticastFix =
     "  To publish on a machine without a network, route multicast over the loopback interface\n"
     "  and keep ?ttl=0 in the URL so that no packet leaves this machine:\n"
@@ -76,6 +91,127 @@ class Transport {
   virtual void flush() {}
 };
 
+/// Runs another Transport on a thread of its own. A socket send costs about 3 us of CPU and a
+/// log write can stall on disk write-back; the control loop (1 ms deadlines on the rig) only
+/// encodes and copies into a lock-free single-producer ring, without a lock or a system call.
+/// Messages keep their order. The worker polls the ring every kPoll, which bounds the delay a
+/// live viewer sees.
+class AsyncTransport final : public Transport {
+ public:
+  enum class WhenFull {
+    kWait,  ///< the producer waits for room: nothing is lost (the log file)
+    kDrop,  ///< the message is dropped and counted (the bus: best effort, like UDP itself)
+  };
+  /// Called at destruction when messages were dropped.
+  using DropReport = std::function<void(std::int64_t dropped, std::int64_t total)>;
+
+  /// capacity_bytes: size of the ring. thread_name: shown by top -H and gdb (<= 15 characters).
+  AsyncTransport(std::unique_ptr<Transport> inner, WhenFull when_full, std::size_t capacity_bytes,
+                 const char* thread_name, DropReport on_close = {})
+      : inner_(std::move(inner)),
+        when_full_(when_full),
+        on_close_(std::move(on_close)),
+        ring_(capacity_bytes),
+        worker_([this] { run(); }) {
+    pthread_setname_np(worker_.native_handle(), thread_name);
+  }
+
+  ~AsyncTransport() override {
+    stop_.store(true, std::memory_order_release);
+    worker_.join();  // the worker sends what is still queued first
+    if (dropped_ > 0 && on_close_) on_close_(dropped_, total_);
+  }
+
+  void send(const std::string& channel, const std::vector<std::uint8_t>& data,
+            std::int64_t utime) override {
+    rethrow_if_failed();
+    ++total_;
+    const Header header{&channel, utime, data.size()};
+    record_.resize(sizeof header + data.size());
+    std::memcpy(record_.data(), &header, sizeof header);
+    std::memcpy(record_.data() + sizeof header, data.data(), data.size());
+    if (record_.size() > ring_.write_available()) {  // the only load of the worker's index
+      if (when_full_ == WhenFull::kDrop) {
+        ++dropped_;
+        return;
+      }
+      if (record_.size() > ring_.write_available() + ring_.read_available()) {
+        throw Error("LCM message of " + std::to_string(data.size()) + " bytes on " + channel +
+                    " is larger than the telemetry queue");
+      }
+      // Only the worker makes room; it is not waiting for anything but time.
+      while (record_.size() > ring_.write_available()) {
+        std::this_thread::sleep_for(std::chrono::microseconds(50));
+        rethrow_if_failed();
+      }
+    }
+    // One push publishes the whole record at once: the worker never sees half of one.
+    ring_.push(record_.data(), record_.size());
+    pushed_.store(++pushed_count_, std::memory_order_release);  // one writer: no locked add
+  }
+
+  void flush() override {
+    while (done_.load(std::memory_order_acquire) != pushed_.load(std::memory_order_relaxed)) {
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    rethrow_if_failed();
+    inner_->flush();  // the worker has nothing to send and the only producer is here
+  }
+
+ private:
+  struct Header {
+    const std::string* channel;  // a channel name of the LcmMessageSink, which outlives us
+    std::int64_t utime;
+    std::size_t size;
+  };
+  static constexpr std::chrono::milliseconds kPoll{2};
+
+  void rethrow_if_failed() const {
+    if (failed_.load(std::memory_order_acquire)) std::rethrow_exception(error_);
+  }
+
+  void run() {
+    std::vector<std::uint8_t> data;
+    while (true) {
+      const bool stopping = stop_.load(std::memory_order_acquire);
+      Header header{};
+      while (ring_.read_available() >= sizeof header) {
+        ring_.pop(reinterpret_cast<std::uint8_t*>(&header), sizeof header);
+        data.resize(header.size);
+        ring_.pop(data.data(), header.size);
+        if (!failed_.load(std::memory_order_relaxed)) {
+          try {
+            inner_->send(*header.channel, data, header.utime);
+          } catch (...) {
+            // Keep draining, so that a waiting producer wakes to the error, not to a full ring.
+            error_ = std::current_exception();
+            failed_.store(true, std::memory_order_release);
+          }
+        }
+        done_.store(++done_count_, std::memory_order_release);
+      }
+      if (stopping) return;  // stop_ was set before this last drain
+      std::this_thread::sleep_for(kPoll);
+    }
+  }
+
+  std::unique_ptr<Transport> inner_;
+  const WhenFull when_full_;
+  DropReport on_close_;
+  boost::lockfree::spsc_queue<std::uint8_t> ring_;
+  std::vector<std::uint8_t> record_;  // producer's staging buffer, reused
+  // Each counter has one writer; they sit on separate cache lines so that the producer and the
+  // worker do not invalidate each other's line on every message.
+  alignas(64) std::atomic<std::uint64_t> pushed_{0};
+  std::uint64_t pushed_count_ = 0;        // producer only
+  std::int64_t total_ = 0, dropped_ = 0;  // producer only
+  alignas(64) std::atomic<std::uint64_t> done_{0};
+  std::uint64_t done_count_ = 0;  // worker only
+  std::atomic<bool> stop_{false}, failed_{false};
+  std::exception_ptr error_;  // written by the worker before failed_ turns true
+  std::thread worker_;        // last: starts once everything above exists
+};
+
 /// Turns sink events into duav_*_t messages and hands the encoded bytes to a Transport.
 class LcmMessageSink final : public TelemetrySink {
  public:
@@ -87,6 +223,8 @@ class LcmMessageSink final : public TelemetrySink {
         channel_status_(params.channel_prefix + kChannelStatus),
         channel_run_info_(params.channel_prefix + kChannelRunInfo),
         channel_summary_(params.channel_prefix + kChannelSummary) {}
+  // An asynchronous transport still refers to the channel names: it goes first.
+  ~LcmMessageSink() override { transport_.reset(); }
 
   void on_run_start(const RunInfo& info) override {
     wall_clock_ = info.utime_is_wall_clock;
@@ -290,10 +428,13 @@ class BusTransport final : public Transport {
         !warned_) {
       warned_ = true;
       if (warnings_ != nullptr) {
-        *warnings_ << "duav: warning: publishing on the LCM bus " << url_ << " failed (channel "
-                   << channel << "); telemetry messages that cannot be sent are dropped, the "
-                   << "run goes on.\n"
-                   << kMulticastFix << std::flush;
+        // One write: this runs on the publishing thread, beside the loop's own output.
+        std::ostringstream text;
+        text << "duav: warning: publishing on the LCM bus " << url_ << " failed (channel "
+             << channel << "); telemetry messages that cannot be sent are dropped, the run goes "
+             << "on.\n"
+             << kMulticastFix;
+        *warnings_ << text.str() << std::flush;
       }
     }
   }
@@ -371,19 +512,35 @@ std::unique_ptr<TelemetrySink> make_lcm_publisher(const TelemetryParams& params,
              << "); telemetry is not published, the run goes on.\n"
              << kMulticastFix << std::flush;
   }
+  auto bus = std::make_unique<BusTransport>(lcm, true, url, &warnings, lcm == nullptr);
+  if (lcm == nullptr) return std::make_unique<LcmMessageSink>(params, std::move(bus));
+  std::ostream* out = &warnings;
+  auto report = [out, url](std::int64_t dropped, std::int64_t total) {
+    std::ostringstream text;
+    text << "duav: note: the LCM bus " << url << " could not keep up with the run: " << dropped
+         << " of " << total << " telemetry messages were not published (run.lcmlog has them "
+         << "all; to watch live use --realtime or a lower telemetry.rate_hz).\n";
+    *out << text.str() << std::flush;
+  };
   return std::make_unique<LcmMessageSink>(
-      params, std::make_unique<BusTransport>(lcm, true, url, &warnings, lcm == nullptr));
+      params, std::make_unique<AsyncTransport>(std::move(bus), AsyncTransport::WhenFull::kDrop,
+                                               kBusQueueBytes, "duav-lcm-bus", report));
 }
 
 std::unique_ptr<TelemetrySink> make_lcm_publisher(lcm_t* lcm, const TelemetryParams& params) {
   if (lcm == nullptr) throw Error("make_lcm_publisher: no LCM instance given");
+  auto bus = std::make_unique<BusTransport>(lcm, false, "(caller's instance)", nullptr, false);
   return std::make_unique<LcmMessageSink>(
-      params, std::make_unique<BusTransport>(lcm, false, "(caller's instance)", nullptr, false));
+      params, std::make_unique<AsyncTransport>(std::move(bus), AsyncTransport::WhenFull::kDrop,
+                                               kBusQueueBytes, "duav-lcm-bus"));
 }
 
 std::unique_ptr<TelemetrySink> make_lcm_log_writer(const std::string& path,
                                                    const TelemetryParams& params) {
-  return std::make_unique<LcmMessageSink>(params, std::make_unique<LogTransport>(path));
+  return std::make_unique<LcmMessageSink>(
+      params, std::make_unique<AsyncTransport>(std::make_unique<LogTransport>(path),
+                                               AsyncTransport::WhenFull::kWait, kLogQueueBytes,
+                                               "duav-lcm-log"));
 }
 
 }  // namespace duav

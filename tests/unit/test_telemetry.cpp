@@ -290,6 +290,7 @@ TEST(LcmPublisher, RigRunsStampEveryMessageWithTheWallClock) {
   info.utime_is_wall_clock = true;
   sink->on_run_start(info);
   sink->on_tick(make_tick(3, 0.003));
+  sink.reset();  // publishing runs on the sink's thread; closing the sink sends what is queued
   dispatch_all(bus);
   ASSERT_EQ(recorder.messages.size(), 4u);
   EXPECT_EQ(decode<run_info_t>(recorder.messages[0]).utime, info.start_wall_time_us);
@@ -319,6 +320,7 @@ TEST(LcmPublisher, FsmfcGainsAndMembershipsArePublished) {
   tick.gains.mu_delta = {0.25, 0.75, 0.0};
   tick.gains.tau_v = 3.5;
   sink->on_tick(tick);
+  sink.reset();
   dispatch_all(bus);
   ASSERT_EQ(recorder.messages.size(), 1u);
   const gains_t m = decode<gains_t>(recorder.messages[0]);
@@ -437,6 +439,63 @@ TEST(LcmLogWriter, IsCompleteOnDiskAtRunEndBeforeTheSinkCloses) {
   EXPECT_EQ(read_log(path).size(), 9u);
   sink.reset();
   std::remove(path.c_str());
+}
+
+TEST(LcmLogWriter, KeepsEveryMessageInOrderWhenTheRunOutpacesTheDisk) {
+  // 60000 messages: several times the writer's queue, so the loop must wait for room rather
+  // than drop (the log is the complete record of a run).
+  const std::string path = temp_path("long.lcmlog");
+  const int ticks = 20000;
+  {
+    auto sink = make_lcm_log_writer(path, TelemetryParams{});
+    sink->on_run_start(make_run_info());
+    for (int k = 0; k < ticks; ++k) sink->on_tick(make_tick(k, 0.001 * k));
+    sink->on_run_end(make_summary());
+  }
+  const std::vector<RawMessage> events = read_log(path);
+  ASSERT_EQ(events.size(), 2u + 3u * ticks);
+  EXPECT_EQ(events.front().channel, "DUAV_RUN_INFO");
+  EXPECT_EQ(events.back().channel, "DUAV_SUMMARY");
+  for (int k = 0; k < ticks; ++k) {
+    const RawMessage& raw = events[1 + 3 * k];
+    ASSERT_EQ(raw.channel, "DUAV_STATE");
+    const state_t m = decode<state_t>(raw);
+    ASSERT_EQ(m.tick, k);
+    ASSERT_EQ(m.utime, 1000 * k);  // round(0.001 k * 1e6)
+    ASSERT_EQ(events[2 + 3 * k].channel, "DUAV_COMMAND");
+    ASSERT_EQ(events[3 + 3 * k].channel, "DUAV_GAINS");
+  }
+  std::remove(path.c_str());
+}
+
+TEST(LcmLogWriter, AFullDiskFailsTheRunInsteadOfLosingTheLog) {
+  // /dev/full accepts open() and fails every write with ENOSPC: the failure happens on the
+  // writer's thread and must come back to the loop as duav::Error.
+  auto sink = make_lcm_log_writer("/dev/full", TelemetryParams{});
+  sink->on_run_start(make_run_info());
+  EXPECT_THROW(
+      {
+        for (int k = 0; k < 100000; ++k) sink->on_tick(make_tick(k, 0.001 * k));
+        sink->on_run_end(make_summary());
+      },
+      Error);
+}
+
+TEST(LcmPublisher, KeepsOrderAcrossItsThread) {
+  lcm::LCM bus("memq://");
+  Recorder recorder;
+  lcm::Subscription* sub = bus.subscribe("DUAV_STATE", &Recorder::handle, &recorder);
+  sub->setQueueCapacity(0);  // unlimited: dispatch happens only after the run
+  const int ticks = 1000;
+  {
+    auto sink = make_lcm_publisher(bus.getUnderlyingLCM(), TelemetryParams{});
+    sink->on_run_start(make_run_info());
+    for (int k = 0; k < ticks; ++k) sink->on_tick(make_tick(k, 0.001 * k));
+    sink->on_run_end(make_summary());  // returns once everything is on the bus
+    dispatch_all(bus);
+  }
+  ASSERT_EQ(recorder.messages.size(), static_cast<std::size_t>(ticks));
+  for (int k = 0; k < ticks; ++k) ASSERT_EQ(decode<state_t>(recorder.messages[k]).tick, k);
 }
 
 TEST(LcmLogWriter, ThrowsWhenTheFileCannotBeCreated) {

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The telemetry benchmark on a real, private LCM bus: a network namespace with multicast over lo
+# (no packet can leave it), an lcm-sink subscribed to everything as a live consumer would be,
+# and bench_telemetry publishing the paper scenario every tick. Needs root (ip netns).
+#
+#   bench/bench_telemetry.sh [BUILD_DIR] [bench_telemetry options, e.g. --repeats 5]
+set -euo pipefail
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build="${1:-$repo/build}"
+[[ $# -gt 0 ]] && shift
+bench="$build/bench/bench_telemetry"
+[[ -x "$bench" ]] || { echo "no $bench: cmake --build $build --target bench_telemetry" >&2; exit 1; }
+sink_bin=$(ls "$repo"/.venv/lib/python3*/site-packages/bin/lcm-sink | head -n1)
+url='udpm://239.255.76.67:7667?ttl=0'
+
+ns="duav-bench-$$"
+work="$(mktemp -d)"
+listener_pid=""
+cleanup() {
+  [[ -n "$listener_pid" ]] && kill "$listener_pid" 2>/dev/null && wait "$listener_pid" 2>/dev/null
+  ip netns del "$ns" 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+ip netns add "$ns"
+ip netns exec "$ns" ip link set lo up
+ip netns exec "$ns" ip link set lo multicast on
+ip netns exec "$ns" ip route add 224.0.0.0/4 dev lo
+
+# A live consumer that keeps nothing, as lcm-spy would be: the publisher pays for delivery.
+ip netns exec "$ns" "$sink_bin" --lcm-url="$url" >/dev/null &
+listener_pid=$!
+sleep 0.5
+cd "$repo"
+ip netns exec "$ns" "$bench" --config "$repo/configs/sim_fsmfc.yaml" --lcm-url "$url" \
+  --log-dir "$work" "$@"
