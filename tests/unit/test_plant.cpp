@@ -184,6 +184,21 @@ TEST_P(BothIntegrators, ActuatorLagGivesTheFirstOrderStepResponse) {
   }
 }
 
+TEST_P(BothIntegrators, ReferenceAndNonePlacementsLeaveThePlantWithoutLag) {
+  // kReference puts the filter on z_d in the experiment loop (the project default); the plant
+  // then applies the command at once, exactly as with kNone.
+  for (LagPlacement lag : {LagPlacement::kReference, LagPlacement::kNone}) {
+    auto plant = make(free_params(lag));
+    plant->reset(state_at(0.0, 0.0, kTau0));
+    hold(*plant, kTau0 + 100.0, 2.0, 1e-3, [&](const PlantState& s) {
+      ASSERT_EQ(s.applied_pwm_us, kTau0 + 100.0);
+      ASSERT_EQ(s.sensed_z_mm, s.z_mm);
+    });
+    const double a = kB * 100.0 + kC;
+    EXPECT_NEAR(plant->state().z_mm, 0.5 * a * 4.0, 1e-9);
+  }
+}
+
 TEST_P(BothIntegrators, SensorLagFiltersTheAltitude) {
   // Moving vehicle, z = a t^2/2: the sensor output s' = (z - s)/T from s(0) = 0 is
   // s = a (t^2/2 - T t + T^2 (1 - exp(-t/T))). The thrust follows the command directly.
@@ -317,6 +332,33 @@ TEST_P(BothIntegrators, StuckVehicleReleasesWhenTheLaggedThrustExceedsFriction) 
   };
   EXPECT_NEAR(plant->state().zdot_mm_s, v(2.0), 1e-7);
   EXPECT_NEAR(plant->state().z_mm - 300.0, dz(2.0), 1e-7);
+}
+
+TEST_P(BothIntegrators, StaticFrictionThresholdAtRest) {
+  // At rest, in the air or on the ground, the vehicle moves only if the net force of eq. (1)
+  // exceeds fbar_b/m (= 10 mm/s^2 here); then it accelerates at the excess.
+  PlantParams p;
+  p.lag.placement = LagPlacement::kNone;
+  p.friction_force_N = 10.0 * p.mass_kg / 1000.0;
+  const double hover = kTau0 - kC / kB;
+  struct Case {
+    double z0, net;
+    PlantMode mode;
+  };
+  for (const Case& c :
+       {Case{500.0, 9.0, PlantMode::kStuck}, Case{500.0, -9.0, PlantMode::kStuck},
+        Case{500.0, 11.0, PlantMode::kFree}, Case{500.0, -11.0, PlantMode::kFree},
+        Case{0.0, 9.0, PlantMode::kOnGround}, Case{0.0, 11.0, PlantMode::kFree},
+        Case{1000.0, -9.0, PlantMode::kAtTopStop}, Case{1000.0, -11.0, PlantMode::kFree}}) {
+    const double pwm = hover + c.net / kB;
+    auto plant = make(p);
+    plant->reset(state_at(c.z0, 0.0, pwm));
+    EXPECT_EQ(plant->state().mode, c.mode) << "z0 " << c.z0 << " net " << c.net;
+    hold(*plant, pwm, 1.0, 1e-3);
+    const double excess = c.net > 0 ? c.net - 10.0 : c.net + 10.0;
+    const double dz = c.mode == PlantMode::kFree ? 0.5 * excess : 0.0;
+    EXPECT_NEAR(plant->state().z_mm, c.z0 + dz, 1e-9) << "z0 " << c.z0 << " net " << c.net;
+  }
 }
 
 TEST(PlantFriction, DefaultFrictionIsTheDocumentedAssumption) {
