@@ -17,7 +17,10 @@ ns="duav-bench-$$"
 work="$(mktemp -d)"
 listener_pid=""
 cleanup() {
-  [[ -n "$listener_pid" ]] && kill "$listener_pid" 2>/dev/null && wait "$listener_pid" 2>/dev/null
+  if [[ -n "$listener_pid" ]]; then
+    kill "$listener_pid" 2>/dev/null || true
+    wait "$listener_pid" 2>/dev/null || true
+  fi
   ip netns del "$ns" 2>/dev/null || true
   rm -rf "$work"
 }
