@@ -29,6 +29,7 @@ import csv
 import importlib
 import os
 import pathlib
+import signal
 import sys
 import warnings
 from dataclasses import dataclass, field
@@ -243,6 +244,8 @@ def _write_csv(data: ChannelData, out) -> None:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    # `duav_lcm.py LOG --csv DUAV_STATE | head` should end quietly, as other filters do.
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("log", help="run.lcmlog or a file recorded by lcm-logger")
     parser.add_argument("--prefix", default="", help="channel prefix of the run to read")

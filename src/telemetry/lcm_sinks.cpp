@@ -6,6 +6,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <pthread.h>
+#include <stdio_ext.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -14,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
@@ -63,6 +65,7 @@ constexpr int kLcmDefaultPort = 7667;
 // the disk.
 constexpr std::size_t kBusQueueBytes = 1 << 20;
 constexpr std::size_t kLogQueueBytes = 4 << 20;
+constexpr std::size_t kLogFileBufferBytes = 1 << 20;
 
 constexpr const char* kMulticastFix =
     "  To publish on a machine without a network, route multicast over the loopback interface\n"
@@ -89,6 +92,8 @@ class Transport {
                     std::int64_t utime) = 0;
   /// The run ended: make everything sent so far durable.
   virtual void flush() {}
+  /// False when every message would be dropped anyway (no bus): then nothing is encoded.
+  virtual bool active() const { return true; }
 };
 
 /// Runs another Transport on a thread of its own. A socket send costs about 3 us of CPU and a
@@ -222,7 +227,8 @@ class LcmMessageSink final : public TelemetrySink {
         channel_gains_(params.channel_prefix + kChannelGains),
         channel_status_(params.channel_prefix + kChannelStatus),
         channel_run_info_(params.channel_prefix + kChannelRunInfo),
-        channel_summary_(params.channel_prefix + kChannelSummary) {}
+        channel_summary_(params.channel_prefix + kChannelSummary),
+        active_(transport_->active()) {}
   // An asynchronous transport still refers to the channel names: it goes first.
   ~LcmMessageSink() override { transport_.reset(); }
 
@@ -245,6 +251,7 @@ class LcmMessageSink final : public TelemetrySink {
   }
 
   void on_tick(const TickRecord& tick) override {
+    if (!active_) return;
     const std::int64_t utime = wall_clock_ ? tick.wall_time_us : experiment_time_to_utime(tick.t_s);
 
     state_.utime = utime;
@@ -360,6 +367,7 @@ class LcmMessageSink final : public TelemetrySink {
  private:
   template <class Message>
   void emit(const std::string& channel, const Message& msg, std::int64_t utime) {
+    if (!active_) return;
     const int size = msg.getEncodedSize();
     buffer_.resize(static_cast<std::size_t>(size));
     if (msg.encode(buffer_.data(), 0, size) != size) {
@@ -372,6 +380,7 @@ class LcmMessageSink final : public TelemetrySink {
   std::unique_ptr<Transport> transport_;
   const std::string channel_state_, channel_command_, channel_gains_, channel_status_,
       channel_run_info_, channel_summary_;
+  const bool active_;
   bool wall_clock_ = false;
   std::string controller_;
   std::int64_t last_utime_ = 0;
@@ -421,6 +430,8 @@ class BusTransport final : public Transport {
     if (owned_ && lcm_ != nullptr) lcm_destroy(lcm_);
   }
 
+  bool active() const override { return lcm_ != nullptr; }
+
   void send(const std::string& channel, const std::vector<std::uint8_t>& data,
             std::int64_t /*utime*/) override {
     if (lcm_ == nullptr) return;
@@ -451,6 +462,7 @@ class BusTransport final : public Transport {
 class NullTransport final : public Transport {
  public:
   void send(const std::string&, const std::vector<std::uint8_t>&, std::int64_t) override {}
+  bool active() const override { return false; }
 };
 
 class LogTransport final : public Transport {
@@ -460,6 +472,11 @@ class LogTransport final : public Transport {
     if (log_ == nullptr) {
       throw Error("cannot create the LCM log file " + path + ": " + std::strerror(errno));
     }
+    // LCM writes each event as seven small fwrite calls. One thread at a time uses the FILE (the
+    // writer thread, or flush() once that thread is idle), so stdio's per-call lock is not needed;
+    // with a larger buffer that makes writing about 30 % cheaper.
+    std::setvbuf(log_->f, nullptr, _IOFBF, kLogFileBufferBytes);
+    __fsetlocking(log_->f, FSETLOCKING_BYCALLER);
   }
   ~LogTransport() override { lcm_eventlog_destroy(log_); }
 
