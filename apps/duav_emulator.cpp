@@ -44,11 +44,12 @@ extern "C" void on_signal(int) {
 void write_trace(const std::string& path, const std::vector<duav::EmulatorSample>& trace) {
   std::ofstream out(path);
   out << "t_s,z_true_mm,zdot_true_mm_s,device_pwm_us,esc_pwm_us,esc_armed,device_state,flags,"
-         "laser_adc,load_adc\n";
+         "laser_adc,load_adc,last_rx_s\n";
   for (const auto& s : trace) {
     out << s.t_s << ',' << s.z_true_mm << ',' << s.zdot_true_mm_s << ',' << s.device_pwm_us << ','
         << s.esc_pwm_us << ',' << (s.esc_armed ? 1 : 0) << ',' << static_cast<int>(s.device_state)
-        << ',' << static_cast<int>(s.flags) << ',' << s.laser_adc << ',' << s.load_adc << '\n';
+        << ',' << static_cast<int>(s.flags) << ',' << s.laser_adc << ',' << s.load_adc << ','
+        << s.last_rx_s << '\n';
   }
 }
 
@@ -128,9 +129,9 @@ int run(const po::variables_map& vm) {
             << (link.empty() ? "" : " (" + link + ")") << ", " << params.baud
             << " baud wire model, ESC arming " << params.esc_arming_s << " s, ADC resolution "
             << calibration.z_resolution_mm() << " mm\n";
-  // After the cable is pulled the device keeps running (its watchdog must still act) for a
-  // second, which the trace covers.
-  pty.run(rig_model, g_stop, vm["duration"].as<double>(), 1.0);
+  // After the cable is pulled the device keeps running (its watchdog must still act) for
+  // --linger-s, which the trace covers.
+  pty.run(rig_model, g_stop, vm["duration"].as<double>(), vm["linger-s"].as<double>());
   if (rig_model.disconnected()) std::cerr << "duav_emulator: disconnect fault: device closed\n";
 
   if (!link.empty()) ::unlink(link.c_str());
@@ -174,6 +175,8 @@ int main(int argc, char** argv) {
     ("stall-for", po::value<double>()->default_value(0.5), "stall duration in s")
     ("disconnect-after", po::value<double>()->default_value(-1.0),
         "close the device this many s after the first host frame (cable pulled)")
+    ("linger-s", po::value<double>()->default_value(3.0),
+        "after the disconnect, keep the device running this long, then exit")
     ("stuck-sensor-at", po::value<double>()->default_value(-1.0),
         "laser reading freezes this many s after the first host frame")
     ("esc-ignore-at", po::value<double>()->default_value(-1.0),

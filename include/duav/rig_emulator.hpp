@@ -77,6 +77,7 @@ struct EmulatorSample {
   std::uint8_t flags = 0;
   std::uint16_t laser_adc = 0;
   std::uint16_t load_adc = 0;
+  double last_rx_s = 0.0;  ///< when the device last processed a valid host frame
 };
 
 class EmulatedRig {

@@ -236,6 +236,7 @@ void EmulatedRig::sample(std::int64_t t_ns) {
   last_.flags = duav_device_flags(&device_);
   last_.laser_adc = adc_.laser_adc;
   last_.load_adc = adc_.load_adc;
+  last_.last_rx_s = static_cast<double>(device_.last_valid_us) * 1e-6;
   if (tracing_) trace_.push_back(last_);
 
   if (faults.disconnect_after_s >= 0.0 && since_first >= faults.disconnect_after_s) {

@@ -2,6 +2,7 @@
 // the same checked reader as every other section, so that every error names file, key and line.
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -96,6 +97,16 @@ RigParams parse_rig_params(const ExperimentConfig& config, const RigCommandLine&
   p.link_timeout_ticks = config.safety.max_stale_ticks;
   if (config.hardware) p = parse_rig_section(*config.hardware, config.source_file, p);
   if (cli.baud) p.baud = *cli.baud;
+  {
+    const auto bauds = SerialPort::supported_bauds();
+    if (std::find(bauds.begin(), bauds.end(), p.baud) == bauds.end()) {
+      std::string list;
+      for (int b : bauds) list += (list.empty() ? "" : ", ") + std::to_string(b);
+      throw ConfigError(
+          cli.baud ? "--baud" : config.source_file, cli.baud ? "" : "hardware.baud", 0,
+          "unsupported baud rate " + std::to_string(p.baud) + " (supported: " + list + ")");
+    }
+  }
 
   const std::string& file = config.source_file;
   if (p.device.empty()) throw ConfigError("--hw", "", 0, "needs a device path");

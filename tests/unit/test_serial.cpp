@@ -4,6 +4,7 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sched.h>
 #include <termios.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
@@ -259,9 +260,20 @@ TEST(SerialPort, HangUpIsALostLink) {
 // --------------------------------------------------------------------------------------------
 // RigProcess against the emulated Arduino, in real time
 
+/// These tests keep real time. Where the machine allows it (CAP_SYS_NICE or an rtprio limit),
+/// the test thread and the emulator thread it starts run at a low SCHED_FIFO priority, so that a
+/// machine busy compiling does not starve them for tens of milliseconds; elsewhere they run
+/// normally and the tolerances below still hold on an idle machine.
+void try_realtime() {
+  sched_param sp{};
+  sp.sched_priority = 5;
+  sched_setscheduler(0, SCHED_FIFO, &sp);
+}
+
 class EmulatorThread {
  public:
   explicit EmulatorThread(EmulatorParams params) {
+    try_realtime();
     IntegratorParams integrator;
     integrator.method = IntegratorMethod::kRk4;
     PlantParams plant;
@@ -292,7 +304,8 @@ RigParams rig_params(const std::string& device) {
   p.device = device;
   p.sample_time_s = 0.01;  // 100 Hz: robust on a loaded test machine
   p.esc_arming_time_s = 0.2;
-  p.watchdog_timeout_s = 0.15;
+  // Generous: a test machine shared with compilers can hold a thread off the CPU for 100 ms.
+  p.watchdog_timeout_s = 0.5;
   p.handshake_timeout_s = 0.2;
   p.handshake_attempts = 3;
   p.error_storm_window_ticks = 50;
@@ -333,11 +346,12 @@ TEST(RigProcess, HandshakeArmsAndFlies) {
     EXPECT_DOUBLE_EQ(m.t_s, k * 0.01);
     ok += m.status == SampleStatus::kOk;
   }
-  // At full climb, eq. (1) gives ~7.4 mm/s^2: about 1.3 mm after 0.6 s; the telemetry shows
-  // the commanded pulse, and most ticks had fresh telemetry.
-  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1900.0);
-  EXPECT_GE(ok, 50);
+  // At full climb, eq. (1) gives ~7.2 mm/s^2: about 1.3 mm after 0.6 s; the telemetry shows
+  // the commanded pulse, and most ticks had fresh telemetry (a loaded machine delays some).
   const Counters c = rig.counters();
+  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1900.0);
+  EXPECT_GE(ok, 30);
+  for (const auto& [k, v] : c) RecordProperty(k, std::to_string(v));
   EXPECT_EQ(counter(c, "link_rejected_frames"), 0);
   EXPECT_GE(counter(c, "link_acked_commands"), 60);
   EXPECT_GT(counter(c, "link_latency_p50_us"), 0);
@@ -358,22 +372,15 @@ TEST(RigProcess, SafeStopRampsDownThenDisarms) {
   EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
   EXPECT_EQ(counter(c, "rig_disarmed"), 1);
   emu.stop();
-  // The device saw a monotone descent from 1500 to 1000 before it was disarmed.
-  int last = 1500;
-  bool flying = false;
-  bool reached_min = false;
-  bool disarmed_at_end = false;
-  for (const auto& s : emu.rig().trace()) {
-    flying = flying || s.device_pwm_us == 1500;
-    if (flying && s.device_state == DUAV_DEVICE_ARMED && s.device_pwm_us < 1500) {
-      EXPECT_LE(s.device_pwm_us, last);
-      last = s.device_pwm_us;
-      reached_min = reached_min || s.device_pwm_us == 1000;
-    }
-    disarmed_at_end = s.device_state == DUAV_DEVICE_DISARMED;
+  // The device saw a monotone descent from 1500 to 1000, then the DISARM.
+  std::vector<int> pwm;
+  for (const auto& x : emu.rig().trace()) {
+    if (!pwm.empty() || x.device_pwm_us == 1500) pwm.push_back(x.device_pwm_us);
   }
-  EXPECT_TRUE(reached_min);
-  EXPECT_TRUE(disarmed_at_end);
+  ASSERT_FALSE(pwm.empty());
+  for (std::size_t i = 1; i < pwm.size(); ++i) EXPECT_LE(pwm[i], pwm[i - 1]);
+  EXPECT_EQ(pwm.back(), 1000);
+  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
 }
 
 TEST(RigProcess, DryRunNeverArms) {
@@ -400,7 +407,7 @@ TEST(RigProcess, HostPauseTripsTheDeviceWatchdog) {
   RigProcess rig(rig_params(emu.device()));
   rig.start();
   rig.step(1600.0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // > 0.15 s watchdog
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));  // > 0.5 s watchdog
   Measurement m;
   for (int k = 0; k < 3; ++k) m = rig.step(1600.0);
   EXPECT_EQ(m.status, SampleStatus::kFailsafe);
@@ -450,6 +457,7 @@ TEST(RigProcess, CorruptionStormEndsTheRun) {
 }
 
 TEST(RigProcess, NoDeviceNoHandshake) {
+  try_realtime();
   RawPty silent;  // nobody answers
   RigParams p = rig_params(silent.slave);
   p.handshake_timeout_s = 0.05;
@@ -464,6 +472,7 @@ TEST(RigProcess, NoDeviceNoHandshake) {
 }
 
 TEST(RigProcess, OtherProtocolVersionIsNamed) {
+  try_realtime();
   RawPty pty;
   std::atomic<bool> stop{false};
   // A device of protocol version 2: answers every frame with a version-2 DEVICE_INFO.

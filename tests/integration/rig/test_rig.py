@@ -1,0 +1,250 @@
+"""duav_run --hw against duav_emulator through a real pseudo-terminal: a shortened trapezoid
+against the same scenario simulated, every injected fault with its documented outcome
+(docs/rig.md, "Failsafes"), SIGINT mid-flight, a dry run, and every hw_* config briefly."""
+from __future__ import annotations
+
+import signal
+import time
+
+import pytest
+
+from conftest import CONFIGS, run_duav
+
+# A shortened eq. (31): up at 10 mm/s, hold, down at -20/3 mm/s (the slopes of eq. 31).
+SHORT_TRAPEZOID = [
+    "reference.type=waypoints",
+    "reference.points=[[0, 0], [8, 80], [14, 80], [26, 0]]",
+    "run.duration_s=28",
+]
+# Faults need a few seconds of flight only.
+BRIEF = ["reference.type=waypoints", "reference.points=[[0, 0], [6, 60], [12, 60]]",
+         "run.duration_s=12"]
+
+# The RMSE of the emulated flight may differ from the simulation by this much: the rig quantises
+# z to 0.78 mm (ADC, docs/rig.md), sees it one wire round trip late and estimates z' from the
+# quantised samples; scheduling on a loaded machine adds stale ticks.
+RMSE_REL_TOL = 0.25
+RMSE_ABS_TOL_MM = 1.5
+
+
+def first(trace, predicate):
+    return next((row for row in trace if predicate(row)), None)
+
+
+def check_lcm_log(out):
+    import duav_lcm  # scripts/duav_lcm.py
+    log = duav_lcm.read_log(out / "run.lcmlog")
+    assert len(log["DUAV_STATE"].messages) > 10
+    return log
+
+
+def test_flight_matches_simulation(duav_run, emulator, tmp_path):
+    emu = emulator()
+    hw = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=SHORT_TRAPEZOID)
+    trace = emu.stop()
+    assert hw.returncode == 0, hw.stderr
+    sim = run_duav(duav_run, tmp_path / "sim", sets=SHORT_TRAPEZOID)
+    assert sim.returncode == 0, sim.stderr
+
+    s_hw, s_sim = hw.summary, sim.summary
+    assert s_hw["outcome"] == "completed"
+    rmse_hw, rmse_sim = s_hw["metrics"]["rmse_mm"], s_sim["metrics"]["rmse_mm"]
+    assert rmse_sim > 1.0  # a real tracking error to compare against, not a trivial zero
+    assert abs(rmse_hw - rmse_sim) <= RMSE_REL_TOL * rmse_sim + RMSE_ABS_TOL_MM, (rmse_hw, rmse_sim)
+
+    c = hw.counters
+    assert c["link_rejected_frames"] == 0
+    assert c["rig_watchdog_trips"] == 0
+    assert c["rig_failsafe_ticks"] == 0
+    assert c["link_acked_commands"] >= 0.9 * s_hw["ticks"]
+    # The vehicle flew: the emulator's true altitude reached the hold at 80 mm.
+    assert max(r["z_true_mm"] for r in trace) > 60.0
+    # ... and was brought down and disarmed at the end (device state 0, ESC at minimum).
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+    rows = hw.rows()
+    assert rows[0]["phase"] == "running" and len(rows) > 100
+    check_lcm_log(hw.out)
+
+
+def test_dropped_frames_are_tolerated_and_counted(duav_run, emulator, tmp_path):
+    emu = emulator("--drop", "0.05")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
+    emu.stop()
+    assert r.returncode == 0, r.stderr
+    c = r.counters
+    assert r.summary["outcome"] == "completed"
+    assert c["link_lost_device_frames"] > 0  # gaps in the device's seq
+    assert c["rig_stale_ticks"] > 0
+    assert c["link_acked_commands"] < c["link_frames_sent"]
+
+
+def test_light_corruption_is_tolerated_and_counted(duav_run, emulator, tmp_path):
+    emu = emulator("--corrupt", "0.02")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
+    emu.stop()
+    assert r.returncode == 0, r.stderr
+    c = r.counters
+    assert c["link_crc_errors"] + c["link_cobs_errors"] + c["link_short_errors"] > 0
+    assert c["rig_device_rx_error_ticks"] > 0  # the device reported what it rejected
+    assert c["rig_error_storm"] == 0
+
+
+def test_corruption_storm_lands_and_disarms(duav_run, emulator, tmp_path):
+    emu = emulator("--corrupt", "0.3")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
+                 sets=BRIEF + ["hardware.handshake.attempts=30"])
+    trace = emu.stop()
+    assert r.returncode == 1
+    assert "protocol error storm" in r.stderr
+    # safe_stop ramped down and disarmed (or, had every DISARM been lost, the watchdog took
+    # over): the ESC ends at minimum either way.
+    assert trace[-1]["device_pwm_us"] == 1000
+    assert trace[-1]["device_state"] in (0, 3)
+    assert r.rows()  # the CSV is complete up to the abort
+
+
+def test_delayed_frames_show_in_latency(duav_run, emulator, tmp_path):
+    emu = emulator("--delay", "0.05", "--delay-ms", "40")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
+    emu.stop()
+    assert r.returncode == 0, r.stderr
+    c = r.counters
+    assert c["link_latency_max_us"] >= 40000
+    assert c["link_latency_p50_us"] < 40000
+    assert c["rig_stale_ticks"] > 0
+
+
+def test_stall_is_a_lost_link(duav_run, emulator, tmp_path):
+    # The firmware stops for 2 s, 4 s into the flight: no telemetry for more than
+    # safety.max_stale_ticks (50 ticks = 0.5 s) -> controlled descent, exit 1.
+    emu = emulator("--stall-at", "4", "--stall-for", "2")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
+    trace = emu.stop()
+    assert r.returncode == 1
+    assert "lost link: no telemetry for 51 ticks" in r.summary["outcome"]
+    assert r.counters["rig_stale_ticks"] >= 51
+    rows = r.rows()
+    assert rows[-1]["phase"] == "landing"
+    check_lcm_log(r.out)
+    # When the firmware resumed, its watchdog (1 s) had expired: failsafe, ESC to minimum.
+    assert trace[-1]["device_pwm_us"] == 1000
+    assert "watchdog trips 1" in emu.stderr
+
+
+def test_disconnect_fails_and_device_goes_failsafe(duav_run, emulator, tmp_path):
+    emu = emulator("--disconnect-after", "3", "--linger-s", "2")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
+    trace = emu.stop(wait_for_exit_s=10)  # it exits 2 s after the disconnect
+    assert r.returncode == 1
+    assert "serial link lost" in r.stderr
+    # The device, still powered, trips its watchdog hardware.watchdog_timeout_s after the last
+    # frame it got, at its next 1 ms timer tick.
+    tripped = first(trace, lambda row: row["device_state"] == 3)
+    assert tripped is not None
+    assert 1.0 < tripped["t_s"] - tripped["last_rx_s"] <= 1.0 + 0.001 + 1e-6
+    assert tripped["device_pwm_us"] == 1000
+
+
+def test_stuck_sensor_trips_the_tracking_limit(duav_run, emulator, tmp_path):
+    emu = emulator("--stuck-sensor-at", "3")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
+                 sets=BRIEF + ["safety.max_tracking_error_mm=15"])
+    trace = emu.stop()
+    assert r.returncode == 1
+    assert "tracking error" in r.summary["outcome"]
+    assert r.rows()[-1]["phase"] == "landing"
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+
+
+def test_esc_ignoring_commands_trips_a_limit(duav_run, emulator, tmp_path):
+    emu = emulator("--esc-ignore-at", "3")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
+                 sets=BRIEF + ["safety.max_tracking_error_mm=15"])
+    trace = emu.stop()
+    assert r.returncode == 1
+    assert "tracking error" in r.summary["outcome"] or "altitude" in r.summary["outcome"]
+    # The ESC kept its output while the device's pulse changed: the host cannot land such a
+    # vehicle, it can only disarm and report (docs/rig.md: the kill switch is the remedy).
+    late = [row for row in trace if row["t_s"] > trace[-1]["t_s"] - 0.5]
+    assert len({row["esc_pwm_us"] for row in late}) == 1
+    assert trace[-1]["device_state"] == 0
+
+
+def test_host_pause_trips_the_device_watchdog(duav_run, emulator, tmp_path):
+    emu = emulator()
+    proc = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF, popen=True)
+    time.sleep(4.0)  # handshake, 0.6 s arming, a few seconds of flight
+    paused_at = time.monotonic()
+    proc.send_signal(signal.SIGSTOP)
+    time.sleep(1.6)
+    proc.send_signal(signal.SIGCONT)
+    _, stderr = proc.communicate(timeout=60)
+    trace = emu.stop()
+    assert proc.returncode == 1
+    assert "device reports failsafe" in stderr
+    tripped = first(trace, lambda row: row["device_state"] == 3)
+    assert tripped is not None
+    t_pause = paused_at - emu.started_at
+    # Tripped 1 s (hardware.watchdog_timeout_s) after the last command, which came just before
+    # the pause (the emulator's clock starts within ~0.1 s of started_at).
+    assert 1.0 < tripped["t_s"] - tripped["last_rx_s"] <= 1.0 + 0.001 + 1e-6
+    assert abs(tripped["last_rx_s"] - t_pause) < 0.3
+
+
+def test_sigint_lands_and_disarms(duav_run, emulator, tmp_path):
+    emu = emulator()
+    proc = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
+                    sets=SHORT_TRAPEZOID + ["landing.pwm_ramp_us_per_s=400", "output.csv_decimation=1"],
+                    popen=True)
+    time.sleep(6.0)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    trace = emu.stop()
+    assert proc.returncode == 1
+    from conftest import Run
+    r = Run(proc.returncode, "", stderr, tmp_path / "hw")
+    assert "stop requested" in r.summary["outcome"]
+    rows = r.rows()
+    landing = [row for row in rows if row["phase"] == "landing"]
+    assert landing, "no landing phase in the CSV"
+    # The descent: the commanded PWM falls at landing.pwm_ramp_us_per_s (400 us/s = 4 us per
+    # 10 ms tick) to the ESC minimum.
+    pwm = [float(row["tau_esc_us"]) for row in landing]
+    assert all(b <= a + 1e-9 for a, b in zip(pwm, pwm[1:]))
+    assert pwm[-1] == pytest.approx(1000.0)
+    check_lcm_log(r.out)
+    # The device followed the ramp down and was disarmed.
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+    armed = [row for row in trace if row["device_state"] == 2]
+    assert armed[-1]["device_pwm_us"] <= 1010
+
+
+def test_dry_run_never_arms(duav_run, emulator, tmp_path):
+    emu = emulator()
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, "--dry-run",
+                 sets=["reference.type=waypoints", "reference.points=[[0, 0], [2, 20]]",
+                       "run.duration_s=2"])
+    trace = emu.stop()
+    assert r.returncode == 0, r.stderr
+    assert all(row["device_state"] == 0 and row["device_pwm_us"] == 1000 for row in trace)
+    assert r.summary["outcome"] == "completed"
+
+
+@pytest.mark.parametrize("name", ["hw_pid", "hw_smc", "hw_fsmfc"])
+def test_every_hw_config_flies_briefly(duav_run, emulator, tmp_path, name):
+    cfg = CONFIGS / f"{name}.yaml"
+    emu = emulator(config=cfg)
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, "--duration", "2", config=cfg)
+    emu.stop()
+    assert r.returncode == 0, r.stderr
+    assert r.summary["controller"] == name[3:]
+    assert r.counters["link_telemetry_received"] > 100
+
+
+def test_cli_errors(duav_run, tmp_path):
+    r = run_duav(duav_run, tmp_path / "a", "--hw", "/dev/null", sets=BRIEF)
+    assert r.returncode == 1 and "not a serial device" in r.stderr
+    r = run_duav(duav_run, tmp_path / "b", "--hw", "/dev/null", sets=["safety.max_stale_ticks=0"])
+    assert r.returncode == 2 and "safety.max_stale_ticks" in r.stderr
+    r = run_duav(duav_run, tmp_path / "c", "--hw", "/dev/null", "--baud", "12345")
+    assert r.returncode == 2 and "unsupported baud rate" in r.stderr

@@ -1,0 +1,10 @@
+# The rig through real processes (issue 5, docs/rig.md): duav_run --hw flies duav_emulator over
+# a pseudo-terminal. Real time: run alone, so that parallel tests do not starve the loop.
+if(TARGET duav_emulator)
+  add_test(NAME rig.integration
+    COMMAND ${DUAV_VENV}/bin/python -m pytest -q -p no:cacheprovider
+      ${CMAKE_CURRENT_SOURCE_DIR}/integration/rig/test_rig.py)
+  set_tests_properties(rig.integration PROPERTIES
+    ENVIRONMENT "DUAV_RUN=$<TARGET_FILE:duav_run>;DUAV_EMULATOR=$<TARGET_FILE:duav_emulator>;DUAV_LCMTYPES_PYTHON=${DUAV_LCMTYPES_PYTHON_DIR}"
+    LABELS "integration;rig" TIMEOUT 900 RUN_SERIAL TRUE)
+endif()
