@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -25,8 +24,6 @@
 
 namespace duav {
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct RawMessage {
   std::string channel;
