@@ -10,7 +10,9 @@
 //   bench_rig --config configs/hw_fsmfc.yaml [--rates 100,250,500] [--bauds 115200,1000000]
 //             [--seconds 10] [--realtime-priority 80] [--emulator PATH | --device /dev/ttyACM0]
 
+#include <sched.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -26,6 +28,7 @@
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
+#include "duav/pacer.hpp"
 #include "duav/rig.hpp"
 
 namespace {
@@ -70,6 +73,24 @@ Emulator start_emulator(const std::string& exe, const std::string& config, int b
   close(out[0]);
   if (line.empty()) throw duav::Error("duav_emulator did not print its device (" + exe + ")");
   return {pid, line};
+}
+
+/// The machine's own floor: how late a bare clock_nanosleep loop at the same rate and priority
+/// wakes. What the rig loop adds on top of this is the rig code's share.
+std::vector<std::int64_t> baseline_lateness_ns(int rate, double seconds) {
+  const std::int64_t period = std::llround(1e9 / rate);
+  const std::int64_t ticks = std::llround(seconds * rate);
+  std::vector<std::int64_t> late;
+  const std::int64_t t0 = duav::monotonic_ns();
+  for (std::int64_t k = 1; k <= ticks; ++k) {
+    const std::int64_t deadline = t0 + k * period;
+    timespec ts{static_cast<time_t>(deadline / 1000000000),
+                static_cast<long>(deadline % 1000000000)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    late.push_back(duav::monotonic_ns() - deadline);
+  }
+  return late;
 }
 
 void stop_emulator(const Emulator& e) {
@@ -126,14 +147,24 @@ int main(int argc, char** argv) {
                        .string();
   }
 
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  if (prio > 0) {
+    sched_param sp{};
+    sp.sched_priority = prio;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::cerr << "bench_rig: SCHED_FIFO priority " << prio << " not permitted\n";
+      return 1;
+    }
+  }
   try {
     const duav::ExperimentConfig config = duav::load_config(config_path, {});
     std::cout << "| baud | rate [Hz] | wire time cmd+telemetry [us] | latency p50 / p99 / max [us] "
                  "| tick lateness p50 / p99 / max [us] | period error p99 / max [us] "
-                 "| missed ticks | stale ticks | ticks |\n"
-              << "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+                 "| missed ticks | stale ticks | ticks | bare sleep lateness p99 / max [us] |\n"
+              << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for (int baud : parse_list(bauds)) {
       for (int rate : parse_list(rates)) {
+        const std::vector<std::int64_t> baseline = baseline_lateness_ns(rate, seconds);
         Emulator emu;
         duav::RigCommandLine cli;
         if (!device.empty()) {
@@ -180,7 +211,8 @@ int main(int argc, char** argv) {
                   << percentile_us(lateness, 100) << " | " << percentile_us(period_error, 99)
                   << " / " << percentile_us(period_error, 100) << " | "
                   << counter("rig_missed_ticks") << " | " << counter("rig_stale_ticks") << " | "
-                  << ticks << " |" << std::endl;
+                  << ticks << " | " << percentile_us(baseline, 99) << " / "
+                  << percentile_us(baseline, 100) << " |" << std::endl;
       }
     }
   } catch (const std::exception& e) {
