@@ -188,8 +188,9 @@ int main(int argc, char** argv) {
           ticks = std::llround(seconds * rate);
           for (std::int64_t k = 0; k < ticks; ++k) rig.step(params.pwm_min_us);
           counters = rig.counters();
-          lateness = rig.tick_lateness_ns();
-          latency = rig.link()->latencies_ns();
+          // assign(): operator= trips a -Wnonnull false positive of GCC 12 here.
+          lateness.assign(rig.tick_lateness_ns().begin(), rig.tick_lateness_ns().end());
+          latency.assign(rig.link()->latencies_ns().begin(), rig.link()->latencies_ns().end());
           rig.safe_stop();
         }
         stop_emulator(emu);
