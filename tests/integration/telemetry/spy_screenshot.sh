@@ -27,11 +27,13 @@ ip netns exec "$ns" ip link set lo multicast on
 ip netns exec "$ns" ip route add 224.0.0.0/4 dev lo
 in_ns() { ip netns exec "$ns" "$@"; }
 
-in_ns Xvfb "$display" -screen 0 1280x800x24 -nolisten tcp >"$work/xvfb.log" 2>&1 &
+# Background programs are started with ip netns exec itself (it execs them), so that $! is the
+# program's own pid and cleanup can stop it.
+ip netns exec "$ns" Xvfb "$display" -screen 0 1280x800x24 -nolisten tcp >"$work/xvfb.log" 2>&1 &
 pids+=($!)
 sleep 1
 DISPLAY="$display" DUAV_LCMTYPES_JAR="$build/lcmtypes/duav_lcmtypes.jar" \
-  in_ns "$repo/scripts/lcm-spy" --lcm-url="$url" >"$work/spy.log" 2>&1 &
+  ip netns exec "$ns" "$repo/scripts/lcm-spy" --lcm-url="$url" >"$work/spy.log" 2>&1 &
 pids+=($!)
 # The JVM starts, scans the class path for LCM types, then subscribes.
 for _ in $(seq 100); do
@@ -40,7 +42,7 @@ for _ in $(seq 100); do
 done
 sleep 2
 
-in_ns "$build/apps/duav_run" --config "$repo/configs/sim_fsmfc.yaml" --output "$work/run" \
+ip netns exec "$ns" "$build/apps/duav_run" --config "$repo/configs/sim_fsmfc.yaml" --output "$work/run" \
   --duration 60 --realtime --quiet --lcm-url "$url" --set telemetry.rate_hz=100 &
 pids+=($!)
 sleep 6
