@@ -362,7 +362,8 @@ void RigProcess::safe_stop() noexcept {
       }
       last_pwm_us_ = pwm;
     }
-    for (int attempt = 0; attempt < 3; ++attempt) {
+    // Repeated until confirmed: a noisy link loses some; the watchdog would act later anyway.
+    for (int attempt = 0; attempt < 10; ++attempt) {
       duav_message_t disarm{};
       disarm.type = DUAV_MSG_DISARM;
       const std::uint16_t seq = link_->send(disarm);
