@@ -1,0 +1,611 @@
+// Running a sweep: one job in memory, the thread pool, statistics, output files, and the
+// emitted job commands with the merge of their summaries (include/duav/sweep.hpp).
+
+#include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <sstream>
+
+#include "duav/config.hpp"
+#include "duav/error.hpp"
+#include "duav/experiment.hpp"
+#include "duav/runner.hpp"
+#include "duav/sweep.hpp"
+#include "sweep_internal.hpp"
+
+namespace duav {
+
+namespace fs = std::filesystem;
+
+// ---- one job ---------------------------------------------------------------------------------
+
+SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
+                          const std::optional<double>& duration_s, const std::atomic<bool>* stop) {
+  const SweepRun& run = plan.runs.at(index);
+  const SweepArm& arm = plan.arms.at(run.arm);
+  const ExperimentConfig config = parse_config(arm.config_text, arm.config_path, run.overrides);
+
+  // What duav_run --config does, minus every sink: the same process, loop options, controller,
+  // reference and command chain (runner.hpp), so that an emitted job gives the same metrics.
+  auto process = make_simulated_process(config);
+  RunSettings settings;
+  settings.duration_s = duration_s;
+  const ExperimentOptions options = make_experiment_options(config, settings);
+  auto controller = make_controller(config.controller);
+  auto reference = make_reference(config.reference);
+  Experiment experiment(*process, *controller, *reference, CommandChain(config.actuator),
+                        VelocityEstimator(config.estimator), options);
+  RunInfo info;
+  info.run_id = plan.spec.name + "/" + job_name(index);
+  info.controller = to_string(config.controller.kind);
+  info.seed = config.run.seed;
+  info.sample_time_s = process->sample_time_s();
+  const ExperimentResult r = experiment.run(info, stop);
+
+  SweepResult out;
+  out.index = index;
+  out.controller = info.controller;
+  out.outcome = r.summary.outcome;
+  out.completed = !r.aborted;
+  out.metrics = r.summary.overall;
+  out.ticks = r.summary.ticks;
+  out.wall_time_s = r.summary.wall_time_s;
+  return out;
+}
+
+// ---- thread pool -----------------------------------------------------------------------------
+
+struct ThreadPool::State {
+  std::mutex mutex;
+  std::condition_variable task_ready;
+  std::condition_variable all_done;
+  std::deque<std::function<void()>> tasks;
+  std::size_t running = 0;
+  bool shutting_down = false;
+  std::exception_ptr first_error;
+};
+
+ThreadPool::ThreadPool(unsigned threads) : state_(std::make_unique<State>()) {
+  const unsigned n = std::max(1u, threads);
+  workers_.reserve(n);
+  for (unsigned i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
+}
+
+ThreadPool::~ThreadPool() {
+  {
+    std::lock_guard<std::mutex> lock(state_->mutex);
+    state_->shutting_down = true;
+  }
+  state_->task_ready.notify_all();
+  for (auto& w : workers_) w.join();
+}
+
+void ThreadPool::submit(std::function<void()> task) {
+  {
+    std::lock_guard<std::mutex> lock(state_->mutex);
+    state_->tasks.push_back(std::move(task));
+  }
+  state_->task_ready.notify_one();
+}
+
+void ThreadPool::wait() {
+  std::unique_lock<std::mutex> lock(state_->mutex);
+  state_->all_done.wait(lock, [&] { return state_->tasks.empty() && state_->running == 0; });
+  if (state_->first_error) {
+    auto e = state_->first_error;
+    state_->first_error = nullptr;
+    std::rethrow_exception(e);
+  }
+}
+
+void ThreadPool::work() {
+  for (;;) {
+    std::function<void()> task;
+    {
+      std::unique_lock<std::mutex> lock(state_->mutex);
+      state_->task_ready.wait(lock,
+                              [&] { return state_->shutting_down || !state_->tasks.empty(); });
+      if (state_->tasks.empty()) return;  // shutting down with nothing left
+      task = std::move(state_->tasks.front());
+      state_->tasks.pop_front();
+      ++state_->running;
+    }
+    try {
+      task();
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(state_->mutex);
+      if (!state_->first_error) state_->first_error = std::current_exception();
+    }
+    {
+      std::lock_guard<std::mutex> lock(state_->mutex);
+      --state_->running;
+      if (state_->tasks.empty() && state_->running == 0) state_->all_done.notify_all();
+    }
+  }
+}
+
+// ---- the whole sweep -------------------------------------------------------------------------
+
+std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& options) {
+  const std::size_t n = plan.runs.size();
+  unsigned threads = options.threads ? options.threads : std::thread::hardware_concurrency();
+  threads = static_cast<unsigned>(
+      std::min<std::size_t>(std::max(1u, threads), std::max<std::size_t>(n, 1)));
+
+  std::vector<std::optional<SweepResult>> slots(n);
+  std::mutex mutex;
+  std::size_t done = 0;
+  auto stopped = [&] { return options.stop && options.stop->load(); };
+  {
+    ThreadPool pool(threads);
+    for (std::size_t i = 0; i < n; ++i) {
+      pool.submit([&, i] {
+        if (stopped()) return;
+        SweepResult r;
+        try {
+          r = run_sweep_job(plan, i, options.duration_s, options.stop);
+        } catch (const std::exception& e) {
+          // One failing run (e.g. a solver failure at an extreme point) is a result of the
+          // sweep, not the end of it.
+          r = SweepResult{};
+          r.index = i;
+          r.controller = plan.arms[plan.runs[i].arm].controller;
+          r.outcome = std::string("error: ") + e.what();
+          r.completed = false;
+        }
+        // A run cut short by the stop request says nothing about the point: drop it.
+        if (stopped() && !r.completed) return;
+        std::lock_guard<std::mutex> lock(mutex);
+        slots[i] = r;
+        ++done;
+        if (options.progress) options.progress(done, n, r);
+      });
+    }
+    pool.wait();
+  }
+  std::vector<SweepResult> results;
+  results.reserve(n);
+  for (auto& s : slots) {
+    if (s) results.push_back(std::move(*s));
+  }
+  return results;
+}
+
+// ---- statistics ------------------------------------------------------------------------------
+
+double percentile(const std::vector<double>& sorted, double q) {
+  if (sorted.empty()) throw std::invalid_argument("percentile of no values");
+  if (!(q >= 0.0 && q <= 100.0)) throw std::invalid_argument("percentile outside [0, 100]");
+  const double pos = q / 100.0 * static_cast<double>(sorted.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(pos));
+  if (lo + 1 >= sorted.size()) return sorted.back();
+  const double frac = pos - static_cast<double>(lo);
+  return sorted[lo] + frac * (sorted[lo + 1] - sorted[lo]);
+}
+
+Statistics describe(std::vector<double> values) {
+  if (values.empty()) throw std::invalid_argument("statistics of no values");
+  for (double v : values) {
+    if (std::isnan(v)) throw std::invalid_argument("statistics of a NaN value");
+  }
+  Statistics s;
+  s.n = values.size();
+  double sum = 0.0;
+  for (double v : values) sum += v;
+  s.mean = sum / static_cast<double>(s.n);
+  if (s.n > 1) {
+    // Two passes: the mean first, then the squared deviations from it (no cancellation).
+    double ss = 0.0;
+    for (double v : values) ss += (v - s.mean) * (v - s.mean);
+    s.std = std::sqrt(ss / static_cast<double>(s.n - 1));
+  }
+  std::sort(values.begin(), values.end());
+  s.min = values.front();
+  s.max = values.back();
+  s.p5 = percentile(values, 5);
+  s.p25 = percentile(values, 25);
+  s.median = percentile(values, 50);
+  s.p75 = percentile(values, 75);
+  s.p95 = percentile(values, 95);
+  return s;
+}
+
+const std::vector<MetricField>& sweep_metric_fields() {
+  static const std::vector<MetricField> fields{
+      {"duration_s", &MetricValues::duration_s},
+      {"rmse_mm", &MetricValues::rmse_mm},
+      {"mae_mm", &MetricValues::mae_mm},
+      {"max_abs_error_mm", &MetricValues::max_abs_error_mm},
+      {"iae_mm_s", &MetricValues::iae_mm_s},
+      {"itae_mm_s2", &MetricValues::itae_mm_s2},
+      {"control_effort_us2_s", &MetricValues::control_effort_us2_s},
+      {"mean_abs_tau_u_us", &MetricValues::mean_abs_tau_u_us},
+      {"chattering_us", &MetricValues::chattering_us},
+      {"time_saturated_s", &MetricValues::time_saturated_s},
+  };
+  return fields;
+}
+
+namespace {
+
+GroupStatistics group_of(const SweepPlan& plan, const std::vector<const SweepResult*>& members,
+                         std::string name, std::size_t arm, std::optional<std::size_t> point) {
+  GroupStatistics g;
+  g.group = std::move(name);
+  g.arm = arm;
+  g.point = point;
+  g.runs = members.size();
+  std::vector<const SweepResult*> done;
+  for (const SweepResult* r : members) {
+    if (r->completed) {
+      done.push_back(r);
+    } else if (r->outcome.rfind("error", 0) == 0) {
+      ++g.failed;
+    } else {
+      ++g.aborted;
+    }
+  }
+  g.completed = done.size();
+  for (const MetricField& f : sweep_metric_fields()) {
+    if (done.empty()) {
+      Statistics nan_stats;
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      nan_stats.mean = nan_stats.std = nan_stats.min = nan_stats.p5 = nan_stats.p25 =
+          nan_stats.median = nan_stats.p75 = nan_stats.p95 = nan_stats.max = nan;
+      g.metrics.push_back(nan_stats);
+      continue;
+    }
+    std::vector<double> v;
+    v.reserve(done.size());
+    for (const SweepResult* r : done) v.push_back(r->metrics.*(f.member));
+    g.metrics.push_back(describe(std::move(v)));
+  }
+  (void)plan;
+  return g;
+}
+
+}  // namespace
+
+std::vector<GroupStatistics> sweep_statistics(const SweepPlan& plan,
+                                              const std::vector<SweepResult>& results) {
+  std::vector<GroupStatistics> groups;
+  const bool per_point = plan.spec.mode == SweepSpec::Mode::kGrid && plan.points.size() > 1;
+  for (std::size_t a = 0; a < plan.arms.size(); ++a) {
+    std::vector<const SweepResult*> members;
+    for (const SweepResult& r : results) {
+      if (plan.runs.at(r.index).arm == a) members.push_back(&r);
+    }
+    groups.push_back(group_of(plan, members, plan.arms[a].name, a, std::nullopt));
+    if (!per_point) continue;
+    for (std::size_t p = 0; p < plan.points.size(); ++p) {
+      std::vector<const SweepResult*> at_point;
+      for (const SweepResult* r : members) {
+        if (plan.runs[r->index].point == p) at_point.push_back(r);
+      }
+      groups.push_back(
+          group_of(plan, at_point, plan.arms[a].name + "/point-" + std::to_string(p), a, p));
+    }
+  }
+  return groups;
+}
+
+// ---- files -----------------------------------------------------------------------------------
+
+std::string job_name(std::size_t index) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "job-%06zu", index);
+  return buf;
+}
+
+namespace {
+
+std::string num(double v) {
+  if (std::isnan(v)) return "nan";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+nlohmann::json json_num(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+void write_file(const fs::path& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  out.flush();
+  if (!out) throw Error("cannot write " + path.string());
+}
+
+nlohmann::json stats_json(const Statistics& s) {
+  return {{"n", s.n},
+          {"mean", json_num(s.mean)},
+          {"std", json_num(s.std)},
+          {"min", json_num(s.min)},
+          {"p5", json_num(s.p5)},
+          {"p25", json_num(s.p25)},
+          {"median", json_num(s.median)},
+          {"p75", json_num(s.p75)},
+          {"p95", json_num(s.p95)},
+          {"max", json_num(s.max)}};
+}
+
+/// The applied values of a per-point group (relative parameters differ between arms).
+std::vector<double> point_values(const SweepPlan& plan, const GroupStatistics& g) {
+  for (const auto& run : plan.runs) {
+    if (run.arm == g.arm && g.point && run.point == *g.point) return run.values;
+  }
+  return std::vector<double>(plan.spec.parameters.size(), std::numeric_limits<double>::quiet_NaN());
+}
+
+}  // namespace
+
+void write_sweep_outputs(const std::string& dir, const SweepPlan& plan,
+                         const std::vector<SweepResult>& results) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw Error("cannot create output folder " + dir + ": " + ec.message());
+  const fs::path out(dir);
+  const auto& params = plan.spec.parameters;
+  const auto& fields = sweep_metric_fields();
+
+  // runs.csv: one row per run, deterministic columns only.
+  {
+    std::ostringstream os;
+    os << "index,job,arm,controller,seed,point";
+    for (const auto& p : params) os << "," << csv_field(p.key);
+    os << ",outcome,completed,ticks,samples";
+    for (const auto& f : fields) os << "," << f.name;
+    os << "\n";
+    for (const SweepResult& r : results) {
+      const SweepRun& run = plan.runs.at(r.index);
+      os << r.index << "," << job_name(r.index) << "," << csv_field(plan.arms[run.arm].name) << ","
+         << r.controller << "," << run.seed << "," << run.point;
+      for (double v : run.values) os << "," << num(v);
+      os << "," << csv_field(r.outcome) << "," << (r.completed ? 1 : 0) << "," << r.ticks << ","
+         << r.metrics.samples;
+      for (const auto& f : fields) os << "," << num(r.metrics.*(f.member));
+      os << "\n";
+    }
+    write_file(out / "runs.csv", os.str());
+  }
+  // runs.json: the same plus wall times.
+  {
+    nlohmann::json runs = nlohmann::json::array();
+    for (const SweepResult& r : results) {
+      const SweepRun& run = plan.runs.at(r.index);
+      nlohmann::json values = nlohmann::json::object();
+      for (std::size_t j = 0; j < params.size(); ++j) values[params[j].key] = run.values[j];
+      nlohmann::json metrics = {{"samples", r.metrics.samples}};
+      for (const auto& f : fields) metrics[f.name] = json_num(r.metrics.*(f.member));
+      runs.push_back({{"index", r.index},
+                      {"job", job_name(r.index)},
+                      {"arm", plan.arms[run.arm].name},
+                      {"controller", r.controller},
+                      {"seed", run.seed},
+                      {"point", run.point},
+                      {"values", values},
+                      {"outcome", r.outcome},
+                      {"completed", r.completed},
+                      {"ticks", r.ticks},
+                      {"wall_time_s", r.wall_time_s},
+                      {"metrics", metrics}});
+    }
+    write_file(out / "runs.json",
+               nlohmann::json{{"sweep", plan.spec.name}, {"runs", runs}}.dump(2) + "\n");
+  }
+  // stats.csv (long format) and stats.json.
+  const auto groups = sweep_statistics(plan, results);
+  {
+    std::ostringstream os;
+    os << "group,arm,controller,point";
+    for (const auto& p : params) os << "," << csv_field(p.key);
+    os << ",runs,completed,aborted,failed,metric,n,mean,std,min,p5,p25,median,p75,p95,max\n";
+    for (const auto& g : groups) {
+      for (std::size_t m = 0; m < fields.size(); ++m) {
+        const Statistics& s = g.metrics[m];
+        os << csv_field(g.group) << "," << csv_field(plan.arms[g.arm].name) << ","
+           << plan.arms[g.arm].controller << "," << (g.point ? std::to_string(*g.point) : "");
+        const std::vector<double> values = point_values(plan, g);
+        for (std::size_t j = 0; j < params.size(); ++j) {
+          os << "," << (g.point ? num(values[j]) : std::string());
+        }
+        os << "," << g.runs << "," << g.completed << "," << g.aborted << "," << g.failed << ","
+           << fields[m].name << "," << s.n << "," << num(s.mean) << "," << num(s.std) << ","
+           << num(s.min) << "," << num(s.p5) << "," << num(s.p25) << "," << num(s.median) << ","
+           << num(s.p75) << "," << num(s.p95) << "," << num(s.max) << "\n";
+      }
+    }
+    write_file(out / "stats.csv", os.str());
+
+    nlohmann::json jg = nlohmann::json::array();
+    for (const auto& g : groups) {
+      nlohmann::json metrics = nlohmann::json::object();
+      for (std::size_t m = 0; m < fields.size(); ++m)
+        metrics[fields[m].name] = stats_json(g.metrics[m]);
+      nlohmann::json e = {{"group", g.group},
+                          {"arm", plan.arms[g.arm].name},
+                          {"controller", plan.arms[g.arm].controller},
+                          {"runs", g.runs},
+                          {"completed", g.completed},
+                          {"aborted", g.aborted},
+                          {"failed", g.failed},
+                          {"metrics", metrics}};
+      if (g.point) {
+        e["point"] = *g.point;
+        const std::vector<double> values = point_values(plan, g);
+        nlohmann::json jv = nlohmann::json::object();
+        for (std::size_t j = 0; j < params.size(); ++j) jv[params[j].key] = values[j];
+        e["values"] = jv;
+      }
+      jg.push_back(e);
+    }
+    write_file(out / "stats.json",
+               nlohmann::json{{"sweep", plan.spec.name}, {"groups", jg}}.dump(2) + "\n");
+  }
+  // sweep.json: what was run.
+  {
+    nlohmann::json arms = nlohmann::json::array();
+    for (const auto& a : plan.arms) {
+      arms.push_back({{"name", a.name},
+                      {"controller", a.controller},
+                      {"config", a.config_path},
+                      {"pinned", a.pin_overrides}});
+    }
+    nlohmann::json ps = nlohmann::json::array();
+    for (const auto& p : params) {
+      ps.push_back({{"key", p.key}, {"relative", p.relative}});
+    }
+    write_file(
+        out / "sweep.json",
+        nlohmann::json{
+            {"sweep", plan.spec.name},
+            {"source", plan.spec.source_file},
+            {"mode", plan.spec.mode == SweepSpec::Mode::kGrid ? "grid" : "random"},
+            {"overrides", plan.spec.overrides},
+            {"controller_model", plan.spec.nominal_controller_model ? "nominal" : "follows_plant"},
+            {"arms", arms},
+            {"parameters", ps},
+            {"points", plan.points.size()},
+            {"runs_planned", plan.runs.size()},
+            {"runs_reported", results.size()}}
+                .dump(2) +
+            "\n");
+  }
+}
+
+// ---- jobs and merge --------------------------------------------------------------------------
+
+namespace {
+
+std::string shell_quote(const std::string& s) {
+  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                        "0123456789_-+=.,/:@%") == std::string::npos) {
+    return s;
+  }
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+}  // namespace
+
+std::string job_command(const SweepPlan& plan, std::size_t index, const std::string& program,
+                        const std::string& jobs_dir, const std::optional<double>& duration_s) {
+  const SweepRun& run = plan.runs.at(index);
+  const SweepArm& arm = plan.arms.at(run.arm);
+  std::ostringstream os;
+  os << shell_quote(program) << " --config " << shell_quote(arm.config_path);
+  for (const auto& o : run.overrides) os << " --set " << shell_quote(o);
+  // Output only: no CSV, no bus, a sparse log. None of these reaches the dynamics or metrics.
+  os << " --set output.csv=false --set telemetry.publish=false --set telemetry.rate_hz=1";
+  if (duration_s) os << " --duration " << num(*duration_s);
+  os << " --output " << shell_quote((fs::path(jobs_dir) / job_name(index)).string()) << " --quiet";
+  return os.str();
+}
+
+SweepResult result_from_summary(const SweepPlan& plan, std::size_t index,
+                                const std::string& summary_json, const std::string& source) {
+  const SweepRun& run = plan.runs.at(index);
+  const SweepArm& arm = plan.arms.at(run.arm);
+  auto fail = [&](const std::string& why) -> Error {
+    return Error(source + ": not job " + std::to_string(index) + " of sweep " + plan.spec.name +
+                 ": " + why);
+  };
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(summary_json);
+  } catch (const nlohmann::json::exception& e) {
+    throw fail(std::string("unreadable summary.json (") + e.what() + ")");
+  }
+  SweepResult r;
+  try {
+    r.index = index;
+    if (j.at("seed").get<std::uint64_t>() != run.seed) {
+      throw fail("seed " + std::to_string(j.at("seed").get<std::uint64_t>()) + ", expected " +
+                 std::to_string(run.seed));
+    }
+    r.controller = j.at("controller").get<std::string>();
+    if (r.controller != arm.controller) {
+      throw fail("controller " + r.controller + ", expected " + arm.controller);
+    }
+    const YAML::Node config = YAML::Load(j.at("config").get<std::string>());
+    for (std::size_t k = 0; k < run.values.size(); ++k) {
+      const std::string& key = plan.spec.parameters[k].key;
+      const auto v = detail::scalar_at(config, key);
+      if (!v || *v != run.values[k]) {
+        throw fail(key + " is " + (v ? num(*v) : std::string("absent")) + ", expected " +
+                   num(run.values[k]));
+      }
+    }
+    r.outcome = j.at("outcome").get<std::string>();
+    r.completed = r.outcome == "completed";
+    r.ticks = j.at("ticks").get<std::int64_t>();
+    r.wall_time_s = j.at("wall_time_s").get<double>();
+    const auto& m = j.at("metrics");
+    r.metrics.samples = m.at("samples").get<std::int64_t>();
+    for (const MetricField& f : sweep_metric_fields()) {
+      r.metrics.*(f.member) = m.at(f.name).is_null() ? std::numeric_limits<double>::quiet_NaN()
+                                                     : m.at(f.name).get<double>();
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw fail(std::string("missing or mistyped field (") + e.what() + ")");
+  } catch (const YAML::Exception& e) {
+    throw fail("the echoed config is not YAML (" + e.msg + ")");
+  }
+  return r;
+}
+
+std::vector<SweepResult> merge_job_summaries(const SweepPlan& plan,
+                                             const std::vector<std::string>& dirs) {
+  std::vector<SweepResult> results;
+  std::vector<std::string> missing;
+  for (const SweepRun& run : plan.runs) {
+    const std::string name = job_name(run.index);
+    std::optional<fs::path> found;
+    for (const std::string& d : dirs) {
+      for (const fs::path& candidate :
+           {fs::path(d) / name / "summary.json", fs::path(d) / "jobs" / name / "summary.json"}) {
+        if (!found && fs::is_regular_file(candidate)) found = candidate;
+      }
+    }
+    if (!found) {
+      missing.push_back(name);
+      continue;
+    }
+    std::ifstream in(*found);
+    std::stringstream buf;
+    buf << in.rdbuf();
+    if (!in) throw Error("cannot read " + found->string());
+    results.push_back(result_from_summary(plan, run.index, buf.str(), found->string()));
+  }
+  if (!missing.empty()) {
+    std::ostringstream os;
+    os << missing.size() << " of " << plan.runs.size() << " jobs have no summary.json (";
+    for (std::size_t i = 0; i < missing.size() && i < 5; ++i) os << (i ? ", " : "") << missing[i];
+    if (missing.size() > 5) os << ", ...";
+    os << ") in";
+    for (const auto& d : dirs) os << " " << d;
+    os << "; a job that failed leaves none: rerun it, or run the sweep in-process";
+    throw Error(os.str());
+  }
+  return results;
+}
+
+}  // namespace duav
