@@ -46,5 +46,6 @@ int run_settings_from(const boost::program_options::variables_map& vm, RunSettin
 
 // The modes, in dispatch order (the first whose trigger is present runs).
 extern const Mode kSimulationMode;
+extern const Mode kCompareMode;  // --compare CONFIG... (mode_compare.cpp)
 
 }  // namespace duav::cli

@@ -1,0 +1,167 @@
+"""One duav run as numpy arrays, read from its run.lcmlog (through scripts/duav_lcm.py) or its
+timeseries.csv, with its effective config and summary.json.
+
+Columns carry the names of timeseries.csv (src/core/output/csv_sink.cpp csv_columns()), whichever
+file they came from, so the figures do not care. The LCM log is preferred: the CSV's rows are a
+decimation of the logged ticks (output.csv_decimation on top of telemetry.rate_hz).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import pathlib
+import sys
+from dataclasses import dataclass, field
+from typing import Any, Dict, Optional
+
+import numpy as np
+import yaml
+
+SCRIPTS_DIR = pathlib.Path(__file__).resolve().parents[1]
+
+CONTROLLER_NAMES = {"pid": "PID", "smc": "SMC", "fsmfc": "F-SMFC"}
+
+# timeseries.csv column <- (LCM channel, field) of lcmtypes/*.lcm.
+_LCM_FIELDS = {
+    "t_s": ("DUAV_STATE", "t_s"),
+    "z_d_mm": ("DUAV_STATE", "z_d_mm"),
+    "zdot_d_mm_s": ("DUAV_STATE", "zdot_d_mm_s"),
+    "zddot_d_mm_s2": ("DUAV_STATE", "zddot_d_mm_s2"),
+    "z_cmd_mm": ("DUAV_STATE", "z_cmd_mm"),
+    "zdot_cmd_mm_s": ("DUAV_STATE", "zdot_cmd_mm_s"),
+    "zddot_cmd_mm_s2": ("DUAV_STATE", "zddot_cmd_mm_s2"),
+    "z_mm": ("DUAV_STATE", "z_mm"),
+    "zdot_mm_s": ("DUAV_STATE", "zdot_mm_s"),
+    "z_meas_mm": ("DUAV_STATE", "z_measured_mm"),
+    "zdot_est_mm_s": ("DUAV_STATE", "zdot_estimate_mm_s"),
+    "e_mm": ("DUAV_STATE", "error_mm"),
+    "e_ctrl_mm": ("DUAV_STATE", "control_error_mm"),
+    "tau_u_req_us": ("DUAV_COMMAND", "tau_u_requested_us"),
+    "tau_u_us": ("DUAV_COMMAND", "tau_u_applied_us"),
+    "tau_esc_us": ("DUAV_COMMAND", "tau_esc_us"),
+    "applied_pwm_us": ("DUAV_COMMAND", "applied_pwm_us"),
+    "saturated": ("DUAV_COMMAND", "saturated"),
+    "rate_limited": ("DUAV_COMMAND", "rate_limited"),
+    "sigma": ("DUAV_GAINS", "sigma"),
+    "k": ("DUAV_GAINS", "k"),
+    "delta": ("DUAV_GAINS", "delta"),
+    "kp": ("DUAV_GAINS", "kp"),
+    "ki": ("DUAV_GAINS", "ki"),
+    "kd": ("DUAV_GAINS", "kd"),
+    "integral": ("DUAV_GAINS", "integral"),
+    "tau_v_mm_s2": ("DUAV_GAINS", "tau_v_mm_s2"),
+}
+_PHASES = {0: "idle", 1: "armed", 2: "running", 3: "landing", 4: "failsafe", 5: "done"}
+
+
+@dataclass
+class Run:
+    """One run: `data` maps timeseries.csv column names to arrays (phase as strings)."""
+
+    label: str
+    controller: str  # "pid", "smc" or "fsmfc"
+    source: pathlib.Path
+    data: Dict[str, np.ndarray]
+    config: Dict[str, Any] = field(default_factory=dict)
+    summary: Optional[Dict[str, Any]] = None
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        return self.data[column]
+
+    def __contains__(self, column: str) -> bool:
+        return column in self.data
+
+    @property
+    def name(self) -> str:
+        return str((self.config.get("name") or self.source.parent.name))
+
+
+def read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
+    """timeseries.csv as arrays; `phase` stays text, every other column is float."""
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        rows = list(reader)
+    data: Dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        column = [row[j] for row in rows]
+        data[name] = np.array(column) if name == "phase" else np.array(column, dtype=float)
+    return data
+
+
+def _duav_lcm():
+    if str(SCRIPTS_DIR) not in sys.path:
+        sys.path.insert(0, str(SCRIPTS_DIR))
+    import duav_lcm  # noqa: E402  (scripts/duav_lcm.py, the telemetry issue's reader)
+
+    return duav_lcm
+
+
+def read_lcmlog(path: pathlib.Path) -> tuple[Dict[str, np.ndarray], Dict[str, Any]]:
+    """A run.lcmlog as timeseries.csv columns, plus what DUAV_RUN_INFO says about the run."""
+    log = _duav_lcm().read_log(path)
+    state = log["DUAV_STATE"]
+    ticks = state.tick
+    data: Dict[str, np.ndarray] = {}
+    for column, (channel, name) in _LCM_FIELDS.items():
+        if channel not in log:
+            continue
+        source = log[channel]
+        values = np.asarray(source[name], dtype=float)
+        if channel != "DUAV_STATE":
+            # Align on the tick index: every channel is published on the same ticks, but a
+            # recording made by lcm-logger may have dropped some.
+            index = np.searchsorted(source.tick, ticks)
+            index = np.clip(index, 0, len(values) - 1)
+            aligned = values[index]
+            aligned[source.tick[index] != ticks] = np.nan
+            values = aligned
+        data[column] = values
+    if "DUAV_GAINS" in log:
+        gains = log["DUAV_GAINS"]
+        index = np.clip(np.searchsorted(gains.tick, ticks), 0, len(gains) - 1)
+        for name in ("mu_k", "mu_delta"):
+            values = np.asarray(gains[name], dtype=float)[index]
+            for j in range(values.shape[1]):
+                data[f"{name}_{j + 1}"] = values[:, j]
+    data["phase"] = np.array([_PHASES.get(int(m), str(m)) for m in state.mode])
+    info: Dict[str, Any] = {}
+    if "DUAV_RUN_INFO" in log and len(log["DUAV_RUN_INFO"]):
+        msg = log["DUAV_RUN_INFO"].messages[0]
+        info = {"controller": msg.controller, "config_yaml": msg.config_yaml,
+                "sample_time_s": msg.sample_time_s}
+    return data, info
+
+
+def load_run(path: "str | pathlib.Path", label: Optional[str] = None,
+             prefer: str = "lcmlog") -> Run:
+    """A run from its output folder (run.lcmlog preferred, else timeseries.csv) or from one of
+    those files. `prefer="csv"` reads the CSV even when a log is there."""
+    path = pathlib.Path(path)
+    folder = path if path.is_dir() else path.parent
+    summary_path = folder / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
+
+    if path.is_dir():
+        log, table = path / "run.lcmlog", path / "timeseries.csv"
+        candidates = [log, table] if prefer == "lcmlog" else [table, log]
+        source = next((p for p in candidates if p.is_file()), None)
+        if source is None:
+            raise FileNotFoundError(f"{path} holds neither run.lcmlog nor timeseries.csv")
+    else:
+        source = path
+    info: Dict[str, Any] = {}
+    if source.suffix == ".csv":
+        data = read_csv(source)
+    else:
+        data, info = read_lcmlog(source)
+
+    config_text = (summary or {}).get("config") or info.get("config_yaml") or ""
+    config = yaml.safe_load(config_text) if config_text else {}
+    controller = ((summary or {}).get("controller") or info.get("controller")
+                  or (config.get("controller", {}) or {}).get("type") or "")
+    if label is None:
+        label = CONTROLLER_NAMES.get(controller, config.get("name", folder.name))
+    return Run(label=label, controller=controller, source=source, data=data, config=config or {},
+               summary=summary)
