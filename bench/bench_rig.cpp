@@ -188,9 +188,10 @@ int main(int argc, char** argv) {
           ticks = std::llround(seconds * rate);
           for (std::int64_t k = 0; k < ticks; ++k) rig.step(params.pwm_min_us);
           counters = rig.counters();
-          // assign(): operator= trips a -Wnonnull false positive of GCC 12 here.
-          lateness.assign(rig.tick_lateness_ns().begin(), rig.tick_lateness_ns().end());
-          latency.assign(rig.link()->latencies_ns().begin(), rig.link()->latencies_ns().end());
+          // Element-wise: any bulk copy (operator=, assign) is inlined into a memmove that GCC 12
+          // at -O3 flags with a -Wnonnull false positive.
+          for (const std::int64_t v : rig.tick_lateness_ns()) lateness.push_back(v);
+          for (const std::int64_t v : rig.link()->latencies_ns()) latency.push_back(v);
           rig.safe_stop();
         }
         stop_emulator(emu);
