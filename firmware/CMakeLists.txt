@@ -23,10 +23,14 @@ set(DUAV_FW_STACK_RESERVE 1024 CACHE STRING "SRAM bytes kept free for the stack"
 set(DUAV_PROTOCOL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../src/protocol")
 set(DUAV_INCLUDE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../include")
 
+# Only for the test that a warning fails the build (cmake/warning_probe.cmake).
+set(DUAV_FW_EXTRA_SOURCES "" CACHE STRING "Additional sources (tests only)")
+mark_as_advanced(DUAV_FW_EXTRA_SOURCES)
+
 # The protocol sources are the host's own (shared with duav_run and duav_emulator), unchanged.
 add_executable(duav.elf
   src/main.c src/fw_app.c src/fw_timing.c
-  "${DUAV_PROTOCOL_DIR}/protocol.c" "${DUAV_PROTOCOL_DIR}/device.c")
+  "${DUAV_PROTOCOL_DIR}/protocol.c" "${DUAV_PROTOCOL_DIR}/device.c" ${DUAV_FW_EXTRA_SOURCES})
 target_include_directories(duav.elf PRIVATE src "${DUAV_INCLUDE_DIR}")
 set_target_properties(duav.elf PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_definitions(duav.elf PRIVATE

@@ -27,7 +27,7 @@ endif()
 
 include(ExternalProject)
 set(DUAV_FIRMWARE_BINARY_DIR "${PROJECT_BINARY_DIR}/firmware")
-set(DUAV_FIRMWARE_ELF "${DUAV_FIRMWARE_BINARY_DIR}/duav.elf")
+set(DUAV_FIRMWARE_ELF "${DUAV_FIRMWARE_BINARY_DIR}/duav.elf" CACHE INTERNAL "The firmware ELF the host build produces")
 set(DUAV_FIRMWARE_HEX "${DUAV_FIRMWARE_BINARY_DIR}/duav.hex")
 ExternalProject_Add(duav_firmware
   SOURCE_DIR "${DUAV_FIRMWARE_DIR}"

@@ -160,6 +160,8 @@ std::uint16_t SimulatedBoard::set_adc_volts(int channel, double volts) {
 }
 
 void SimulatedBoard::host_write(const std::uint8_t* data, std::size_t size) {
+  if (size == 0) return;
+  last_host_write_s_ = time_s();
   to_device_.insert(to_device_.end(), data, data + size);
   feed_uart();
 }

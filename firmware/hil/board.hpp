@@ -84,6 +84,8 @@ class SimulatedBoard {
   /// Bytes the firmware transmitted since the last call.
   std::vector<std::uint8_t> host_read();
   std::size_t host_pending() const { return to_device_.size(); }
+  /// Simulated time of the last byte from the host (negative before any).
+  double last_host_write_s() const { return last_host_write_s_; }
 
   const PulseMeter& esc_signal() const { return meter_; }
   /// The simavr core itself, for what this class does not wrap (gdb stub, VCD traces, probes).
@@ -112,6 +114,7 @@ class SimulatedBoard {
   bool xon_ = true;
   std::deque<std::uint8_t> to_device_;
   std::vector<std::uint8_t> from_device_;
+  double last_host_write_s_ = -1.0;
   PulseMeter meter_{kCpuHz / 1e6};
   std::uint64_t last_edge_cycle_ = 0;
   std::vector<std::unique_ptr<Periodic>> periodic_;

@@ -9,6 +9,8 @@
 //
 // Exit codes: 0 after SIGINT/SIGTERM or --duration, 1 when the simulation fails, 2 bad input.
 
+#include <sched.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <time.h>
 
@@ -21,6 +23,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -96,6 +99,7 @@ int main(int argc, char** argv) {
   double speed = 1.0;
   double duration_s = 0.0;
   std::uint32_t slice_us = 100;
+  int realtime_priority = 0;
   HilParams defaults;
   po::options_description opts(
       "duav_hil: the duav firmware in simavr on the simulated rig, behind a pseudo-terminal");
@@ -120,6 +124,8 @@ int main(int argc, char** argv) {
         "plant integration step (zero-order hold of the ESC), us")
     ("esc-arming-s", po::value<double>(&defaults.esc.arming_s)->default_value(defaults.esc.arming_s),
         "idle pulses the ESC needs before it follows the throttle, s")
+    ("realtime-priority", po::value<int>(&realtime_priority)->default_value(realtime_priority),
+        "SCHED_FIFO priority of the simulation (0 = normal scheduling)")
     ("esc-signal-loss-s", po::value<double>(&defaults.esc.signal_loss_s)->default_value(defaults.esc.signal_loss_s),
         "no pulses for this long stops the motor and disarms the ESC, s");
   // clang-format on
@@ -169,6 +175,17 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   // Sleep precision: the pacing sleeps some ten thousand times a second.
   prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
+  if (realtime_priority > 0) {
+    // On a machine shared with compilers, a normally scheduled process can be held off the CPU
+    // for longer than the firmware's watchdog; the host's real-time loop has the same problem.
+    sched_param sp{};
+    sp.sched_priority = realtime_priority;
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0 || sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::cerr << "duav_hil: cannot run at SCHED_FIFO priority " << realtime_priority << ": "
+                << std::strerror(errno) << "\n";
+      return 1;
+    }
+  }
 
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> trace(nullptr, &std::fclose);
   try {

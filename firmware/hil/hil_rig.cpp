@@ -52,8 +52,10 @@ HilRig::HilRig(SimulatedBoard& board, HilParams params)
 void HilRig::trace_to(std::FILE* file) {
   trace_ = file;
   if (trace_ != nullptr) {
-    std::fputs("t_s,z_mm,zdot_mm_s,pulse_us,esc_us,esc_armed,laser_v,load_v,laser_code,load_code\n",
-               trace_);
+    std::fputs(
+        "t_s,z_mm,zdot_mm_s,pulse_us,esc_us,esc_armed,laser_v,load_v,laser_code,load_code,"
+        "last_rx_s\n",
+        trace_);
   }
 }
 
@@ -120,12 +122,13 @@ void HilRig::step() {
   last_.load_v = load_pin_volts(params_.sensors.load_cell, load_kgf);
   last_.laser_code = board_.set_adc_volts(0, last_.laser_v);
   last_.load_code = board_.set_adc_volts(1, last_.load_v);
+  last_.last_rx_s = board_.last_host_write_s();
   ++stats_.plant_steps;
 
   if (trace_ != nullptr) {
-    std::fprintf(trace_, "%.6f,%.4f,%.4f,%.4f,%.4f,%d,%.5f,%.5f,%u,%u\n", last_.t_s, last_.z_mm,
-                 last_.zdot_mm_s, last_.pulse_us, last_.esc_us, last_.esc_armed ? 1 : 0,
-                 last_.laser_v, last_.load_v, last_.laser_code, last_.load_code);
+    std::fprintf(trace_, "%.6f,%.4f,%.4f,%.4f,%.4f,%d,%.5f,%.5f,%u,%u,%.6f\n", last_.t_s,
+                 last_.z_mm, last_.zdot_mm_s, last_.pulse_us, last_.esc_us, last_.esc_armed ? 1 : 0,
+                 last_.laser_v, last_.load_v, last_.laser_code, last_.load_code, last_.last_rx_s);
   }
 }
 

@@ -67,6 +67,7 @@ struct HilSample {
   double load_v = 0.0;           ///< at the ADC1 pin
   std::uint16_t laser_code = 0;  ///< what the chip's ADC converts laser_v to
   std::uint16_t load_code = 0;
+  double last_rx_s = -1.0;  ///< simulated time of the last byte from the host
 };
 
 struct HilStats {

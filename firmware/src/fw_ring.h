@@ -1,25 +1,23 @@
 /* A single-producer, single-consumer byte queue between an interrupt handler and the main loop
  * (UART receive: ISR -> loop; transmit: loop -> ISR). Lock-free on the AVR because each index is
- * one byte, written by one side only, and a byte store is atomic. The indices run freely modulo
- * 256 and the capacity divides 256, so head - tail is the fill level without a spare slot. */
+ * one byte, written by one side only, and a byte store is atomic. The indices wrap at 256 with
+ * the storage, so head - tail (mod 256) is the fill level; one slot stays free to tell a full
+ * queue from an empty one. */
 #ifndef DUAV_FW_RING_H
 #define DUAV_FW_RING_H
 
 #include <stdint.h>
 
-#define FW_RING_CAPACITY 128u
-#define FW_RING_MASK (FW_RING_CAPACITY - 1u)
-
-#if (FW_RING_CAPACITY & FW_RING_MASK) != 0 || FW_RING_CAPACITY > 128u
-#error "FW_RING_CAPACITY must be a power of two of at most 128"
-#endif
+/* 255 bytes absorb a burst of 23 SET_PWM frames at the wire rate: what a host writes in one go
+ * after it was held off the CPU for ~0.2 s at 100 Hz, while the loop needs ~0.25 ms a frame. */
+#define FW_RING_CAPACITY 255u
 
 /* Keeps the compiler from moving the data access past the index update that publishes it: the
  * data array is not volatile, so without it the store could follow the head increment. */
 #define FW_RING_BARRIER() __asm__ __volatile__("" ::: "memory")
 
 typedef struct {
-  uint8_t data[FW_RING_CAPACITY];
+  uint8_t data[256];
   volatile uint8_t head; /* written by the producer only */
   volatile uint8_t tail; /* written by the consumer only */
 } fw_ring_t;
@@ -41,7 +39,7 @@ static inline uint8_t fw_ring_space(const fw_ring_t* ring) {
 static inline uint8_t fw_ring_push(fw_ring_t* ring, uint8_t byte) {
   const uint8_t head = ring->head;
   if ((uint8_t)(head - ring->tail) >= FW_RING_CAPACITY) return 0;
-  ring->data[head & FW_RING_MASK] = byte;
+  ring->data[head] = byte;
   FW_RING_BARRIER();
   ring->head = (uint8_t)(head + 1u);
   return 1;
@@ -51,7 +49,7 @@ static inline uint8_t fw_ring_push(fw_ring_t* ring, uint8_t byte) {
 static inline uint8_t fw_ring_pop(fw_ring_t* ring, uint8_t* byte) {
   const uint8_t tail = ring->tail;
   if (ring->head == tail) return 0;
-  *byte = ring->data[tail & FW_RING_MASK];
+  *byte = ring->data[tail];
   FW_RING_BARRIER();
   ring->tail = (uint8_t)(tail + 1u);
   return 1;

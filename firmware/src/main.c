@@ -30,8 +30,8 @@
 #error "DUAV_FW_BAUD cannot be generated from F_CPU within 2.5 %"
 #endif
 
-/* Bytes processed per loop pass: bounds how long the watchdog poll can be held off. At 1 Mbaud a
- * byte arrives every 10 us, so 32 is far more than one pass ever finds. */
+/* Bytes processed per loop pass, so that a burst of input cannot hold off the state machine's
+ * timers: 32 bytes are three SET_PWM frames, about 0.8 ms of work at 16 MHz. */
 #define FW_RX_BYTES_PER_PASS 32u
 
 static fw_app_t app;

@@ -277,18 +277,18 @@ TEST_F(FirmwareApp, IntactFrameOfAnotherVersionIsAnsweredWithError) {
 }
 
 TEST_F(FirmwareApp, RepliesThatDoNotFitTheTransmitQueueAreDroppedWhole) {
-  // A TELEMETRY frame is 22 bytes on the wire (docs/protocol.md): five fit in 128 bytes (110),
-  // the sixth would not, and must not be started.
-  for (std::uint16_t i = 0; i < 6; ++i) send(host_msg(DUAV_MSG_HEARTBEAT, i), 1000u * i);
-  EXPECT_EQ(fw_ring_count(&app_.tx), 110u);
-  EXPECT_EQ(app_.stats.tx_frames, 5u);
+  // A TELEMETRY frame is 22 bytes on the wire (docs/protocol.md): eleven fit in 255 bytes (242),
+  // the twelfth would not, and must not be started.
+  for (std::uint16_t i = 0; i < 12; ++i) send(host_msg(DUAV_MSG_HEARTBEAT, i), 1000u * i);
+  EXPECT_EQ(fw_ring_count(&app_.tx), 242u);
+  EXPECT_EQ(app_.stats.tx_frames, 11u);
   EXPECT_EQ(app_.stats.tx_dropped_frames, 1u);
   const std::vector<duav_message_t> r = replies();
-  ASSERT_EQ(r.size(), 5u);
-  for (std::uint16_t i = 0; i < 5; ++i) EXPECT_EQ(r[i].body.telemetry.ack_seq, i);
-  // The host sees the loss as a gap in the device's seq: the dropped reply used seq 5.
-  send(host_msg(DUAV_MSG_HEARTBEAT, 6), 7000);
-  EXPECT_EQ(only_reply().seq, 6);
+  ASSERT_EQ(r.size(), 11u);
+  for (std::uint16_t i = 0; i < 11; ++i) EXPECT_EQ(r[i].body.telemetry.ack_seq, i);
+  // The host sees the loss as a gap in the device's seq: the dropped reply used seq 11.
+  send(host_msg(DUAV_MSG_HEARTBEAT, 12), 13000);
+  EXPECT_EQ(only_reply().seq, 12);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -352,24 +352,26 @@ TEST(FirmwareRing, HoldsExactlyItsCapacityInOrderAcrossIndexWrap) {
   fw_ring_init(&ring);
   std::uint8_t b = 0;
   EXPECT_EQ(fw_ring_pop(&ring, &b), 0);
-  for (unsigned i = 0; i < FW_RING_CAPACITY; ++i)
+  // 256 bytes of storage, one kept free: 255 fit.
+  for (unsigned i = 0; i < 255; ++i)
     ASSERT_EQ(fw_ring_push(&ring, static_cast<std::uint8_t>(i)), 1);
-  EXPECT_EQ(fw_ring_count(&ring), FW_RING_CAPACITY);
+  EXPECT_EQ(fw_ring_count(&ring), 255u);
   EXPECT_EQ(fw_ring_space(&ring), 0);
   EXPECT_EQ(fw_ring_push(&ring, 0xAA), 0);  // full: dropped
-  for (unsigned i = 0; i < FW_RING_CAPACITY; ++i) {
+  for (unsigned i = 0; i < 255; ++i) {
     ASSERT_EQ(fw_ring_pop(&ring, &b), 1);
     ASSERT_EQ(b, static_cast<std::uint8_t>(i));
   }
-  // 1000 bytes through a half-full queue: the 8-bit indices wrap many times.
+  EXPECT_EQ(fw_ring_pop(&ring, &b), 0);
+  // 1000 bytes through a half-full queue: the 8-bit indices wrap several times.
   std::uint8_t next_in = 0;
   std::uint8_t next_out = 0;
-  for (int i = 0; i < 64; ++i) fw_ring_push(&ring, next_in++);
+  for (int i = 0; i < 100; ++i) fw_ring_push(&ring, next_in++);
   for (int i = 0; i < 1000; ++i) {
     ASSERT_EQ(fw_ring_push(&ring, next_in++), 1);
     ASSERT_EQ(fw_ring_pop(&ring, &b), 1);
     ASSERT_EQ(b, next_out++);
-    ASSERT_EQ(fw_ring_count(&ring), 64);
+    ASSERT_EQ(fw_ring_count(&ring), 100);
   }
 }
 

@@ -344,6 +344,30 @@ TEST_F(Firmware, AnswersEveryCommandAt500HzAndEveryPulseIsACommandedWidth) {
               latency_s.back() * 1e3);
 }
 
+TEST_F(Firmware, AbsorbsABurstOfCommandsWithoutLosingBytes) {
+  // A host held off the CPU for 0.2 s at 100 Hz writes its 20 queued SET_PWM frames at once:
+  // 220 bytes at the wire rate, faster than the firmware decodes them (about 0.25 ms a frame
+  // against 0.12 ms on the wire). The 255-byte receive queue holds the backlog.
+  arm(1000, 20, 1000, 2000);
+  received_.clear();
+  const double t0 = board_.time_s();
+  std::uint16_t last_seq = 0;
+  for (int i = 0; i < 20; ++i) last_seq = send_pwm(static_cast<std::uint16_t>(1300 + i));
+  const Received* last = reply_to(last_seq, 0.02);
+  ASSERT_NE(last, nullptr);
+  EXPECT_EQ(last->msg.body.telemetry.pwm_us, 1319);
+  int replies = 0;
+  for (const Received& r : received_) {
+    if (r.msg.type != DUAV_MSG_TELEMETRY) continue;
+    ++replies;
+    EXPECT_EQ(r.msg.body.telemetry.flags & DUAV_FLAG_RX_ERROR, 0) << "a byte was lost";
+  }
+  // Replies queue up too (22 bytes each); any that did not fit were dropped whole, never cut.
+  EXPECT_GE(replies, 15);
+  std::printf("burst of 20 commands: %d replies, the last %.2f ms after the burst was written\n",
+              replies, (last->t_s - t0) * 1e3);
+}
+
 TEST_F(Firmware, ResynchronisesAfterLineNoise) {
   run_for(0.01);
   std::mt19937 rng(4);
