@@ -361,6 +361,45 @@ TEST_P(BothIntegrators, StaticFrictionThresholdAtRest) {
   }
 }
 
+TEST_P(BothIntegrators, StickSlipUnderASineDisturbanceHasNoEventChatter) {
+  // Hover command, default friction F = 0.209 mm/s^2 and d_sys = -0.5 sin t: the vehicle sticks
+  // while |d_sys| <= F and slides otherwise. A release leaves it exactly on the z' = 0 boundary
+  // with zero net acceleration, where rounding noise used to re-fire the z' = 0 event at the same
+  // instant thousands of times.
+  PlantParams p = free_params();
+  p.friction_force_N = PlantParams{}.friction_force_N;
+  const double F = p.friction_accel_mm_s2();
+  const double hover = kTau0 - kC / kB;
+  auto plant = make(p, Disturbance({sine(0.5, 1.0, M_PI)}));
+  plant->reset(state_at(500.0, 0.0, hover));
+  EXPECT_EQ(plant->state().mode, PlantMode::kStuck);
+  // First release (downward) where -0.5 sin t falls through -F: t_r = asin(F / 0.5).
+  const double t_r = std::asin(F / 0.5);
+  hold(*plant, hover, t_r - 1e-4, 1e-3);
+  EXPECT_EQ(plant->state().mode, PlantMode::kStuck);
+  EXPECT_EQ(plant->state().z_mm, 500.0);
+  hold(*plant, hover, t_r + 0.1, 1e-3);
+  EXPECT_EQ(plant->state().mode, PlantMode::kFree);
+  EXPECT_LT(plant->state().zdot_mm_s, 0.0);
+  // Its velocity F (t - t_r) + 0.5 (cos t - cos t_r) is 0 again at t_s, where d_sys = 0.40 > F:
+  // it turns and slides up (a reversal, not a stop).
+  double t_s = M_PI;
+  for (int i = 0; i < 60; ++i) {
+    t_s -= (F * (t_s - t_r) + 0.5 * (std::cos(t_s) - std::cos(t_r))) / (F - 0.5 * std::sin(t_s));
+  }
+  ASSERT_GT(t_s, t_r + 0.2);
+  hold(*plant, hover, t_s - 1e-3, 1e-3);
+  EXPECT_EQ(plant->state().mode, PlantMode::kFree);
+  EXPECT_LT(plant->state().zdot_mm_s, 0.0);
+  hold(*plant, hover, t_s + 1e-3, 1e-3);
+  EXPECT_EQ(plant->state().mode, PlantMode::kFree);
+  EXPECT_GT(plant->state().zdot_mm_s, 0.0);
+  EXPECT_EQ(plant->stats().root_events, 2);
+  // Five periods: a few events each (release, stop, possibly a reversal), never a burst.
+  hold(*plant, hover, 10.0 * M_PI, 1e-3);
+  EXPECT_LE(plant->stats().root_events, 30);
+}
+
 TEST(PlantFriction, DefaultFrictionIsTheDocumentedAssumption) {
   // docs/model.md: fbar_b = 0.0005 N on m = 2.39 kg is 0.2092 mm/s^2.
   const PlantParams p;
@@ -544,6 +583,57 @@ TEST(PlantCrossCheck, Rk4AgreesWithCvodeWithFrictionAndStops) {
   EXPECT_GE(cv->stats().root_events, 1);      // at least the lift-off
   EXPECT_EQ(cv->stats().root_events, rk->stats().root_events);
   EXPECT_GT(z_cv.back(), 150.0);  // it flew
+}
+
+// z_d of eq. (31), written out.
+double eq31(double t) {
+  if (t < 30) return 10 * t;
+  if (t < 60) return 300;
+  if (t < 90) return 10 * t - 300;
+  if (t < 130) return 600;
+  if (t < 160) return -20.0 / 3 * t + 4400.0 / 3;
+  if (t < 190) return 400;
+  if (t < 220) return -20.0 / 3 * t + 5000.0 / 3;
+  if (t < 250) return 200;
+  return -20.0 / 3 * t + 5600.0 / 3;
+}
+
+TEST(PlantCrossCheck, PaperLoopWithFrictionHasOnlyPhysicalEvents) {
+  // The 280-s eq. (31) loop under Table 3's PID with the default friction and d_sys of eq. (29):
+  // the case in which restarts on the z' = 0 boundary once chattered (95 000 events at one
+  // instant, t = 241.5 s). Both integrators must see the same few physical events.
+  const PlantParams p = [] {
+    PlantParams q;
+    q.lag.placement = LagPlacement::kNone;
+    return q;
+  }();
+  const Disturbance d({sine(0.5, 1.0)});
+  std::vector<std::unique_ptr<Plant>> plants;
+  plants.push_back(make_plant(p, d, cvode()));
+  plants.push_back(make_plant(p, d, rk4()));
+  std::vector<std::vector<double>> z(2);
+  const double dt = 1e-3;
+  for (int i = 0; i < 2; ++i) {
+    Plant& plant = *plants[static_cast<std::size_t>(i)];
+    plant.reset(PlantState{});
+    double integral = 0.0, last_z = 0.0;
+    for (int k = 0; k < 280000; ++k) {
+      const double t = k * dt, zm = plant.state().z_mm;
+      const double e = zm - eq31(t);
+      const double zdot = k == 0 ? 0.0 : (zm - last_z) / dt;
+      last_z = zm;
+      integral += e * dt;
+      const double ref_rate = (eq31(t + 1e-9) - eq31(t)) / 1e-9;
+      const double pwm = kTau0 - (2.809 * e + 0.118 * integral + 4.858 * (zdot - ref_rate));
+      plant.advance_to((k + 1) * dt, std::min(2000.0, std::max(1000.0, pwm)));
+      z[static_cast<std::size_t>(i)].push_back(plant.state().z_mm);
+    }
+  }
+  const IntegratorStats cv = plants[0]->stats(), rk = plants[1]->stats();
+  EXPECT_LT(cv.root_events, 100);
+  EXPECT_EQ(cv.root_events, rk.root_events);
+  EXPECT_EQ(cv.reinits, cv.root_events);  // every restart is an event, none a missed one
+  EXPECT_LT(max_abs_diff(z[0], z[1]), 1e-5);
 }
 
 TEST(PlantStats, CvodeStepsAcrossSamplesWithoutRestarts) {

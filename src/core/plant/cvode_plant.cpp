@@ -36,6 +36,8 @@ namespace {
 // vector operations and runs every sample) against steps; chosen by bench_plant --sweep.
 // A long advance_to (a coarse sample time, a fast disturbance) may need many internal steps.
 constexpr long kMaxStepsPerCall = 1000000;
+// More events than this within one piece means the regimes chatter on one instant.
+constexpr int kMaxEventsPerPiece = 1000;
 
 // Owns the SUNDIALS objects; a member so that a throwing constructor still frees them.
 struct SundialsHandles {
@@ -97,6 +99,7 @@ class CvodePlant final : public Plant {
     const double lag = m_.lag == PlantLag::kSensor ? initial.sensed_z_mm : initial.applied_pwm_us;
     const double a_net = net_accel(m_, d_, d_held_, initial.applied_pwm_us, t_);
     regime_ = settle(m_, z, zdot, a_net);
+    arm_events(m_, regime_, z, zdot, true);
     restart(t_, z, zdot, lag);
     stats_ = IntegratorStats{};  // a new run: the restart above is its start, not a restart
     publish(t_);
@@ -246,13 +249,19 @@ class CvodePlant final : public Plant {
   void apply_event(double t, EventKind kind, Totals tot) {
     const double a_net = net_accel(m_, d_, d_held_, tot.pwm, t);
     regime_ = after_event(m_, kind, tot.z, tot.zdot, a_net);
+    arm_events(m_, regime_, tot.z, tot.zdot, true);
     ++stats_.root_events;
     restart(t, tot.z, tot.zdot, tot.lag);
   }
 
   void integrate_piece(double t0, double t1) {
     double t = t0;
-    while (true) {
+    for (int events = 0;; ++events) {
+      if (events > kMaxEventsPerPiece) {
+        throw Error("CVODE plant: more than " + std::to_string(kMaxEventsPerPiece) +
+                    " events between t = " + std::to_string(t0) + " s and " + std::to_string(t1) +
+                    " s: the friction/contact regimes chatter");
+      }
       // Right after a restart CVODE needs a first step; an interval at rounding level cannot be
       // stepped (CV_TOO_CLOSE) and z_rest changes over it by less than rounding.
       if (restarted_at_ == t && t1 - t <= 1e-12 * std::max(1.0, std::abs(t1))) return;
@@ -288,13 +297,21 @@ class CvodePlant final : public Plant {
   // Root finding can skip a crossing that starts exactly at a restart point (CVODE deactivates
   // a root function that is zero there). Should that ever let the state cross a stop or move
   // against the friction direction, settle it at the next sample instead of going on wrongly.
+  // Between CVode calls the event functions are re-armed (see kVelocityEventTol_mm_s): each
+  // function changes only where it is positive under both thresholds, so CVODE's stored value
+  // keeps its sign.
   void catch_missed_events(double t) {
     if (regime_.held()) return;
     const Totals tot = totals(t, N_VGetArrayPointer(y_));
-    const bool wrong_direction = regime_.dir != 0 && tot.zdot * regime_.dir < 0.0;
-    if (!wrong_direction && tot.z >= m_.ground && tot.z <= m_.top) return;
+    double g[kNumEventFunctions];
+    event_functions(m_, regime_, tot.z, tot.zdot, 0.0, g);
+    if (g[0] >= 0.0 && g[1] >= 0.0 && g[2] <= 0.0) {
+      arm_events(m_, regime_, tot.z, tot.zdot, false);
+      return;
+    }
     double z = tot.z, zdot = tot.zdot;
     regime_ = settle(m_, z, zdot, net_accel(m_, d_, d_held_, tot.pwm, t));
+    arm_events(m_, regime_, z, zdot, true);
     restart(t, z, zdot, tot.lag);
   }
 

@@ -163,9 +163,9 @@ void event_functions(const ModelConstants& m, const Regime& r, double z, double 
   const double f = m.friction;
   switch (r.mode) {
     case PlantMode::kFree:
-      g[0] = r.dir != 0 ? zdot : 1.0;
-      g[1] = z - m.ground;
-      g[2] = z - m.top;
+      g[0] = r.dir != 0 ? r.dir * zdot + (r.armed_velocity ? 0.0 : kVelocityEventTol_mm_s) : 1.0;
+      g[1] = z - m.ground + (r.armed_ground ? 0.0 : kContactEventTol_mm);
+      g[2] = z - m.top - (r.armed_top ? 0.0 : kContactEventTol_mm);
       return;
     case PlantMode::kStuck:
       g[0] = a_net - f;
@@ -188,9 +188,9 @@ void event_functions(const ModelConstants& m, const Regime& r, double z, double 
 void event_directions(const ModelConstants& /*m*/, const Regime& r, int* dirs) {
   switch (r.mode) {
     case PlantMode::kFree:
-      dirs[0] = -r.dir;  // z' falling through 0 while moving up, rising while moving down
-      dirs[1] = -1;      // reaching the ground from above
-      dirs[2] = +1;      // reaching the top stop from below
+      dirs[0] = -1;  // dir z' falling through 0: the vehicle has come to rest and turns
+      dirs[1] = -1;  // reaching the ground from above
+      dirs[2] = +1;  // reaching the top stop from below
       return;
     case PlantMode::kStuck:
       dirs[0] = +1;
@@ -239,6 +239,13 @@ HeldChannel start_channel(const ModelConstants& m, const Regime& r, double t0, d
   ch.accel = m.b * (u - m.tau0) + m.c - m.friction * r.dir + d_held;
   ch.lag_gain = m.lag == PlantLag::kActuator ? m.b * (lag - u) : 0.0;
   return ch;
+}
+
+void arm_events(const ModelConstants& m, Regime& r, double z, double zdot, bool reset) {
+  if (reset) r.armed_velocity = r.armed_ground = r.armed_top = false;
+  if (r.dir * zdot > kVelocityEventTol_mm_s) r.armed_velocity = true;
+  if (z - m.ground > kContactEventTol_mm) r.armed_ground = true;
+  if (m.top - z > kContactEventTol_mm) r.armed_top = true;
 }
 
 PlantState default_state(const ModelConstants& m) {

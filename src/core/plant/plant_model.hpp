@@ -77,6 +77,9 @@ struct ModelConstants {
 struct Regime {
   PlantMode mode = PlantMode::kFree;
   int dir = 0;
+  /// Whether the free-flight event functions are armed, i.e. use their exact thresholds (see
+  /// kVelocityEventTol_mm_s): false right after an event that left the state on the boundary.
+  bool armed_velocity = true, armed_ground = true, armed_top = true;
   bool held() const { return mode != PlantMode::kFree; }
 };
 
@@ -103,6 +106,20 @@ Regime after_event(const ModelConstants& m, EventKind kind, double& z, double& z
 /// without actuator lag, or a step disturbance switching). Same inequalities as the root
 /// functions, so a release the root finder would report is never missed at a boundary.
 bool releases(const ModelConstants& m, const Regime& r, double a_net, EventKind* kind);
+
+/// Event re-arming. A state restarted exactly on a boundary (z' = 0 after a reversal or release,
+/// z on a stop after lift-off) carries rounding and integration noise of either sign, which could
+/// fire the same event again and again at one instant (a Zeno loop: 95 000 events at t = 241.5 s
+/// of the paper's PID run with friction, before this was added). So after such a restart an
+/// event function counts a crossing only beyond a margin, and it is armed (exact threshold) again
+/// once the state has moved away from the boundary by more than that margin. The margins, 1 nm/s
+/// and 1 nm, are far below anything physical and far above that noise.
+constexpr double kVelocityEventTol_mm_s = 1e-6;
+constexpr double kContactEventTol_mm = 1e-6;
+
+/// Arms every event function whose boundary the state (z, zdot) has left by the margin; with
+/// reset = true it first disarms all of them (a regime that has just been entered).
+void arm_events(const ModelConstants& m, Regime& r, double z, double zdot, bool reset);
 
 /// Root functions of a regime: values at (z, zdot, a_net). Unused slots are 1 (never a root).
 /// Slot 0: z' against dir (free, with friction) or the first release condition; slot 1: ground

@@ -41,6 +41,7 @@ class Rk4Plant final : public Plant {
     x_.lag = m_.lag == PlantLag::kSensor ? initial.sensed_z_mm : initial.applied_pwm_us;
     ds_ = smooth(t_);
     regime_ = settle(m_, x_.z, x_.v, a_net(x_, ds_));
+    arm_events(m_, regime_, x_.z, x_.v, true);
     update_forcing();
     stats_ = IntegratorStats{};
     publish();
@@ -152,6 +153,12 @@ class Rk4Plant final : public Plant {
     event_functions(m_, regime_, x.z, x.v, regime_.held() ? a_net(x, ds) : 0.0, g);
   }
 
+  void accept(const X& x1, double ds1) {
+    x_ = x1;
+    ds_ = ds1;
+    if (!regime_.held()) arm_events(m_, regime_, x_.z, x_.v, false);
+  }
+
   // Cheap test at the end of a step: can any event function have crossed? The start of a step is
   // always on the regime's own side, so the end alone decides (crossed() then confirms).
   bool may_have_crossed(const X& x1, double ds1) const {
@@ -181,8 +188,7 @@ class Rk4Plant final : public Plant {
       double ds1 = 0.0;
       const X x1 = rk4(t, x_, h, ds_, &ds1);
       if (!may_have_crossed(x1, ds1)) {
-        x_ = x1;
-        ds_ = ds1;
+        accept(x1, ds1);
         return;
       }
       double g0[kNumEventFunctions], g1[kNumEventFunctions];
@@ -202,14 +208,14 @@ class Rk4Plant final : public Plant {
         }
       }
       if (slot < 0) {
-        x_ = x1;
-        ds_ = ds1;
+        accept(x1, ds1);
         return;
       }
       const double te = theta >= 1.0 ? tb : t + theta * h;
       double dse = 0.0;
       X xe = rk4(t, x_, te - t, ds_, &dse);
       regime_ = after_event(m_, event_kind(regime_, slot), xe.z, xe.v, a_net(xe, dse));
+      arm_events(m_, regime_, xe.z, xe.v, true);
       update_forcing();
       ++stats_.root_events;
       x_ = xe;
@@ -260,6 +266,7 @@ class Rk4Plant final : public Plant {
     EventKind kind;
     if (releases(m_, regime_, a_net(x_, ds_), &kind)) {
       regime_ = after_event(m_, kind, x_.z, x_.v, a_net(x_, ds_));
+      arm_events(m_, regime_, x_.z, x_.v, true);
       update_forcing();
       ++stats_.root_events;
     }
