@@ -65,6 +65,22 @@ SimulatedBoard::SimulatedBoard(const std::string& elf_path) {
   firmware->frequency = kCpuHz;
   firmware->vcc = firmware->avcc = firmware->aref = kVccMv;
   avr_load_firmware(avr_, firmware);
+  // Paint the SRAM the firmware never allocates (from the end of .bss to RAMEND), so that the
+  // stack's high-water mark can be read off after the run. The C runtime clears .bss and copies
+  // .data only; nothing else touches this region but the stack.
+  std::uint32_t bss_end = 0;
+#if ELF_SYMBOLS
+  for (std::uint32_t i = 0; i < firmware->symbolcount; ++i) {
+    if (std::strcmp(firmware->symbol[i]->symbol, "__bss_end") == 0) {
+      bss_end = firmware->symbol[i]->addr & 0xFFFFu;  // data addresses carry 0x800000 in ELF
+    }
+  }
+#endif
+  if (bss_end == 0 || bss_end > avr_->ramend) {
+    throw std::runtime_error("the firmware ELF has no __bss_end symbol");
+  }
+  paint_start_ = bss_end;
+  for (std::uint32_t a = paint_start_; a <= avr_->ramend; ++a) avr_->data[a] = kStackPaint;
   // While the firmware sleeps, simavr's default callback usleep()s for the sleeping time; the
   // harness paces the whole simulation to the wall clock itself, so sleeping is just skipped.
   avr_->sleep = &skip_sleep;
@@ -115,6 +131,19 @@ SimulatedBoard::~SimulatedBoard() {
 #endif
     std::free(firmware);
   }
+}
+
+std::size_t SimulatedBoard::stack_high_water_bytes() const {
+  // The stack grows down from RAMEND: below its deepest point the paint is intact. .noinit
+  // (written at reset) sits right above .bss, far below, so a run of 16 painted bytes ends the
+  // search before it.
+  constexpr std::uint32_t kIntactRun = 16;
+  std::uint32_t run = 0;
+  for (std::uint32_t a = avr_->ramend; a >= paint_start_; --a) {
+    run = avr_->data[a] == kStackPaint ? run + 1 : 0;
+    if (run == kIntactRun) return avr_->ramend - (a + kIntactRun) + 1;
+  }
+  return avr_->ramend - paint_start_ + 1;
 }
 
 std::uint64_t SimulatedBoard::cycle() const {

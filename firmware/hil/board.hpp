@@ -51,6 +51,7 @@ class SimulatedBoard {
  public:
   static constexpr std::uint32_t kCpuHz = 16000000;  ///< the Mega's crystal
   static constexpr std::uint32_t kVccMv = 5000;      ///< USB-powered board: AVcc = AREF = 5 V
+  static constexpr std::uint8_t kStackPaint = 0xA5;
 
   /// Loads `elf_path` onto a fresh atmega2560 core. Throws std::runtime_error.
   explicit SimulatedBoard(const std::string& elf_path);
@@ -87,6 +88,11 @@ class SimulatedBoard {
   /// Simulated time of the last byte from the host (negative before any).
   double last_host_write_s() const { return last_host_write_s_; }
 
+  /// Deepest stack the firmware has used since reset, in bytes: the free SRAM between the end
+  /// of .bss and RAMEND is painted before the firmware starts, and this finds the lowest
+  /// address the stack has overwritten.
+  std::size_t stack_high_water_bytes() const;
+
   const PulseMeter& esc_signal() const { return meter_; }
   /// The simavr core itself, for what this class does not wrap (gdb stub, VCD traces, probes).
   avr_t* core() { return avr_; }
@@ -115,6 +121,7 @@ class SimulatedBoard {
   std::deque<std::uint8_t> to_device_;
   std::vector<std::uint8_t> from_device_;
   double last_host_write_s_ = -1.0;
+  std::uint32_t paint_start_ = 0;  ///< first SRAM address painted with kStackPaint
   PulseMeter meter_{kCpuHz / 1e6};
   std::uint64_t last_edge_cycle_ = 0;
   std::vector<std::unique_ptr<Periodic>> periodic_;

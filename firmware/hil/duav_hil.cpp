@@ -252,6 +252,7 @@ int main(int argc, char** argv) {
         {"bytes_unheard", b.bytes_unheard},
         {"host_opens", b.host_opens},
         {"final_z_mm", rig.last().z_mm},
+        {"stack_high_water_bytes", board.stack_high_water_bytes()},
     };
     std::cerr << "duav_hil: " << summary.dump() << "\n";
     if (!summary_path.empty()) {

@@ -364,6 +364,10 @@ TEST_F(Firmware, AbsorbsABurstOfCommandsWithoutLosingBytes) {
   }
   // Replies queue up too (22 bytes each); any that did not fit were dropped whole, never cut.
   EXPECT_GE(replies, 15);
+  // The deepest the stack went, with a full receive queue and replies being built: well inside
+  // the 1024 bytes the size check keeps free of static data (firmware/CMakeLists.txt).
+  EXPECT_LT(board_.stack_high_water_bytes(), 1024u);
+  std::printf("stack high-water mark: %zu bytes\n", board_.stack_high_water_bytes());
   std::printf("burst of 20 commands: %d replies, the last %.2f ms after the burst was written\n",
               replies, (last->t_s - t0) * 1e3);
 }
