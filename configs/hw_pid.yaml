@@ -46,7 +46,7 @@ actuator:                  # the command chain: saturation -> rate limit -> fini
   tau_esc0_us: 1580        # eq. (30)
   pwm_min_us: 1000         # ESC pulse range
   pwm_max_us: 2000
-  max_rate_us_per_s: 5000  # rig: full range in 0.2 s at most, spares the ESC step commands; the eq. (31) RMSE moves < 0.02 mm
+  max_rate_us_per_s: 20000 # rig: full range in 50 ms at most, no single-tick jump to full throttle; eq. (31) RMSE unchanged (5000 also costs < 0.02 mm simulated, but slows recovery after late ticks)
 
 estimator:
   velocity: difference     # z' from the measured z, as on the rig; or true_state (simulation only)

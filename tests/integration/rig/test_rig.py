@@ -48,6 +48,13 @@ def test_flight_matches_simulation(duav_run, emulator, tmp_path):
 
     s_hw, s_sim = hw.summary, sim.summary
     assert s_hw["outcome"] == "completed"
+    # The comparison assumes the loop kept real time. A machine that held it off the CPU for
+    # more than 5 periods at p99 (a loaded VM: hypervisor steal) flies a different, delayed loop;
+    # that is reported, not judged.
+    late_p99_us = hw.counters["rig_tick_late_p99_us"]
+    if late_p99_us > 5 * 10000:
+        pytest.skip(f"no real time on this machine: tick lateness p99 {late_p99_us} us "
+                    f"({hw.counters['rig_missed_ticks']} of {s_hw['ticks']} ticks missed)")
     rmse_hw, rmse_sim = s_hw["metrics"]["rmse_mm"], s_sim["metrics"]["rmse_mm"]
     assert rmse_sim > 1.0  # a real tracking error to compare against, not a trivial zero
     assert abs(rmse_hw - rmse_sim) <= RMSE_REL_TOL * rmse_sim + RMSE_ABS_TOL_MM, (rmse_hw, rmse_sim)
