@@ -47,5 +47,6 @@ int run_settings_from(const boost::program_options::variables_map& vm, RunSettin
 // The modes, in dispatch order (the first whose trigger is present runs).
 extern const Mode kSimulationMode;
 extern const Mode kCompareMode;  // --compare CONFIG... (mode_compare.cpp)
+extern const Mode kRigMode;      // --hw DEVICE [--baud N] [--dry-run] (mode_rig.cpp)
 
 }  // namespace duav::cli
