@@ -632,7 +632,10 @@ TEST(PlantCrossCheck, PaperLoopWithFrictionHasOnlyPhysicalEvents) {
   const IntegratorStats cv = plants[0]->stats(), rk = plants[1]->stats();
   EXPECT_LT(cv.root_events, 100);
   EXPECT_EQ(cv.root_events, rk.root_events);
-  EXPECT_EQ(cv.reinits, cv.root_events);  // every restart is an event, none a missed one
+  // Restarts: one per event, plus the re-registrations of the root functions when the vehicle
+  // comes close to rest again after a stretch in which no event was possible.
+  EXPECT_GE(cv.reinits, cv.root_events);
+  EXPECT_LE(cv.reinits, 3 * cv.root_events);
   EXPECT_LT(max_abs_diff(z[0], z[1]), 1e-5);
 }
 

@@ -11,7 +11,13 @@
 //   * the total state z = Z_held + z_rest feeds the root functions, which CVODE evaluates only
 //     up to each tout (CV_NORMAL), i.e. never beyond the command that is known;
 //   * at an event (z' = 0, contact, release) the split is rebased on the total state and CVODE
-//     restarts from there (CVodeReInit), which is where the friction direction changes.
+//     restarts from there (CVodeReInit), which is where the friction direction changes;
+//   * CVODE's root checks cost about as much per sample as the rest of the CVode call, so the
+//     root functions are registered only while an event is possible: a bound on |z''| over the
+//     piece (event_possible) proves, sample by sample, that no event function can reach its
+//     threshold. Registering them again needs a restart (CVODE evaluates the root functions at
+//     the start of an integration only, CVodeRootInit alone leaves them unset), which is rare:
+//     it takes the vehicle coming close to rest or to a stop.
 
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
@@ -38,6 +44,9 @@ namespace {
 constexpr long kMaxStepsPerCall = 1000000;
 // More events than this within one piece means the regimes chatter on one instant.
 constexpr int kMaxEventsPerPiece = 1000;
+// Root functions are dropped only when no event is possible within this many piece lengths, so
+// that they are not switched on and off from one sample to the next.
+constexpr double kRootReleaseHorizon = 20.0;
 
 // Owns the SUNDIALS objects; a member so that a throwing constructor still frees them.
 struct SundialsHandles {
@@ -81,7 +90,7 @@ class CvodePlant final : public Plant {
     if (integrator.max_step_s > 0.0) {
       check(CVodeSetMaxStep(mem_, integrator.max_step_s), "CVodeSetMaxStep");
     }
-    check(CVodeRootInit(mem_, kNumEventFunctions, &CvodePlant::roots), "CVodeRootInit");
+    roots_on_ = false;  // reset() registers them when an event is possible
     reset(default_state(m_));
   }
 
@@ -100,6 +109,9 @@ class CvodePlant final : public Plant {
     const double a_net = net_accel(m_, d_, d_held_, initial.applied_pwm_us, t_);
     regime_ = settle(m_, z, zdot, a_net);
     arm_events(m_, regime_, z, zdot, true);
+    // Whether root functions are needed from here is decided at the first piece; a reset
+    // registers them so that the decision starts from a known state.
+    enable_roots(true);
     restart(t_, z, zdot, lag);
     stats_ = IntegratorStats{};  // a new run: the restart above is its start, not a restart
     publish(t_);
@@ -118,7 +130,7 @@ class CvodePlant final : public Plant {
     double t = t_;
     while (t < t_end_s) {
       const double t1 = std::min(t_end_s, d_.next_switch_after(t));
-      begin_piece(t);
+      begin_piece(t, t1);
       integrate_piece(t, t1);
       t = t1;
     }
@@ -225,24 +237,79 @@ class CvodePlant final : public Plant {
     set_channel(start_channel(m_, regime_, t, z, zdot, lag, u_, d_held_));
     N_VConst(0.0, y_);
     check(CVodeReInit(mem_, t, y_), "CVodeReInit");
-    int dirs[kNumEventFunctions];
-    event_directions(m_, regime_, dirs);
-    check(CVodeSetRootDirection(mem_, dirs), "CVodeSetRootDirection");
+    if (roots_on_) {
+      int dirs[kNumEventFunctions];
+      event_directions(m_, regime_, dirs);
+      check(CVodeSetRootDirection(mem_, dirs), "CVodeSetRootDirection");
+    }
     restarted_at_ = t;
     ++stats_.reinits;
   }
 
+  void enable_roots(bool on) {
+    if (on == roots_on_) return;
+    if (on) {
+      check(CVodeRootInit(mem_, kNumEventFunctions, &CvodePlant::roots), "CVodeRootInit");
+    } else {
+      check(CVodeRootInit(mem_, 0, nullptr), "CVodeRootInit");
+    }
+    roots_on_ = on;
+  }
+
+  // Whether any event function of the current regime can reach its threshold within `horizon`
+  // seconds of t. Rigorous: over the piece |z''| <= |accel| + |lag_gain| + sum |A_i| (the lag
+  // term b (p - u) stays between 0 and b (p0 - u)), and a_net moves by at most |lag_gain| plus
+  // the sine terms' change.
+  bool event_possible(double t, double horizon) const {
+    const Totals tot = totals(t, N_VGetArrayPointer(y_));
+    if (regime_.held()) {
+      const double a = net_accel(m_, d_, d_held_, tot.pwm, t);
+      const double da = std::abs(ch_.lag_gain) + d_.smooth_change_bound(horizon);
+      const double f = m_.friction;
+      switch (regime_.mode) {
+        case PlantMode::kStuck:
+          return a + da > f || a - da < -f;
+        case PlantMode::kOnGround:
+          return a + da > f;
+        case PlantMode::kAtTopStop:
+          return a - da < -f;
+        case PlantMode::kFree:
+          break;
+      }
+      return true;
+    }
+    const double accel = std::abs(ch_.accel) + std::abs(ch_.lag_gain) + d_.smooth_bound();
+    const double dv = accel * horizon;
+    const double dz = std::abs(tot.zdot) * horizon + 0.5 * accel * horizon * horizon;
+    if (regime_.dir != 0 && regime_.dir * tot.zdot <= dv) return true;
+    return tot.z - dz <= m_.ground + kContactEventTol_mm ||
+           tot.z + dz >= m_.top - kContactEventTol_mm;
+  }
+
   // A new piece: new command (ZOH) or new step-disturbance level. CVODE's remainder is
   // untouched; a held regime whose release condition the jump has already met releases now.
-  void begin_piece(double t) {
+  void begin_piece(double t, double t1) {
     d_held_ = d_.held(t);
     const HeldChannel::Value& h = held_at(t);
     set_channel(start_channel(m_, regime_, t, h.z, h.v, h.lag, u_, d_held_));
-    if (!regime_.held()) return;
-    const Totals tot = totals(t, N_VGetArrayPointer(y_));
-    EventKind kind;
-    if (releases(m_, regime_, net_accel(m_, d_, d_held_, tot.pwm, t), &kind)) {
-      apply_event(t, kind, tot);
+    if (regime_.held()) {
+      const Totals tot = totals(t, N_VGetArrayPointer(y_));
+      EventKind kind;
+      if (releases(m_, regime_, net_accel(m_, d_, d_held_, tot.pwm, t), &kind)) {
+        apply_event(t, kind, tot);
+      }
+    }
+    const double piece = t1 - t;
+    if (!roots_on_) {
+      if (event_possible(t, piece)) {
+        // Register the root functions and restart here, so that CVODE evaluates them at the
+        // start of the integration (rebased split: nothing is lost but the history).
+        enable_roots(true);
+        const Totals tot = totals(t, N_VGetArrayPointer(y_));
+        restart(t, tot.z, tot.zdot, tot.lag);
+      }
+    } else if (!event_possible(t, kRootReleaseHorizon * piece)) {
+      enable_roots(false);
     }
   }
 
@@ -251,6 +318,7 @@ class CvodePlant final : public Plant {
     regime_ = after_event(m_, kind, tot.z, tot.zdot, a_net);
     arm_events(m_, regime_, tot.z, tot.zdot, true);
     ++stats_.root_events;
+    enable_roots(true);  // the state sits on a boundary now: the next event may be close
     restart(t, tot.z, tot.zdot, tot.lag);
   }
 
@@ -312,6 +380,7 @@ class CvodePlant final : public Plant {
     double z = tot.z, zdot = tot.zdot;
     regime_ = settle(m_, z, zdot, net_accel(m_, d_, d_held_, tot.pwm, t));
     arm_events(m_, regime_, z, zdot, true);
+    enable_roots(true);
     restart(t, z, zdot, tot.lag);
   }
 
@@ -341,6 +410,7 @@ class CvodePlant final : public Plant {
   double d_held_ = 0.0;
   double t_ = 0.0;
   double restarted_at_ = std::numeric_limits<double>::quiet_NaN();
+  bool roots_on_ = false;  // root functions registered with CVODE
   PlantState state_;
   IntegratorStats stats_;
 };

@@ -32,6 +32,7 @@ DisturbanceSplit::DisturbanceSplit(const Disturbance& d) {
     switch (term.kind) {
       case DisturbanceTerm::Kind::kSine:
         sines_.push_back({term.amplitude_mm_s2, term.frequency_rad_s, term.phase_rad});
+        smooth_bound_ += std::abs(term.amplitude_mm_s2);
         break;
       case DisturbanceTerm::Kind::kConstant:
         constant_ += term.amplitude_mm_s2;

@@ -13,6 +13,7 @@
 // integrator. Because eq. (1) is linear in z and z' within a mode, the two parts superpose
 // exactly: z = Z_held + z_rest, z' = V_held + v_rest.
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -53,6 +54,16 @@ class DisturbanceSplit {
   double next_switch_after(double t_s) const;
   bool has_smooth() const { return !sines_.empty(); }
   const std::vector<Sine>& sines() const { return sines_; }
+  /// Bound on |smooth(t)| for every t: sum |A_i|.
+  double smooth_bound() const { return smooth_bound_; }
+  /// Bound on |smooth(t + h) - smooth(t)|: sum |A_i| min(2, |w_i| h).
+  double smooth_change_bound(double h) const {
+    double sum = 0.0;
+    for (const Sine& s : sines_) {
+      sum += std::abs(s.amplitude) * std::min(2.0, std::abs(s.omega) * h);
+    }
+    return sum;
+  }
 
  private:
   struct Step {
@@ -61,6 +72,7 @@ class DisturbanceSplit {
   std::vector<Sine> sines_;
   std::vector<Step> steps_;
   double constant_ = 0.0;
+  double smooth_bound_ = 0.0;
   std::vector<double> switches_;  // sorted, unique
 };
 
