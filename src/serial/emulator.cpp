@@ -23,6 +23,8 @@ constexpr double kStandardGravity_mm_s2 = 9806.65;
 /// Bytes between delimiters kept for the per-frame fault decision; longer runs are garbage and
 /// go to the decoder unjudged.
 constexpr std::size_t kMaxJudgedFrame = 64;
+/// A wake-up this much later than the emulator's 1 ms event period means it was starved.
+constexpr std::int64_t kStarved_ns = 20'000'000;
 }  // namespace
 
 EmulatedRig::EmulatedRig(EmulatorParams params, RigCalibration calibration,
@@ -332,6 +334,7 @@ void PtyEmulator::run(EmulatedRig& rig, const std::atomic<bool>& stop, double du
                       double linger_s) {
   const std::int64_t start_ns = monotonic_ns();
   std::int64_t disconnected_ns = 0;
+  std::int64_t last_advance_ns = start_ns;
   std::vector<std::uint8_t> pending;
   std::vector<std::uint8_t> buf(4096);
   while (!stop.load()) {
@@ -355,9 +358,22 @@ void PtyEmulator::run(EmulatedRig& rig, const std::atomic<bool>& stop, double du
     const std::int64_t t = monotonic_ns();
     if (master_ >= 0 && r > 0 && (p.revents & POLLIN)) {
       const ssize_t n = ::read(master_, buf.data(), buf.size());
-      if (n > 0) rig.receive_from_host(buf.data(), static_cast<std::size_t>(n), t);
+      // The loop wakes at least every millisecond. Much later means this process was held off
+      // the CPU (a loaded machine), not the host: the bytes waited in the pty, sent at unknown
+      // times since the last wake-up. Spreading them evenly over that gap (a host sends once per
+      // tick) keeps a starved emulator from tripping the device's watchdog on a host that sent
+      // on time; a host that really stopped sent nothing to spread.
+      if (n > 0 && t - last_advance_ns > kStarved_ns) {
+        for (ssize_t i = 0; i < n; ++i) {
+          const std::int64_t at = last_advance_ns + (t - last_advance_ns) * (i + 1) / n;
+          rig.receive_from_host(buf.data() + i, 1, at);
+        }
+      } else if (n > 0) {
+        rig.receive_from_host(buf.data(), static_cast<std::size_t>(n), t);
+      }
     }
     rig.advance(t);
+    last_advance_ns = t;
     const std::vector<std::uint8_t> out = rig.take_output(t);
     pending.insert(pending.end(), out.begin(), out.end());
     if (master_ < 0) {

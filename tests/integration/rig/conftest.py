@@ -45,12 +45,14 @@ def realtime_allowed() -> bool:
 RT_PRIORITY = 20 if realtime_allowed() else 0
 
 # What every rig test flies unless it says otherwise: 100 Hz with timeouts in wall time that a
-# loaded test machine respects (docs/rig.md, "Tests"); a quick landing; no LCM bus.
+# loaded test machine respects (a VM under load was seen to hold even a SCHED_FIFO thread off
+# the CPU for 0.8 s): lost link after 1 s, device watchdog 2 s (docs/rig.md, "Tests"); a quick
+# landing; no LCM bus.
 BASE_SETS = [
     "run.sample_time_s=0.01",
     "hardware.esc_arming_time_s=0.6",
-    "hardware.watchdog_timeout_s=1.0",
-    "safety.max_stale_ticks=50",
+    "hardware.watchdog_timeout_s=2.0",
+    "safety.max_stale_ticks=100",
     "landing.pwm_ramp_us_per_s=1000",
     "telemetry.publish=false",
     f"hardware.realtime_priority={RT_PRIORITY}",

@@ -122,33 +122,33 @@ def test_delayed_frames_show_in_latency(duav_run, emulator, tmp_path):
 
 
 def test_stall_is_a_lost_link(duav_run, emulator, tmp_path):
-    # The firmware stops for 2 s, 4 s into the flight: no telemetry for more than
-    # safety.max_stale_ticks (50 ticks = 0.5 s) -> controlled descent, exit 1.
-    emu = emulator("--stall-at", "4", "--stall-for", "2")
+    # The firmware stops for 3 s, 4 s into the flight: no telemetry for more than
+    # safety.max_stale_ticks (100 ticks = 1 s) -> controlled descent, exit 1.
+    emu = emulator("--stall-at", "4", "--stall-for", "3")
     r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
     trace = emu.stop()
     assert r.returncode == 1
-    assert "lost link: no telemetry for 51 ticks" in r.summary["outcome"]
-    assert r.counters["rig_stale_ticks"] >= 51
+    assert "lost link: no telemetry for 101 ticks" in r.summary["outcome"]
+    assert r.counters["rig_stale_ticks"] >= 101
     rows = r.rows()
     assert rows[-1]["phase"] == "landing"
     check_lcm_log(r.out)
-    # When the firmware resumed, its watchdog (1 s) had expired: failsafe, ESC to minimum.
+    # When the firmware resumed, its watchdog (2 s) had expired: failsafe, ESC to minimum.
     assert trace[-1]["device_pwm_us"] == 1000
     assert "watchdog trips 1" in emu.stderr
 
 
 def test_disconnect_fails_and_device_goes_failsafe(duav_run, emulator, tmp_path):
-    emu = emulator("--disconnect-after", "3", "--linger-s", "2")
+    emu = emulator("--disconnect-after", "3", "--linger-s", "3")
     r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
-    trace = emu.stop(wait_for_exit_s=10)  # it exits 2 s after the disconnect
+    trace = emu.stop(wait_for_exit_s=15)  # it exits 3 s after the disconnect
     assert r.returncode == 1
     assert "serial link lost" in r.stderr
     # The device, still powered, trips its watchdog hardware.watchdog_timeout_s after the last
     # frame it got, at its next 1 ms timer tick.
     tripped = first(trace, lambda row: row["device_state"] == 3)
     assert tripped is not None
-    assert 1.0 < tripped["t_s"] - tripped["last_rx_s"] <= 1.0 + 0.001 + 1e-6
+    assert 2.0 < tripped["t_s"] - tripped["last_rx_s"] <= 2.0 + 0.001 + 1e-6
     assert tripped["device_pwm_us"] == 1000
 
 
@@ -183,7 +183,7 @@ def test_host_pause_trips_the_device_watchdog(duav_run, emulator, tmp_path):
     time.sleep(4.0)  # handshake, 0.6 s arming, a few seconds of flight
     paused_at = time.monotonic()
     proc.send_signal(signal.SIGSTOP)
-    time.sleep(1.6)
+    time.sleep(2.6)
     proc.send_signal(signal.SIGCONT)
     _, stderr = proc.communicate(timeout=60)
     trace = emu.stop()
@@ -192,9 +192,9 @@ def test_host_pause_trips_the_device_watchdog(duav_run, emulator, tmp_path):
     tripped = first(trace, lambda row: row["device_state"] == 3)
     assert tripped is not None
     t_pause = paused_at - emu.started_at
-    # Tripped 1 s (hardware.watchdog_timeout_s) after the last command, which came just before
+    # Tripped 2 s (hardware.watchdog_timeout_s) after the last command, which came just before
     # the pause (the emulator's clock starts within ~0.1 s of started_at).
-    assert 1.0 < tripped["t_s"] - tripped["last_rx_s"] <= 1.0 + 0.001 + 1e-6
+    assert 2.0 < tripped["t_s"] - tripped["last_rx_s"] <= 2.0 + 0.001 + 1e-6
     assert abs(tripped["last_rx_s"] - t_pause) < 0.3
 
 
