@@ -176,11 +176,15 @@ void SimulatedBoard::every(std::uint32_t period_us, std::function<void()> fn) {
   periodic_.push_back(std::move(p));
 }
 
-std::uint16_t SimulatedBoard::set_adc_volts(int channel, double volts) {
-  if (channel < 0 || channel > 1) throw std::out_of_range("ADC channel");
+std::uint16_t SimulatedBoard::adc_code(double volts) {
   const double vref = kVccMv * 1e-3;
   const double scaled = std::floor(std::clamp(volts, 0.0, vref) * 1024.0 / vref);
-  const std::uint32_t code = std::min<std::uint32_t>(static_cast<std::uint32_t>(scaled), 1023u);
+  return static_cast<std::uint16_t>(std::min(scaled, 1023.0));
+}
+
+std::uint16_t SimulatedBoard::set_adc_volts(int channel, double volts) {
+  if (channel < 0 || channel > 1) throw std::out_of_range("ADC channel");
+  const std::uint32_t code = adc_code(volts);
   // simavr: code = floor(mV * 1023 / Vref_mV). The mV interval that gives `code` is
   // [code Vref / 1023, (code + 1) Vref / 1023), 4.9 mV wide; its smallest integer is the ceiling.
   const std::uint32_t millivolts = (code * kVccMv + 1022u) / 1023u;

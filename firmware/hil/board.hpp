@@ -78,6 +78,8 @@ class SimulatedBoard {
   /// value handed to it is the integer mV that makes simavr produce the chip's code. Returns that
   /// code.
   std::uint16_t set_adc_volts(int channel, double volts);
+  /// The code the ATmega2560's ADC converts `volts` to, with V_ref = AVcc = 5 V.
+  static std::uint16_t adc_code(double volts);
 
   /// UART0, host side. Bytes queued here reach the device's receive FIFO as fast as its flow
   /// control allows; simavr then delivers them to the firmware at the programmed baud rate.

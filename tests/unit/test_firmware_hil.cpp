@@ -7,6 +7,7 @@
 #ifndef DUAV_NO_FIRMWARE_BUILD
 
 #include "board.hpp"
+#include "duav/rig.hpp"
 #include "hil_rig.hpp"
 
 namespace {
@@ -69,6 +70,31 @@ TEST(SensorModel, LoadCellAndThrustOfEquation1) {
               1e-12);
   // At tau_ESC0 = 1580 us: m (1 + c / g) = 2.39 (1 - 0.442705 / 9806.65).
   EXPECT_NEAR(duav::hil::thrust_kgf(plant, 1580.0), 2.39 * (1.0 - 0.442705 / 9806.65), 1e-12);
+}
+
+TEST(SensorModel, TheChipsCodesAreTheOnesTheHostCalibrationExpects) {
+  // The harness's sensor physics (pin voltage) and the host's RigCalibration (code <-> z) are
+  // written separately; through the chip's ADC they must give the same code for every altitude
+  // and load, or HIL flights would carry a calibration error the rig does not have.
+  duav::AdcParams adc;
+  duav::LaserParams laser;
+  duav::LoadCellParams cell;
+  const duav::RigCalibration calibration(adc, laser, cell);
+  for (double z = -50.0; z <= 900.0; z += 0.0937) {
+    ASSERT_EQ(duav::hil::SimulatedBoard::adc_code(duav::hil::laser_pin_volts(laser, z)),
+              calibration.laser_code(z))
+        << "z = " << z;
+  }
+  for (double kgf = -1.0; kgf <= 25.0; kgf += 0.00731) {
+    ASSERT_EQ(duav::hil::SimulatedBoard::adc_code(duav::hil::load_pin_volts(cell, kgf)),
+              calibration.load_code(kgf))
+        << kgf << " kgf";
+  }
+  // The chip's transfer function itself: floor(V * 1024 / 5 V), saturating at 1023.
+  EXPECT_EQ(duav::hil::SimulatedBoard::adc_code(2.5), 512);
+  EXPECT_EQ(duav::hil::SimulatedBoard::adc_code(2.5 - 1e-9), 511);
+  EXPECT_EQ(duav::hil::SimulatedBoard::adc_code(5.0), 1023);
+  EXPECT_EQ(duav::hil::SimulatedBoard::adc_code(-0.1), 0);
 }
 
 }  // namespace
