@@ -215,8 +215,8 @@ Measurement RigProcess::start() {
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0 || sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
       throw Error("cannot run the control loop at SCHED_FIFO priority " +
                   std::to_string(params_.realtime_priority) + ": " + std::strerror(errno) +
-                  " (grant rtprio in /etc/security/limits.conf, or set "
-                  "hardware.realtime_priority: 0)");
+                  " (grant rtprio and an unlimited memlock in /etc/security/limits.conf, or "
+                  "set hardware.realtime_priority: 0)");
     }
   }
   link_ = std::make_unique<RigLink>(std::make_unique<SerialPort>(params_.device, params_.baud));
