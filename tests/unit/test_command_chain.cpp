@@ -126,5 +126,17 @@ TEST(CommandChain, ResetClampsIntoTheLimitsAndValidates) {
   EXPECT_THROW(CommandChain{bad}, std::invalid_argument);
 }
 
+TEST(CommandChain, UnclippedCommandIsReportedExactlyForAntiWindup) {
+  // 1580 + 0.1 - 1580 is 0.10000000000002274 in doubles; a PID reading that back would see a
+  // saturation of 2e-14 us and freeze its integrator.
+  CommandChain chain{ActuatorLimits{}};
+  chain.reset(1580.0);
+  for (double tau : {0.1, 17.942, -3.3, 123.456789}) {
+    const CommandOutput out = chain.process(tau, 0.001);
+    EXPECT_EQ(out.tau_u_applied_us, tau);
+    EXPECT_FALSE(out.saturated);
+  }
+}
+
 }  // namespace
 }  // namespace duav
