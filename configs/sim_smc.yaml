@@ -29,10 +29,13 @@ plant:                     # eq. (1)-(3)
     pwm_us: 1580
 
 integrator:
-  method: cvode            # SUNDIALS CVODE with root finding for friction and contact; or rk4
+  # rk4 here, not cvode: against Coulomb friction the SMC's per-sample relay (+-28.6 us) makes the
+  # vehicle stick and slip at most samples during the holds, and CVODE's root finding then
+  # restarts thousands of times per sample (a known performance issue, docs/model.md).
+  method: rk4
   rtol: 1.0e-8
   atol: 1.0e-8
-  rk4_substeps: 1          # only for method: rk4
+  rk4_substeps: 4          # 0.25 ms steps; friction and contact resolved per substep
   max_step_s: 0            # 0 = no limit
 
 disturbance:               # d_sys(t) of eq. (29): 0.5 sin(t) mm/s^2
