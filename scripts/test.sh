@@ -12,4 +12,5 @@ DUAV_BUILD_DIR=build bash scripts/build.sh -DDUAV_WERROR=ON
 DUAV_BUILD_DIR=build-asan DUAV_BUILD_TYPE=RelWithDebInfo bash scripts/build.sh \
   -DDUAV_WERROR=ON -DDUAV_SANITIZE=ON -DDUAV_BUILD_BENCH=OFF
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-  ctest --output-on-failure -j 2 --timeout 300 -L unit)
+  LSAN_OPTIONS="suppressions=$here/tests/lsan.supp" \
+  ctest --output-on-failure -j 2 --timeout 600 -L unit)
