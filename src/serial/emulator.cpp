@@ -281,8 +281,12 @@ std::vector<std::uint8_t> EmulatedRig::take_output(std::int64_t now_ns) {
 
 std::int64_t EmulatedRig::next_event_ns() const {
   std::int64_t t = next_sample_ns_;
-  if (!rx_wire_.empty()) {
-    std::int64_t t_rx = rx_wire_.front().first;
+  // Bytes before a delimiter only collect in the frame buffer; nothing observable happens until
+  // the delimiter, so that is the byte worth waking for (one wake-up per frame, not per byte).
+  auto delimiter =
+      std::find_if(rx_wire_.begin(), rx_wire_.end(), [](const auto& b) { return b.second == 0; });
+  if (delimiter != rx_wire_.end()) {
+    std::int64_t t_rx = delimiter->first;
     if (stalled(t_rx)) {
       const EmulatorFaults& f = params_.faults;
       t_rx = *first_frame_ns_ + std::llround((f.stall_at_s + f.stall_duration_s) * 1e9);
