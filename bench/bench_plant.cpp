@@ -15,6 +15,10 @@
 // adds a run with the default friction and stops (no exact reference there).
 //
 // Times are the best of --repeats runs, wall clock and process CPU time (the machine is shared).
+// Controllers: pid, smc, fsmfc with their defaults, and pid-noaw, Table 3's PID without
+// anti-windup. Use pid-noaw to judge integrators: its loop is a continuous function of the state,
+// whereas a loop that switches on exact comparisons (a saturating relay, the conditional
+// anti-windup) amplifies differences at rounding level into different trajectories.
 
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
@@ -95,9 +99,11 @@ std::unique_ptr<Controller> make_controller(const std::string& name) {
 }
 
 // The closed loop of the experiment (Experiment::run): measure, difference for z', control,
-// command chain, ZOH over one sample. advance(t_end, pwm) integrates and returns the true z.
-template <class Advance>
-Result closed_loop(const Options& o, Controller& ctl, Advance&& advance, bool keep_z) {
+// command chain, ZOH over one sample. advance(t_end, pwm) integrates and returns the measured
+// altitude; true(r) the true one (they differ behind a sensor lag). Errors use the true z.
+template <class Advance, class True>
+Result closed_loop(const Options& o, Controller& ctl, Advance&& advance, True&& true_z,
+                   bool keep_z) {
   const WaypointReference ref = make_trapezoid_eq31();
   CommandChain chain{ActuatorLimits{}};
   const double dt = o.sample_time_s;
@@ -106,7 +112,7 @@ Result closed_loop(const Options& o, Controller& ctl, Advance&& advance, bool ke
   if (keep_z) r.z.reserve(static_cast<std::size_t>(n));
   ctl.reset();
   chain.reset(ActuatorLimits{}.tau_esc0_us);
-  double z = 0.0, last_z = 0.0, sum_e2 = 0.0;
+  double z = 0.0, zt = 0.0, last_z = 0.0, sum_e2 = 0.0;
   for (std::int64_t k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
     const ReferenceSample rs = ref.at(t);
@@ -116,10 +122,11 @@ Result closed_loop(const Options& o, Controller& ctl, Advance&& advance, bool ke
     const CommandOutput cmd = chain.process(tau_u, dt);
     ctl.on_applied(cmd.tau_u_applied_us);
     if (cmd.saturated) ++r.saturated;
-    const double e = z - rs.z_mm;
+    const double e = zt - rs.z_mm;
     sum_e2 += e * e;
-    if (keep_z) r.z.push_back(z);
+    if (keep_z) r.z.push_back(zt);
     z = advance(static_cast<double>(k + 1) * dt, cmd.pwm_us);
+    zt = true_z(z);
   }
   r.rmse_mm = std::sqrt(sum_e2 / static_cast<double>(n));
   return r;
@@ -180,9 +187,9 @@ Result run_plant(const Options& o, const std::string& controller,
             o, *ctl,
             [p](double t, double pwm) {
               p->advance_to(t, pwm);
-              return p->state().z_mm;
+              return p->state().sensed_z_mm;
             },
-            true);
+            [p](double) { return p->state().z_mm; }, true);
         res.stats = p->stats();
         res.has_stats = true;
         return res;
@@ -223,7 +230,7 @@ Result hand_rk4(const Options& o, Controller& ctl, bool actuator_lag) {
         t = t_end;
         return z;
       },
-      true);
+      [](double z_measured) { return z_measured; }, true);
 }
 
 struct Cvode {
@@ -345,7 +352,7 @@ Result bare_split(const Options& o, Controller& ctl, bool actuator_lag, bool roo
         data.held.at(t_end, &z, &v, &p);
         return z + y[0];
       },
-      true);
+      [](double z_measured) { return z_measured; }, true);
   *stats = cv.stats();
   return r;
 }
@@ -391,7 +398,7 @@ Result textbook(const Options& o, Controller& ctl, bool actuator_lag, bool reini
         cv.run_to(t_end);
         return y[0];
       },
-      true);
+      [](double z_measured) { return z_measured; }, true);
   const IntegratorStats s = cv.stats();
   acc.steps += s.steps;
   acc.rhs_evals += s.rhs_evals;
@@ -410,15 +417,15 @@ double max_deviation(const Result& a, const Result& exact) {
 }
 
 void header() {
-  std::printf("%-6s %-22s %8s %8s %9s %9s %6s %7s %14s %10s %10s\n", "ctl", "integrator", "wall_s",
-              "cpu_s", "steps/smp", "rhs/smp", "events", "reinits", "rmse_mm", "|d rmse|",
-              "max|dz|mm");
+  std::printf("%-8s %-22s %8s %8s %9s %9s %6s %7s %14s %10s %10s %9s\n", "ctl", "integrator",
+              "wall_s", "cpu_s", "steps/smp", "rhs/smp", "events", "reinits", "rmse_mm", "|d rmse|",
+              "max|dz|mm", "saturated");
 }
 
 void row(const Options& o, const std::string& ctl, const std::string& what, const Result& r,
          const Result* exact) {
   const double n = o.duration_s / o.sample_time_s;
-  std::printf("%-6s %-22s %8.4f %8.4f %9.4f %9.4f %6lld %7lld %14.9f %10.2e %10.2e sat=%lld\n",
+  std::printf("%-8s %-22s %8.4f %8.4f %9.4f %9.4f %6lld %7lld %14.9f %10.2e %10.2e %9lld\n",
               ctl.c_str(), what.c_str(), r.wall_s, r.cpu_s, static_cast<double>(r.stats.steps) / n,
               static_cast<double>(r.stats.rhs_evals) / n,
               static_cast<long long>(r.stats.root_events), static_cast<long long>(r.stats.reinits),
@@ -551,8 +558,10 @@ int main(int argc, char** argv) {
                         o.rk4_substeps;
         r.stats.rhs_evals = 4 * r.stats.steps;
         row(o, c, "hand rk4 x" + std::to_string(o.rk4_substeps), r, &exact);
-        std::printf("#   rk4 plant / hand rk4: cpu %.2fx, wall %.2fx\n", rrk.cpu_s / r.cpu_s,
-                    rrk.wall_s / r.wall_s);
+        if (o.runs("rk4")) {
+          std::printf("#   rk4 plant / hand rk4: cpu %.2fx, wall %.2fx\n", rrk.cpu_s / r.cpu_s,
+                      rrk.wall_s / r.wall_s);
+        }
       }
       if (o.baselines && c.rfind("pid", 0) == 0 && o.lag != "sensor" && o.runs("bare")) {
         for (bool roots : {false, true}) {
@@ -566,9 +575,11 @@ int main(int argc, char** argv) {
               o.repeats);
           b.stats = st;
           row(o, c, roots ? "bare split+roots" : "bare split", b, &exact);
-          std::printf("#   cvode plant / %s: cpu %.2fx, wall %.2fx\n",
-                      roots ? "bare split+roots" : "bare split", rcv.cpu_s / b.cpu_s,
-                      rcv.wall_s / b.wall_s);
+          if (o.runs("cvode")) {
+            std::printf("#   cvode plant / %s: cpu %.2fx, wall %.2fx\n",
+                        roots ? "bare split+roots" : "bare split", rcv.cpu_s / b.cpu_s,
+                        rcv.wall_s / b.wall_s);
+          }
         }
       }
       if (o.baselines && c.rfind("pid", 0) == 0 && o.lag != "sensor" && o.textbook &&
