@@ -26,7 +26,8 @@ namespace {
 extern "C" void on_signal(int) { stop_flag().store(true); }
 
 // Modes with a trigger option come first; the simulation mode runs when none is given.
-const Mode* const kModes[] = {&kRigMode, &kCompareMode, &kSimulationMode};
+const Mode* const kModes[] = {&kIdentifyMode, &kTuneZnMode,  &kSweepMode,
+                              &kRigMode,      &kCompareMode, &kSimulationMode};
 }  // namespace
 
 void install_signal_handlers() {

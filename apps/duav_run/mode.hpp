@@ -49,4 +49,9 @@ extern const Mode kSimulationMode;
 extern const Mode kCompareMode;  // --compare CONFIG... (mode_compare.cpp)
 extern const Mode kRigMode;      // --hw DEVICE [--baud N] [--dry-run] (mode_rig.cpp)
 
+// System identification, reaction-curve tuning and sweeps.
+extern const Mode kIdentifyMode;  // --identify[=FILE] (mode_identify.cpp)
+extern const Mode kTuneZnMode;    // --tune-zn[=FILE] (mode_tune_zn.cpp)
+extern const Mode kSweepMode;     // --sweep FILE (mode_sweep.cpp)
+
 }  // namespace duav::cli

@@ -1,0 +1,162 @@
+// Identification mode (--identify [FILE]): flies the identification experiment (lift-off under a
+// light stabiliser, then a PRBS and/or steps in tau_u) in simulation or on the rig (--hw), fits
+// b, c and fbar_b of eq. (1)-(2) by least squares (duav/identification.hpp) and writes
+//   identification.json   estimates, standard errors, covariance, fit quality (and, in
+//                         simulation, the true values and z-scores)
+//   identification.csv    the data with the fitted z and the residual
+//   plant_identified.yaml a plant: section for configs
+//   identification.png    the fit-quality figure (scripts/plot_identification.py)
+// into --output (default out/identify-<config name>).
+
+#include <cmath>
+#include <cstdio>
+#include <iomanip>
+#include <iostream>
+
+#include "analysis_common.hpp"
+#include "duav/error.hpp"
+#include "duav/experiment.hpp"
+#include "duav/identification.hpp"
+#include "duav/version.hpp"
+#include "mode.hpp"
+
+namespace po = boost::program_options;
+
+namespace duav::cli {
+namespace {
+
+void add_options(po::options_description& opts) {
+  // clang-format off
+  opts.add_options()
+    ("identify", po::value<std::string>()->implicit_value(""),
+        "identify b, c and fbar_b of eq. (1)-(2) from an experiment: --identify=FILE "
+        "(configs/experiments/identify_*.yaml) or --identify with --config (built-in "
+        "experiment); simulation, or the rig with --hw");
+  // clang-format on
+}
+
+void print_estimate(std::ostream& out, const char* name, const Estimate& e, const char* unit,
+                    std::optional<double> truth) {
+  out << "  " << std::left << std::setw(18) << name << std::right << std::setw(14)
+      << std::setprecision(6) << e.value << " +- " << std::setw(10) << std::setprecision(3)
+      << e.std_error << "  " << std::left << std::setw(12) << unit;
+  if (truth) {
+    out << std::right << " true " << std::setw(12) << std::setprecision(6) << *truth;
+    if (e.std_error > 0.0) {
+      out << "  (" << std::showpos << std::fixed << std::setprecision(2)
+          << (e.value - *truth) / e.std_error << " sigma)" << std::noshowpos;
+      out.unsetf(std::ios::fixed);
+    }
+  }
+  out << "\n";
+}
+
+int run(const CommonOptions& common, const po::variables_map& vm) {
+  const std::string file = vm["identify"].as<std::string>();
+  // Without a file: the built-in experiment, the defaults of the experiment: and fit: keys.
+  IdentificationSpec spec = file.empty()
+                                ? parse_identification_spec("{}", "built-in experiment", ".")
+                                : load_identification_spec(file);
+  const std::string config_path = common.config.empty() ? spec.config_path : common.config;
+  if (config_path.empty()) {
+    std::cerr << "duav_run: --identify needs an experiment config: give --config FILE, or a "
+                 "file with config: (--identify=configs/experiments/identify_sim.yaml)\n";
+    return kExitBadInput;
+  }
+  std::vector<std::string> overrides = spec.overrides;
+  const auto cli_overrides = overrides_from(common, vm);
+  overrides.insert(overrides.end(), cli_overrides.begin(), cli_overrides.end());
+  const ExperimentConfig config = load_config(config_path, overrides);
+  complete_from_config(spec, config);
+  if (vm.count("duration")) {
+    const double d = vm["duration"].as<double>();
+    if (!(d > spec.experiment.stabiliser.lift_time_s)) {
+      std::cerr << "duav_run: --duration must exceed the lift time ("
+                << spec.experiment.stabiliser.lift_time_s << " s)\n";
+      return kExitBadInput;
+    }
+    spec.experiment.duration_s = d;
+  }
+  const std::string out_dir =
+      common.output.empty() ? "out/identify-" + config.run.name : common.output;
+
+  bool is_rig = false;
+  auto process = analysis::make_process(config, vm, &is_rig);
+  auto controller = make_excitation_controller(spec.experiment);
+  const WaypointReference reference(identification_waypoints(spec.experiment, config.initial.z_mm));
+  RunSettings settings;
+  settings.duration_s = spec.experiment.duration_s;
+  ExperimentOptions options = make_experiment_options(config, settings);
+  // The fit needs every tick: the command is held between ticks, not between logged rows.
+  options.sink_decimation = 1;
+  Experiment experiment(*process, *controller, reference, CommandChain(config.actuator),
+                        VelocityEstimator(config.estimator), options);
+  IdentificationRecorder recorder;
+  experiment.add_sink(&recorder);
+  RunInfo info;
+  info.run_id = "identify-" + config.run.name;
+  info.controller = controller->name();
+  info.seed = config.run.seed;
+  info.version = kVersion;
+  info.sample_time_s = process->sample_time_s();
+  info.utime_is_wall_clock = process->is_realtime();
+  install_signal_handlers();
+  if (!common.quiet) {
+    std::cerr << "identify: " << (is_rig ? "rig" : "simulation") << ", "
+              << spec.experiment.duration_s << " s at " << process->sample_time_s() * 1000.0
+              << " ms; PRBS " << spec.experiment.excitation.prbs.amplitude_us << " us, "
+              << spec.experiment.excitation.steps.size()
+              << " steps from t = " << spec.experiment.excitation.start_s << " s\n";
+  }
+  const ExperimentResult run_result = experiment.run(info, &stop_flag());
+  if (run_result.aborted) {
+    write_identification_data(out_dir, recorder.data());
+    std::cerr << "duav_run: identification experiment aborted: " << run_result.summary.outcome
+              << "; the data so far are in " << out_dir << "/identification.csv\n";
+    return kExitFailure;
+  }
+
+  IdentificationResult fit;
+  try {
+    fit = fit_plant_model(recorder.data(), spec.fit);
+  } catch (const Error&) {
+    write_identification_data(out_dir, recorder.data());
+    std::cerr << "duav_run: the data are in " << out_dir << "/identification.csv\n";
+    throw;
+  }
+  std::optional<TruePlant> truth;
+  if (!is_rig) {
+    truth = TruePlant{config.plant.b_mm_s2_per_us, config.plant.c_mm_s2,
+                      config.plant.friction_accel_mm_s2()};
+  }
+  const std::string provenance = std::string(is_rig ? "rig" : "simulation") + " experiment, " +
+                                 config_path + (file.empty() ? "" : " with " + file) + ", duav " +
+                                 kVersion;
+  write_identification_outputs(out_dir, recorder.data(), fit, config.plant.mass_kg, provenance,
+                               truth);
+  const bool figure = analysis::run_figure_script(
+      "plot_identification.py", {out_dir, "--output", out_dir + "/identification.png"});
+
+  if (!common.quiet) {
+    std::cout << "identification (" << fit.samples_used << " samples in " << fit.stretches.size()
+              << " stretches; residual " << std::setprecision(4) << fit.residual_std_mm
+              << " mm, noise estimate " << fit.noise_std_estimate_mm << " mm; condition number "
+              << std::setprecision(3) << fit.condition_number << "):\n";
+    const auto t = [&](double v) { return truth ? std::optional<double>(v) : std::nullopt; };
+    print_estimate(std::cout, "b", fit.b_mm_s2_per_us, "mm/s^2/us", t(config.plant.b_mm_s2_per_us));
+    print_estimate(std::cout, "c", fit.c_mm_s2, "mm/s^2", t(config.plant.c_mm_s2));
+    print_estimate(std::cout, fit.friction_estimated ? "fbar_b/m" : "fbar_b/m (fixed)",
+                   fit.friction_accel_mm_s2, "mm/s^2", t(config.plant.friction_accel_mm_s2()));
+    print_estimate(std::cout, "fbar_b", fit.friction_force_N(config.plant.mass_kg), "N",
+                   t(config.plant.friction_force_N));
+    std::cout << "  outputs in " << out_dir << " (plant_identified.yaml"
+              << (figure ? ", identification.png" : "") << ")\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+const Mode kIdentifyMode{"identify", "identify", add_options, run};
+
+}  // namespace duav::cli

@@ -1,0 +1,219 @@
+// Sweep mode (--sweep FILE): a grid or random sample over config keys and seeds, run on a thread
+// pool in memory (no per-run files), or emitted as one duav_run command per run (--emit-jobs)
+// whose summaries --merge combines. The sweep itself lives in the library (duav/sweep.hpp).
+//
+// Output folder (default out/<sweep name>): runs.csv, runs.json, stats.csv, stats.json,
+// sweep.json; with --emit-jobs the jobs write into <output>/jobs/job-NNNNNN/.
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "duav/error.hpp"
+#include "duav/sweep.hpp"
+#include "mode.hpp"
+
+namespace po = boost::program_options;
+namespace fs = std::filesystem;
+
+namespace duav::cli {
+namespace {
+
+void add_options(po::options_description& opts) {
+  // clang-format off
+  opts.add_options()
+    ("sweep", po::value<std::string>(),
+        "run the sweep FILE (grid or random over config keys and seeds, configs/sweeps/) and "
+        "write runs.csv/json and stats.csv/json into --output (default out/<sweep name>)")
+    ("threads", po::value<unsigned>(), "with --sweep: worker threads (default: all cores)")
+    ("emit-jobs", "with --sweep: print one duav_run command per run instead of running them "
+        "(for GNU parallel or a job array); each writes <output>/jobs/job-NNNNNN/")
+    ("merge", po::value<std::vector<std::string>>()->multitoken(),
+        "with --sweep: combine the summaries of emitted jobs found in DIR... (DIR/job-* or "
+        "DIR/jobs/job-*) into the sweep's outputs")
+    ("max-runs", po::value<std::size_t>(),
+        "with --sweep: keep only the first N runs of the plan (a quick trial)");
+  // clang-format on
+}
+
+std::string format_duration(double s) {
+  std::ostringstream os;
+  if (s >= 3600) {
+    os << static_cast<int>(s / 3600) << "h" << std::setw(2) << std::setfill('0')
+       << static_cast<int>(std::fmod(s, 3600) / 60) << "m";
+  } else if (s >= 60) {
+    os << static_cast<int>(s / 60) << "m" << std::setw(2) << std::setfill('0')
+       << static_cast<int>(std::fmod(s, 60)) << "s";
+  } else {
+    os << std::fixed << std::setprecision(1) << s << "s";
+  }
+  return os.str();
+}
+
+void print_table(std::ostream& out, const SweepPlan& plan,
+                 const std::vector<SweepResult>& results) {
+  const auto groups = sweep_statistics(plan, results);
+  const auto& fields = sweep_metric_fields();
+  std::size_t rmse = 0;
+  while (std::string(fields[rmse].name) != "rmse_mm") ++rmse;
+  out << "sweep " << plan.spec.name << ": " << results.size() << " runs\n";
+  out << "  " << std::left << std::setw(28) << "group" << std::right << std::setw(7) << "runs"
+      << std::setw(7) << "done" << std::setw(12) << "RMSE mean" << std::setw(10) << "std"
+      << std::setw(10) << "p5" << std::setw(10) << "median" << std::setw(10) << "p95"
+      << std::setw(10) << "max"
+      << "  [mm]\n";
+  for (const auto& g : groups) {
+    const Statistics& s = g.metrics[rmse];
+    // Per-point groups show their values instead of the point number.
+    std::string label = g.group;
+    if (g.point) {
+      std::ostringstream os;
+      os << "  ";
+      for (const SweepRun& r : plan.runs) {
+        if (r.arm != g.arm || r.point != *g.point) continue;
+        for (std::size_t j = 0; j < r.values.size(); ++j) {
+          std::string key = plan.spec.parameters[j].key;
+          key = key.substr(key.rfind('.') + 1);
+          os << (j ? " " : "") << key << "=" << std::setprecision(6) << r.values[j];
+        }
+        break;
+      }
+      label = os.str();
+    }
+    out << "  " << std::left << std::setw(28) << label << std::right << std::setw(7) << g.runs
+        << std::setw(7) << g.completed << std::fixed << std::setprecision(3) << std::setw(12)
+        << s.mean << std::setw(10) << s.std << std::setw(10) << s.p5 << std::setw(10) << s.median
+        << std::setw(10) << s.p95 << std::setw(10) << s.max << "\n";
+    out.unsetf(std::ios::fixed);
+  }
+}
+
+int run(const CommonOptions& common, const po::variables_map& vm) {
+  if (vm.count("seed")) {
+    std::cerr << "duav_run: --seed does not apply to --sweep: the sweep file lists the seeds\n";
+    return kExitBadInput;
+  }
+  if (vm.count("emit-jobs") && vm.count("merge")) {
+    std::cerr << "duav_run: give --emit-jobs or --merge, not both\n";
+    return kExitBadInput;
+  }
+  std::optional<double> duration_s;
+  if (vm.count("duration")) {
+    duration_s = vm["duration"].as<double>();
+    if (!(*duration_s > 0.0)) {
+      std::cerr << "duav_run: --duration must be positive\n";
+      return kExitBadInput;
+    }
+  }
+  unsigned threads = 0;
+  if (vm.count("threads")) {
+    threads = vm["threads"].as<unsigned>();
+    if (threads == 0) {
+      std::cerr << "duav_run: --threads must be at least 1\n";
+      return kExitBadInput;
+    }
+  }
+
+  SweepSpec spec = load_sweep(vm["sweep"].as<std::string>());
+  // --set applies to every run, after the sweep's own overrides; --config adds nothing here.
+  if (!common.config.empty()) {
+    std::cerr << "duav_run: --config does not apply to --sweep: the sweep file lists the configs\n";
+    return kExitBadInput;
+  }
+  spec.overrides.insert(spec.overrides.end(), common.sets.begin(), common.sets.end());
+  SweepPlan plan = expand_sweep(spec);
+  if (vm.count("max-runs")) {
+    const std::size_t n = vm["max-runs"].as<std::size_t>();
+    if (n == 0) {
+      std::cerr << "duav_run: --max-runs must be at least 1\n";
+      return kExitBadInput;
+    }
+    if (n < plan.runs.size()) plan.runs.resize(n);
+  }
+  const std::string out_dir = common.output.empty() ? "out/" + plan.spec.name : common.output;
+
+  if (vm.count("emit-jobs")) {
+    std::error_code ec;
+    const fs::path program = fs::read_symlink("/proc/self/exe", ec);
+    const std::string jobs = fs::absolute(fs::path(out_dir) / "jobs").lexically_normal().string();
+    for (std::size_t i = 0; i < plan.runs.size(); ++i) {
+      std::cout << job_command(plan, i, ec ? std::string("duav_run") : program.string(), jobs,
+                               duration_s)
+                << "\n";
+    }
+    if (!common.quiet) {
+      std::cerr << "duav_run: " << plan.runs.size()
+                << " job commands; then merge with\n  duav_run --sweep "
+                << vm["sweep"].as<std::string>() << " --merge " << jobs << " --output " << out_dir
+                << "\n";
+    }
+    return kExitOk;
+  }
+
+  std::vector<SweepResult> results;
+  bool interrupted = false;
+  if (vm.count("merge")) {
+    results = merge_job_summaries(plan, vm["merge"].as<std::vector<std::string>>());
+  } else {
+    install_signal_handlers();
+    SweepOptions opts;
+    opts.threads = threads;
+    opts.duration_s = duration_s;
+    opts.stop = &stop_flag();
+    const bool tty = isatty(STDERR_FILENO) != 0;
+    const auto start = std::chrono::steady_clock::now();
+    auto last_print = start - std::chrono::seconds(10);
+    std::size_t last_decile = 0;
+    if (!common.quiet) {
+      std::cerr << "sweep " << plan.spec.name << ": " << plan.runs.size() << " runs ("
+                << plan.arms.size() << " configs x " << plan.points.size() << " points"
+                << (plan.spec.mode == SweepSpec::Mode::kGrid
+                        ? " x " + std::to_string(plan.spec.seeds.size()) + " seeds"
+                        : std::string(", one seed each"))
+                << ") on " << (threads ? threads : std::thread::hardware_concurrency())
+                << " threads\n";
+      opts.progress = [&](std::size_t done, std::size_t total, const SweepResult&) {
+        const auto now = std::chrono::steady_clock::now();
+        const double elapsed = std::chrono::duration<double>(now - start).count();
+        const double eta = elapsed / static_cast<double>(done) * static_cast<double>(total - done);
+        std::ostringstream line;
+        line << "  " << done << "/" << total << " (" << (100 * done / total) << " %), "
+             << format_duration(elapsed) << " elapsed, eta " << format_duration(eta);
+        if (tty) {
+          if (done == total || now - last_print > std::chrono::milliseconds(200)) {
+            std::cerr << "\r" << line.str() << "\x1b[K" << std::flush;
+            last_print = now;
+          }
+          if (done == total) std::cerr << "\n";
+        } else if (done * 10 / total > last_decile || done == total) {
+          last_decile = done * 10 / total;
+          std::cerr << line.str() << "\n";
+        }
+      };
+    }
+    results = run_sweep(plan, opts);
+    interrupted = stop_flag().load();
+  }
+  write_sweep_outputs(out_dir, plan, results);
+  if (!common.quiet) {
+    print_table(std::cout, plan, results);
+    std::cout << "  outputs in " << out_dir << "\n";
+  }
+  if (interrupted) {
+    std::cerr << "duav_run: sweep interrupted: " << results.size() << " of " << plan.runs.size()
+              << " runs written\n";
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+const Mode kSweepMode{"sweep", "sweep", add_options, run};
+
+}  // namespace duav::cli

@@ -1,0 +1,143 @@
+// Reaction-curve tuning mode (--tune-zn [FILE]): a step in tau_u on the lightly stabilised
+// vehicle (simulation or rig with --hw), a FOPDT fit of the response by the tangent method and
+// by least squares (duav/tuning.hpp), and the PID gains of Table 1's formula and of the classic
+// Ziegler-Nichols table, written as runnable configs:
+//   tune_zn.json, step_response.csv, pid_table1.yaml, pid_zn_classic.yaml, step_response.png
+// into --output (default out/tune_zn-<config name>).
+
+#include <iomanip>
+#include <iostream>
+
+#include "analysis_common.hpp"
+#include "duav/error.hpp"
+#include "duav/experiment.hpp"
+#include "duav/tuning.hpp"
+#include "duav/version.hpp"
+#include "mode.hpp"
+
+namespace po = boost::program_options;
+
+namespace duav::cli {
+namespace {
+
+void add_options(po::options_description& opts) {
+  // clang-format off
+  opts.add_options()
+    ("tune-zn", po::value<std::string>()->implicit_value(""),
+        "reaction-curve tuning: a step test, FOPDT fit (tangent and least squares), PID "
+        "configs by Table 1 and by the classic Ziegler-Nichols table: --tune-zn=FILE "
+        "(configs/experiments/tune_zn_*.yaml) or --tune-zn with --config; simulation or --hw");
+  // clang-format on
+}
+
+void print_model(std::ostream& out, const char* name, const FopdtModel& m, const FopdtModel* se,
+                 double rmse) {
+  out << "  " << std::left << std::setw(15) << name << std::right << std::setprecision(5)
+      << "K = " << m.gain_K;
+  if (se) out << " +- " << std::setprecision(2) << se->gain_K << std::setprecision(5);
+  out << " mm/us, L = " << m.delay_L_s;
+  if (se) out << " +- " << std::setprecision(2) << se->delay_L_s << std::setprecision(5);
+  out << " s, T = " << m.time_constant_T_s;
+  if (se) out << " +- " << std::setprecision(2) << se->time_constant_T_s << std::setprecision(5);
+  out << " s (rmse " << std::setprecision(3) << rmse << " mm)\n";
+}
+
+void print_gains(std::ostream& out, const char* name, const PidGains& g) {
+  out << "  " << std::left << std::setw(34) << name << std::right << std::setprecision(5) << "Kp "
+      << std::setw(9) << g.kp << "  KI " << std::setw(9) << g.ki << "  KD " << std::setw(9) << g.kd
+      << "\n";
+}
+
+int run(const CommonOptions& common, const po::variables_map& vm) {
+  const std::string file = vm["tune-zn"].as<std::string>();
+  // Without a file: the built-in test, the defaults of the step_test: keys.
+  StepTestSpec spec = file.empty() ? parse_step_test_spec("{}", "built-in step test", ".")
+                                   : load_step_test_spec(file);
+  const std::string config_path = common.config.empty() ? spec.config_path : common.config;
+  if (config_path.empty()) {
+    std::cerr << "duav_run: --tune-zn needs an experiment config: give --config FILE, or a "
+                 "file with config: (--tune-zn=configs/experiments/tune_zn_sim.yaml)\n";
+    return kExitBadInput;
+  }
+  std::vector<std::string> overrides = spec.overrides;
+  const auto cli_overrides = overrides_from(common, vm);
+  overrides.insert(overrides.end(), cli_overrides.begin(), cli_overrides.end());
+  const ExperimentConfig config = load_config(config_path, overrides);
+  complete_from_config(spec, config);
+  if (vm.count("duration")) {
+    std::cerr << "duav_run: --duration does not apply to --tune-zn (step_test.duration_s)\n";
+    return kExitBadInput;
+  }
+  const std::string out_dir =
+      common.output.empty() ? "out/tune_zn-" + config.run.name : common.output;
+
+  bool is_rig = false;
+  auto process = analysis::make_process(config, vm, &is_rig);
+  auto controller = make_step_test_controller(spec.test);
+  IdentificationExperimentParams ramp;
+  ramp.duration_s = spec.test.duration_s;
+  ramp.stabiliser = spec.test.stabiliser;
+  const WaypointReference reference(identification_waypoints(ramp, config.initial.z_mm));
+  RunSettings settings;
+  settings.duration_s = spec.test.duration_s;
+  ExperimentOptions options = make_experiment_options(config, settings);
+  options.sink_decimation = 1;
+  Experiment experiment(*process, *controller, reference, CommandChain(config.actuator),
+                        VelocityEstimator(config.estimator), options);
+  IdentificationRecorder recorder;
+  experiment.add_sink(&recorder);
+  RunInfo info;
+  info.run_id = "tune_zn-" + config.run.name;
+  info.controller = "step_test";
+  info.seed = config.run.seed;
+  info.version = kVersion;
+  info.sample_time_s = process->sample_time_s();
+  info.utime_is_wall_clock = process->is_realtime();
+  install_signal_handlers();
+  if (!common.quiet) {
+    std::cerr << "tune-zn: " << (is_rig ? "rig" : "simulation") << ", step of " << spec.test.step_us
+              << " us at t = " << spec.test.step_time_s << " s, " << spec.test.duration_s << " s\n";
+  }
+  const ExperimentResult run_result = experiment.run(info, &stop_flag());
+  if (run_result.aborted) {
+    write_identification_data(out_dir, recorder.data(), "step_test.csv");
+    std::cerr << "duav_run: step test aborted: " << run_result.summary.outcome
+              << "; the data so far are in " << out_dir << "/step_test.csv\n";
+    return kExitFailure;
+  }
+  TuningResult result;
+  try {
+    result = tune_from_step_test(recorder.data(), spec);
+  } catch (const Error&) {
+    write_identification_data(out_dir, recorder.data(), "step_test.csv");
+    std::cerr << "duav_run: the step test's data are in " << out_dir << "/step_test.csv\n";
+    throw;
+  }
+  write_tuning_outputs(out_dir, result, spec, config);
+  const bool figure = analysis::run_figure_script(
+      "plot_step_response.py", {out_dir, "--output", out_dir + "/step_response.png"});
+
+  if (!common.quiet) {
+    std::cout << "reaction curve of the stabilised vehicle (tau_u step " << spec.test.step_us
+              << " us):\n";
+    print_model(std::cout, "tangent", result.tangent.model, nullptr, result.tangent.rmse);
+    if (result.least_squares) {
+      print_model(std::cout, "least squares", result.least_squares->model,
+                  &result.least_squares->std_error, result.least_squares->rmse);
+    } else {
+      std::cout << "  least squares failed: " << result.least_squares_error << "\n";
+    }
+    print_gains(std::cout, "Table 1 (as printed)", result.table1);
+    print_gains(std::cout, "classic ZN, stabilised vehicle", result.classic_rule);
+    print_gains(std::cout, "classic ZN + stabiliser (to fly)", result.classic_total);
+    std::cout << "  outputs in " << out_dir << " (pid_table1.yaml, pid_zn_classic.yaml"
+              << (figure ? ", step_response.png" : "") << ")\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+const Mode kTuneZnMode{"tune-zn", "tune-zn", add_options, run};
+
+}  // namespace duav::cli
