@@ -211,8 +211,9 @@ int main(void) {
   fw_app_init(&app, now_us());
   set_sleep_mode(SLEEP_MODE_IDLE); /* the timers, the UART and the ADC keep running */
   sei();
-  /* The last line of defence: a main loop that stops running resets the chip, which leaves the
-   * ESC pin floating (no pulses: the ESC's own signal-loss cut-off) and the device disarmed. */
+  /* The last line of defence: a main loop that stops running resets the chip. The ESC pin
+   * floats through the reset (no pulses: the ESC's own signal-loss cut-off), then the restarted
+   * firmware generates the minimum pulse, disarmed, until the host arms it again. */
   wdt_enable(WDTO_60MS);
 
   for (;;) {

@@ -20,6 +20,14 @@
 #include "duav/protocol.h"
 #include "hil_rig.hpp"
 
+// simavr 1.6 does not free its IRQ bookkeeping in avr_terminate(): the pool array and the IRQ
+// names (avr_init_irq) and some notify hooks (avr_irq_register_notify). The board frees
+// everything it allocates itself; these two allocation sites inside libsimavr are the only ones
+// the leak checker of the sanitizer build (scripts/test.sh) is told to ignore.
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:avr_init_irq\nleak:avr_irq_register_notify\n";
+}
+
 namespace {
 
 using duav::hil::SimulatedBoard;
