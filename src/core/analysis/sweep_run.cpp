@@ -18,7 +18,8 @@
 #include "duav/config.hpp"
 #include "duav/error.hpp"
 #include "duav/experiment.hpp"
-#include "duav/runner.hpp"
+#include "duav/plant.hpp"
+#include "duav/process.hpp"
 #include "duav/sweep.hpp"
 #include "sweep_internal.hpp"
 
@@ -34,12 +35,21 @@ SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
   const SweepArm& arm = plan.arms.at(run.arm);
   const ExperimentConfig config = parse_config(arm.config_text, arm.config_path, run.overrides);
 
-  // What duav_run --config does, minus every sink: the same process, loop options, controller,
-  // reference and command chain (runner.hpp), so that an emitted job gives the same metrics.
-  auto process = make_simulated_process(config);
-  RunSettings settings;
-  settings.duration_s = duration_s;
-  const ExperimentOptions options = make_experiment_options(config, settings);
+  // What duav_run --config does (runner.cpp's make_simulated_process and
+  // make_experiment_options), minus every sink, so that an emitted job gives the same metrics.
+  // duav_core cannot call duav_runner (which depends on it), hence the two mirrored lines;
+  // test_sweep (SweepJobs) and tests/analysis.cmake check that the runner gives the same.
+  auto process = std::make_unique<SimulatedProcess>(
+      make_plant(config.plant, Disturbance(config.disturbance), config.integrator), config.initial,
+      config.run.sample_time_s, config.noise, config.run.seed);
+  ExperimentOptions options;
+  options.duration_s = duration_s.value_or(config.run.duration_s);
+  options.realtime_factor = 0.0;  // a sweep never paces (expand_sweep also sets it to 0)
+  if (config.plant.lag.placement == LagPlacement::kReference) {
+    options.reference_prefilter_time_constant_s = config.plant.lag.time_constant_s;
+  }
+  options.safety = config.safety;
+  options.landing = config.landing;
   auto controller = make_controller(config.controller);
   auto reference = make_reference(config.reference);
   Experiment experiment(*process, *controller, *reference, CommandChain(config.actuator),
