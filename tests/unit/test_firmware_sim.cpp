@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <functional>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -84,20 +85,21 @@ class Firmware : public ::testing::Test {
     }
   }
 
-  // Runs until a received frame satisfies `pred` (returns it) or `timeout_s` passes.
-  const Received* run_until_frame(const std::function<bool(const duav_message_t&)>& pred,
-                                  double timeout_s) {
+  // Runs until a received frame satisfies `pred` (returns a copy: received_ grows meanwhile) or
+  // `timeout_s` passes.
+  std::optional<Received> run_until_frame(const std::function<bool(const duav_message_t&)>& pred,
+                                          double timeout_s) {
     const double end = board_.time_s() + timeout_s;
     std::size_t seen = received_.size();
     while (board_.time_s() < end) {
       run_for(0.0002);
       for (; seen < received_.size(); ++seen) {
-        if (pred(received_[seen].msg)) return &received_[seen];
+        if (pred(received_[seen].msg)) return received_[seen];
       }
     }
-    return nullptr;
+    return std::nullopt;
   }
-  const Received* reply_to(std::uint16_t seq, double timeout_s = 0.01) {
+  std::optional<Received> reply_to(std::uint16_t seq, double timeout_s = 0.01) {
     return run_until_frame(
         [seq](const duav_message_t& m) {
           return (m.type == DUAV_MSG_TELEMETRY && m.body.telemetry.ack_seq == seq) ||
@@ -109,13 +111,13 @@ class Firmware : public ::testing::Test {
   // Arms with heartbeats every 10 ms until the device reports ARMED.
   void arm(std::uint16_t watchdog_ms, std::uint16_t arming_ms, std::uint16_t min_us,
            std::uint16_t max_us) {
-    const Received* r = reply_to(send_arm(watchdog_ms, arming_ms, min_us, max_us));
-    ASSERT_NE(r, nullptr);
+    const std::optional<Received> r = reply_to(send_arm(watchdog_ms, arming_ms, min_us, max_us));
+    ASSERT_TRUE(r);
     ASSERT_EQ(r->msg.type, DUAV_MSG_TELEMETRY);
     for (int i = 0; i < arming_ms / 10 + 10; ++i) {
       run_for(0.01);
-      const Received* hb = reply_to(send_type(DUAV_MSG_HEARTBEAT));
-      ASSERT_NE(hb, nullptr);
+      const std::optional<Received> hb = reply_to(send_type(DUAV_MSG_HEARTBEAT));
+      ASSERT_TRUE(hb);
       if (hb->msg.body.telemetry.flags & DUAV_FLAG_ARMED) return;
     }
     FAIL() << "the device never reported ARMED";
@@ -152,9 +154,9 @@ TEST_F(Firmware, HelloIsAnsweredWithDeviceInfoWithinAMillisecond) {
   hello.body.hello.nonce = 0x5EED1234u;
   const double t0 = board_.time_s();
   send(hello);
-  const Received* r =
+  const std::optional<Received> r =
       run_until_frame([](const duav_message_t& m) { return m.type == DUAV_MSG_DEVICE_INFO; }, 0.01);
-  ASSERT_NE(r, nullptr);
+  ASSERT_TRUE(r);
   const duav_device_info_t& info = r->msg.body.device_info;
   EXPECT_EQ(info.nonce, 0x5EED1234u);
   EXPECT_EQ(info.firmware_major, 1);
@@ -195,8 +197,8 @@ TEST_F(Firmware, AdcCountsArePinVoltagesQuantisedByTheChip) {
     EXPECT_EQ(board_.set_adc_volts(0, c.laser_v), c.laser_code);
     EXPECT_EQ(board_.set_adc_volts(1, c.load_v), c.load_code);
     run_for(0.003);  // a full sample (two conversions of 104 us) after the change
-    const Received* r = reply_to(send_type(DUAV_MSG_HEARTBEAT));
-    ASSERT_NE(r, nullptr);
+    const std::optional<Received> r = reply_to(send_type(DUAV_MSG_HEARTBEAT));
+    ASSERT_TRUE(r);
     EXPECT_EQ(r->msg.body.telemetry.laser_adc, c.laser_code) << c.laser_v << " V";
     EXPECT_EQ(r->msg.body.telemetry.load_adc, c.load_code) << c.load_v << " V";
   }
@@ -204,11 +206,11 @@ TEST_F(Firmware, AdcCountsArePinVoltagesQuantisedByTheChip) {
 
 TEST_F(Firmware, DeviceClockKeepsSimulatedTime) {
   run_for(0.5);
-  const Received* a = reply_to(send_type(DUAV_MSG_HEARTBEAT));
+  const std::optional<Received> a = reply_to(send_type(DUAV_MSG_HEARTBEAT));
   run_for(2.0);
-  const Received* b = reply_to(send_type(DUAV_MSG_HEARTBEAT));
-  ASSERT_NE(a, nullptr);
-  ASSERT_NE(b, nullptr);
+  const std::optional<Received> b = reply_to(send_type(DUAV_MSG_HEARTBEAT));
+  ASSERT_TRUE(a);
+  ASSERT_TRUE(b);
   // A reply carries the newest complete sample: taken on a 1 ms tick and published 0.21 ms
   // later (two conversions), so up to 1.21 ms old when the command arrives; then the firmware's
   // processing (about 0.4 ms) and the reply's 22 bytes (0.24 ms). The device clock starts a few
@@ -234,8 +236,8 @@ TEST_F(Firmware, SetPwmChangesThePulseOnOC1AFromTheNextFrame) {
   };
   for (const Case c : {Case{1500, 1500, false}, Case{1234, 1234, false}, Case{2500, 1900, true},
                        Case{900, 1100, true}, Case{1899, 1899, false}}) {
-    const Received* r = reply_to(send_pwm(c.command_us));
-    ASSERT_NE(r, nullptr);
+    const std::optional<Received> r = reply_to(send_pwm(c.command_us));
+    ASSERT_TRUE(r);
     EXPECT_EQ(r->msg.body.telemetry.pwm_us, c.pulse_us);
     EXPECT_EQ((r->msg.body.telemetry.flags & DUAV_FLAG_PWM_CLAMPED) != 0, c.clamped);
     // The firmware loads the next width 2.01 ms into a frame (<= 2.5 ms from now), the timer
@@ -251,13 +253,13 @@ TEST_F(Firmware, WatchdogDropsTheEscToMinimumWithinItsTimeout) {
   arm(100, 50, 1050, 2000);
   // Commands every 10 ms for 0.5 s keep it armed (the watchdog never trips in between).
   for (int i = 0; i < 50; ++i) {
-    ASSERT_NE(reply_to(send_pwm(1600)), nullptr);
+    ASSERT_TRUE(reply_to(send_pwm(1600)));
     run_for(0.01);
   }
   EXPECT_NEAR(pulse_us(), 1600.0, kEdgeUs);
   const double last_command_s = board_.time_s();  // the host writes its last command now
-  const Received* r = reply_to(send_pwm(1600));
-  ASSERT_NE(r, nullptr);
+  const std::optional<Received> r = reply_to(send_pwm(1600));
+  ASSERT_TRUE(r);
   ASSERT_EQ(r->msg.body.telemetry.flags, DUAV_FLAG_ARMED);
 
   // Silence from the host. Find the first minimum-width pulse and when it ended.
@@ -287,17 +289,17 @@ TEST_F(Firmware, WatchdogDropsTheEscToMinimumWithinItsTimeout) {
               delay_s * 1e3);
 
   // The next unsolicited telemetry reports the failsafe, and the ESC stays at minimum.
-  const Received* t = run_until_frame(
+  const std::optional<Received> t = run_until_frame(
       [](const duav_message_t& m) {
         return m.type == DUAV_MSG_TELEMETRY && (m.body.telemetry.flags & DUAV_FLAG_FAILSAFE);
       },
       0.15);
-  ASSERT_NE(t, nullptr);
+  ASSERT_TRUE(t);
   EXPECT_EQ(t->msg.body.telemetry.flags, DUAV_FLAG_FAILSAFE | DUAV_FLAG_WATCHDOG);
   EXPECT_EQ(t->msg.body.telemetry.pwm_us, 1050);
   // Commands resuming do not revive it (docs/protocol.md: latched until the next ARM).
-  const Received* late = reply_to(send_pwm(1700));
-  ASSERT_NE(late, nullptr);
+  const std::optional<Received> late = reply_to(send_pwm(1700));
+  ASSERT_TRUE(late);
   EXPECT_EQ(late->msg.body.telemetry.pwm_us, 1050);
   run_for(0.006);
   EXPECT_NEAR(pulse_us(), 1050.0, kEdgeUs);
@@ -315,8 +317,8 @@ TEST_F(Firmware, AnswersEveryCommandAt500HzAndEveryPulseIsACommandedWidth) {
     const double sent = board_.time_s();
     const auto pwm = static_cast<std::uint16_t>(1200 + (i * 37) % 600);
     commanded.push_back(pwm);
-    const Received* r = reply_to(send_pwm(pwm), 0.002);
-    ASSERT_NE(r, nullptr) << "tick " << i;
+    const std::optional<Received> r = reply_to(send_pwm(pwm), 0.002);
+    ASSERT_TRUE(r) << "tick " << i;
     latency_s.push_back(r->t_s - sent);
     const duav_telemetry_t& t = r->msg.body.telemetry;
     EXPECT_EQ(t.flags, DUAV_FLAG_ARMED) << "tick " << i;
@@ -361,8 +363,8 @@ TEST_F(Firmware, AbsorbsABurstOfCommandsWithoutLosingBytes) {
   const double t0 = board_.time_s();
   std::uint16_t last_seq = 0;
   for (int i = 0; i < 20; ++i) last_seq = send_pwm(static_cast<std::uint16_t>(1300 + i));
-  const Received* last = reply_to(last_seq, 0.02);
-  ASSERT_NE(last, nullptr);
+  const std::optional<Received> last = reply_to(last_seq, 0.02);
+  ASSERT_TRUE(last);
   EXPECT_EQ(last->msg.body.telemetry.pwm_us, 1319);
   int replies = 0;
   for (const Received& r : received_) {
@@ -391,12 +393,12 @@ TEST_F(Firmware, ResynchronisesAfterLineNoise) {
   hello.type = DUAV_MSG_HELLO;
   hello.body.hello.nonce = 99;
   send(hello);
-  const Received* r =
+  const std::optional<Received> r =
       run_until_frame([](const duav_message_t& m) { return m.type == DUAV_MSG_DEVICE_INFO; }, 0.01);
-  ASSERT_NE(r, nullptr);
+  ASSERT_TRUE(r);
   EXPECT_EQ(r->msg.body.device_info.nonce, 99u);
-  const Received* t = reply_to(send_type(DUAV_MSG_HEARTBEAT));
-  ASSERT_NE(t, nullptr);
+  const std::optional<Received> t = reply_to(send_type(DUAV_MSG_HEARTBEAT));
+  ASSERT_TRUE(t);
   EXPECT_TRUE(t->msg.body.telemetry.flags & DUAV_FLAG_RX_ERROR);
 }
 
