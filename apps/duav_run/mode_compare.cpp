@@ -112,10 +112,11 @@ bool same_yaml(const YAML::Node& a, const YAML::Node& b) {
 }
 
 /// The parts of the config that make up "the same scenario, seed and disturbance". Controller,
-/// output and telemetry may differ; so may run.name.
+/// output and telemetry may differ; so may run.name and the integrator (a numerical method, not
+/// part of the experiment: each config picks the one that suits its controller).
 std::vector<std::string> scenario_differences(const std::vector<CompareRun>& runs) {
-  static const char* const kSections[] = {"plant",      "disturbance", "noise",    "reference",
-                                          "integrator", "actuator",    "estimator"};
+  static const char* const kSections[] = {"plant",     "disturbance", "noise",
+                                          "reference", "actuator",    "estimator"};
   static const char* const kRunKeys[] = {"duration_s", "sample_time_s", "seed"};
   std::vector<std::string> differences;
   const YAML::Node first = YAML::Load(runs.front().config.effective_yaml);
