@@ -24,6 +24,7 @@
 #include <sundials/sundials_context.h>
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -40,6 +41,7 @@ namespace {
 // -1/T of the sensor lag), so the non-stiff family with fixed-point iteration needs no Jacobian.
 // The order cap (kCvodeMaxOrder) trades interpolation cost per sample (CVodeGetDky is O(q)
 // vector operations and runs every sample) against steps; chosen by bench_plant --sweep.
+
 // A long advance_to (a coarse sample time, a fast disturbance) may need many internal steps.
 constexpr long kMaxStepsPerCall = 1000000;
 // More events than this within one piece means the regimes chatter on one instant.
