@@ -41,7 +41,10 @@ def make_figure(arms, metric="rmse_mm"):
     lo, hi = everything.min(), everything.max()
     if hi == lo:
         lo, hi = lo - 0.5, hi + 0.5
-    bins = np.linspace(lo, hi, 41)
+    # Values over more than a decade and a half (a controller that fails next to ones that
+    # track) share a logarithmic axis, so that every histogram keeps its shape.
+    log = lo > 0 and hi / lo > 30
+    bins = np.geomspace(lo, hi, 61) if log else np.linspace(lo, hi, 41)
     fig, axes = plt.subplots(len(arms), 1, figsize=(9, 2.2 + 1.8 * len(arms)), sharex=True,
                              constrained_layout=True, squeeze=False)
     for ax, (name, arm), color in zip(axes[:, 0], arms.items(), ("C0", "C1", "C2", "C3", "C4")):
@@ -55,7 +58,9 @@ def make_figure(arms, metric="rmse_mm"):
         ax.set_title(f"{label} ({name}): n = {v.size}, mean {v.mean():.3f} ± {std:.3f}, "
                      f"median {p50:.3f}, p5-p95 {p5:.3f}-{p95:.3f}", fontsize=9)
         ax.set_ylabel("runs")
-    axes[-1, 0].set_xlabel(UNITS.get(metric, metric))
+    if log:
+        axes[-1, 0].set_xscale("log")
+    axes[-1, 0].set_xlabel(UNITS.get(metric, metric) + (" (log scale)" if log else ""))
     return fig
 
 

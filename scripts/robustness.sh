@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates docs/robustness.md and its figures (docs/img/robustness_*.png): every controller
-# of the paper under +-20 % b, +-20 % c, unknown friction, sensing noise and all of them at once,
-# 200 draws each (configs/sweeps/robustness_*.yaml), at a 10 ms control period with the fixed-step
-# RK4 integrator. About 3600 simulated runs: a few minutes on 2 cores.
+# of the paper under +-20 % b, +-20 % c, unknown friction, sensing noise (with the raw and with a
+# filtered velocity estimate) and all of them at once, 200 draws each
+# (configs/sweeps/robustness_*.yaml), at a 10 ms control period with the fixed-step RK4
+# integrator. About 3600 simulated runs: a few minutes on 2 cores.
 #
 #   scripts/robustness.sh            # builds duav_run if needed, into $DUAV_BUILD_DIR (build/)
 #
@@ -17,7 +18,7 @@ python="${DUAV_PYTHON:-$here/.venv/bin/python}"
 if [[ ! -x "$build/apps/duav_run" ]]; then
   DUAV_BUILD_DIR="$build" bash scripts/build.sh
 fi
-for scenario in nominal b c friction noise combined; do
+for scenario in nominal b c friction noise noise_filtered combined; do
   "$build/apps/duav_run" --sweep "configs/sweeps/robustness_$scenario.yaml" \
     --output "$out/$scenario" --quiet
   echo "robustness: $scenario done" >&2

@@ -1,0 +1,13 @@
+# Robustness study: Gaussian sensing noise d_s of eq. (3), 1 mm standard deviation on the
+# measured altitude (1.3 codes of the rig's 0.78 mm/code laser channel, docs/rig.md), 200 noise
+# seeds (docs/robustness.md; regenerate with scripts/robustness.sh).
+name: robustness_noise
+configs: [../sim_pid.yaml, ../sim_smc.yaml, ../sim_fsmfc.yaml]   # one arm per controller, paper values
+set:                           # for every run, on top of each config
+  - run.sample_time_s=0.01     # 10 ms control period: the study (3600 runs) takes minutes on 2 cores
+  - integrator.method=rk4      # fixed-step RK4 (the sweep integrator), friction and contact events
+  - integrator.rk4_substeps=10 #   resolved on 1 ms substeps
+  - noise.std_mm=1.0          # d_s of eq. (3)
+controller_model: nominal      # controllers keep the nominal b, c, fbar_b of their config (eq. 9, 24)
+mode: grid
+seeds: {first: 1, count: 200}
