@@ -21,11 +21,7 @@ endfunction()
 _duav_report_test(laws test_laws.py 300)
 _duav_report_test(compare test_compare.py 300)
 _duav_report_test(figures test_figures.py 300)
-# The quick regeneration runs about 40 simulations and renders the showcase figures.
+# The quick regeneration: the 7 showcase runs, one point of every sweep (about 40 runs), and
+# the fingerprints of the showcase figures.
 _duav_report_test(reproduction test_reproduction.py 900)
 
-# The committed docs/reproduction.md predates two changes that move the numbers it reports: the
-# command chain now reports an unclipped command exactly (the PID's anti-windup had been freezing
-# its integrator on rounding noise), and sim_smc.yaml uses the RK4 integrator. This test rightly
-# fails until `scripts/reproduce.sh` regenerates the report; re-enable it in the same commit.
-set_tests_properties(report.reproduction PROPERTIES DISABLED TRUE)

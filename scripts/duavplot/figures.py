@@ -215,6 +215,17 @@ def controller_error(run: Run) -> Tuple[np.ndarray, np.ndarray]:
     return run["e_ctrl_mm"], run["zdot_est_mm_s"] - run["zdot_cmd_mm_s"]
 
 
+def _frame(ax, x: np.ndarray, y: np.ndarray, margin: float = 0.08) -> None:
+    """Limits around the trajectory, so that a sliding line drawn across its x-range does not
+    squash it when the line is far steeper than the motion."""
+    for setter, v in ((ax.set_xlim, x), (ax.set_ylim, y)):
+        v = v[np.isfinite(v)]
+        if v.size:
+            lo, hi = float(v.min()), float(v.max())
+            pad = margin * (hi - lo) if hi > lo else max(abs(lo), 1e-9) * margin
+            setter(lo - pad, hi + pad)
+
+
 def fig_phase(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
     figures: Dict[str, Figure] = {}
     eligible = [(r, c) for r, c in zip(runs, _colors(runs)) if r.controller in ("smc", "fsmfc")]
@@ -231,6 +242,7 @@ def fig_phase(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
             ax.plot(span, -k1 * span, color="black", lw=1.0, ls="--",
                     label=f"sliding line sigma_1 = e' + {k1:g} e = 0 (eq. 5)")
             ax.scatter(e[:1], edot[:1], color="black", marker="o", s=15, zorder=3, label="start")
+            _frame(ax, e, edot)
             ax.set(xlabel="e [mm]", ylabel="e' [mm/s]",
                    title=f"Phase portrait, {run.label} (cf. Fig. 15 / 25)")
             ax.grid(alpha=0.3)
@@ -249,6 +261,7 @@ def fig_phase(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
             for k2, style in zip(law.k2_bounds, ("--", ":")):
                 axes[1].plot(span, -k2 * span, color="black", lw=1.0, ls=style,
                              label=f"sigma_2 = e' + {k2:g} int e = 0 (eq. 16)")
+            _frame(axes[1], integral, edot)
             axes[1].set(xlabel="int e dt [mm s]", ylabel="e' [mm/s]",
                         title="Integral sliding surface of eq. (16)")
             for ax in axes:
