@@ -55,7 +55,8 @@ def save_figures(figures: Dict[str, object], out_dir: pathlib.Path, pdf: bool = 
         fig.savefig(png, dpi=dpi, metadata={PNG_KEY: str(info["data_sha256"])})
         info["file"] = png.name
         if pdf:
-            fig.savefig(out_dir / f"{stem}.pdf", metadata={"Subject": f"{PNG_KEY} {info['data_sha256']}"})
+            fig.savefig(out_dir / f"{stem}.pdf",
+                        metadata={"Subject": f"{PNG_KEY} {info['data_sha256']}"})
         manifest[stem] = info
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     return manifest
@@ -79,7 +80,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument("--window", action="append", type=_window, default=[],
                         metavar="NAME=T0:T1",
                         help="corner detail windows (repeatable; default "
-                             + ", ".join(f"{k}={a:g}:{b:g}" for k, (a, b) in DEFAULT_WINDOWS.items())
+                             + ", ".join(f"{k}={a:g}:{b:g}"
+                                         for k, (a, b) in DEFAULT_WINDOWS.items())
                              + ")")
     parser.add_argument("--control-window", type=_span, metavar="T0:T1",
                         help="zoom of the control-signal figure (default 100:102)")

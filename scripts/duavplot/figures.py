@@ -13,7 +13,8 @@ their axes and lines. A figure that does not apply (k_2 without an F-SMFC run) i
 | control | Fig. 22 | 2 (whole run, zoom window) | one per run |
 | delta2, k2 | Figs. 13-14 / 23-24 | 1 | one per F-SMFC run |
 | phase_<run> (SMC) | Fig. 15 / 25 | 1 | trajectory, sliding line e' = -k_1 e |
-| phase_<run> (F-SMFC) | Fig. 16 / 26 | 2 | (e, e'): trajectory; (int e, e'): trajectory and the surface e' = -k_2 int e at k_2min and k_2max |
+| phase_<run> (F-SMFC) | Fig. 16 / 26 | 2 | (e, e'): trajectory; (int e, e'): trajectory, and |
+|  |  |  | the surface e' = -k_2 int e at k_2min and k_2max |
 | membership | Figs. 6-7 | 2 | one per membership function |
 | gain_schedule | (gensurf) | 2 | the scheduled k_2(e), delta_2(e) (logged samples as points) |
 | command_surface | (gensurf) | 1 (3-D) | none: the surface tau_u(e, e') |

@@ -710,7 +710,8 @@ class Renderer:
             f"Table 4's 11.27, and the scheduler moves (k_2 from {lg['k2_min']:.4g} to "
             f"{lg['k2_max']:.4g}, first rule left in {100 * lg['share_beyond_rule1']:.0f} % of "
             f"the samples), as in the paper's Figs. 13-14 and unlike behind the inverse "
-            f"dynamics of the committed config. But the loop is then e'' + b k_2 e = c + d: undamped at "
+            f"dynamics of the committed config. But the loop is then e'' + b k_2 e = c + d: "
+            f"undamped at "
             f"sqrt(b k_2) = 0.56 rad/s (period 11 s) with an uncompensated offset "
             f"c/(b k_2) = -1.4 mm, so the vehicle oscillates around the reference (figures "
             f"below). duav does not adopt it; the closeness to Table 4 is reported, not used."))
@@ -893,8 +894,9 @@ def check(duav_run: pathlib.Path, jobs: int, quick: bool, log=print) -> List[str
     text = DOC.read_text()
     try:
         if render(committed) != text:
-            problems.append("docs/reproduction.md is not the rendering of docs/img/reproduction.json"
-                            " (edited by hand, or the renderer changed: rerun scripts/reproduce.sh)")
+            problems.append("docs/reproduction.md is not the rendering of "
+                            "docs/img/reproduction.json (edited by hand, or the renderer "
+                            "changed: rerun scripts/reproduce.sh)")
     except OutOfDate as e:
         problems.append(f"the committed data contradicts the report's text: {e}")
     for name, info in committed["figures"].items():

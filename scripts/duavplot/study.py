@@ -74,7 +74,8 @@ SWEEPS: Tuple[Sweep, ...] = (
                 for p in ("none", "reference", "actuator", "sensor"))),
     Sweep("noise", "sensing noise d_s, Gaussian std [mm] (velocity: raw backward difference)",
           tuple((s, (f"noise.std_mm={s}",)) for s in ("0", "0.01", "0.1", "0.3", "1"))),
-    Sweep("noise_filtered", "sensing noise with a 20 ms first-order filter on the velocity estimate",
+    Sweep("noise_filtered",
+          "sensing noise with a 20 ms first-order filter on the velocity estimate",
           tuple((s, (f"noise.std_mm={s}", "estimator.filter_time_constant_s=0.02"))
                 for s in ("0", "0.01", "0.1", "0.3", "1"))),
     Sweep("friction", "Coulomb friction fbar_b of eq. (2) [N] (plant and controller model alike)",

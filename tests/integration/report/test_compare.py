@@ -112,7 +112,8 @@ def test_different_scenarios_are_flagged(duav_run, tmp_path):
 def test_same_controller_twice_gets_run_names(duav_run, tmp_path):
     out = tmp_path / "cmp"
     r = run([duav_run, "--compare", CONFIGS[0], CONFIGS[0], "--output", out, "--duration", "2",
-             "--no-plots", "--set", "controller.pid.derivative_filter_time_constant_s=0.05", *sets()])
+             "--no-plots", "--set", "controller.pid.derivative_filter_time_constant_s=0.05",
+             *sets()])
     assert r.returncode == 0, r.stderr
     header, body = read_table(out / "comparison.csv")
     assert header[2:] == ["sim_pid", "sim_pid_2"]
