@@ -546,6 +546,19 @@ int main(int argc, char** argv) {
           }
         }
       }
+      if (o.baselines && c.rfind("pid", 0) == 0 && o.runs("hand")) {
+        // The loop without a plant (z held at 0): controller, reference, command chain. Every
+        // row above includes this floor.
+        Result r = timed(
+            o,
+            [&] {
+              auto ctl = make_controller(c);
+              return closed_loop(
+                  o, *ctl, [](double, double) { return 0.0; }, [](double z) { return z; }, false);
+            },
+            o.repeats);
+        row(o, c, "harness only (no plant)", r, nullptr);
+      }
       if (o.baselines && c.rfind("pid", 0) == 0 && o.lag != "sensor" && o.runs("hand")) {
         Result r = timed(
             o,

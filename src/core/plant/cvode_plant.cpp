@@ -308,6 +308,8 @@ class CvodePlant final : public Plant {
         // start of the integration (rebased split: nothing is lost but the history).
         enable_roots(true);
         const Totals tot = totals(t, N_VGetArrayPointer(y_));
+        // Arming was not updated while the roots were off (catch_missed_events skips then).
+        if (!regime_.held()) arm_events(m_, regime_, tot.z, tot.zdot, false);
         restart(t, tot.z, tot.zdot, tot.lag);
       }
     } else if (!event_possible(t, kRootReleaseHorizon * piece)) {
@@ -371,7 +373,8 @@ class CvodePlant final : public Plant {
   // function changes only where it is positive under both thresholds, so CVODE's stored value
   // keeps its sign.
   void catch_missed_events(double t) {
-    if (regime_.held()) return;
+    // Without root functions event_possible() has proved that nothing could cross.
+    if (regime_.held() || !roots_on_) return;
     const Totals tot = totals(t, N_VGetArrayPointer(y_));
     double g[kNumEventFunctions];
     event_functions(m_, regime_, tot.z, tot.zdot, 0.0, g);

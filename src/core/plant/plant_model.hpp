@@ -161,6 +161,13 @@ struct HeldChannel {
   Value at(const ModelConstants& m, double t) const {
     const double tau = t - t0;
     Value out;
+    if (tau == 0.0) {  // the origin of the piece, asked for at every sample start
+      out.z = z0;
+      out.v = moving ? v0 : 0.0;
+      out.lag = m.lag == PlantLag::kNone ? z0 : lag0;
+      out.pwm = m.lag == PlantLag::kActuator ? lag0 : u;
+      return out;
+    }
     if (m.lag == PlantLag::kActuator) {
       const double x = tau / m.lag_T;
       // 1 - exp(-x) and x - (1 - exp(-x)) without cancellation for the small x of a 1-ms piece.
