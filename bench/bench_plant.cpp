@@ -16,9 +16,9 @@
 //
 // Times are the best of --repeats runs, wall clock and process CPU time (the machine is shared).
 // Controllers: pid, smc, fsmfc with their defaults, and pid-noaw, Table 3's PID without
-// anti-windup. Use pid-noaw to judge integrators: its loop is a continuous function of the state,
-// whereas a loop that switches on exact comparisons (a saturating relay, the conditional
-// anti-windup) amplifies differences at rounding level into different trajectories.
+// anti-windup. Integrators are judged on loops that are continuous functions of the state; a loop
+// that switches on exact comparisons (a saturating relay such as the F-SMFC's limit cycle)
+// amplifies differences at rounding level into different trajectories.
 
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
