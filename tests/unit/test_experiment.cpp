@@ -121,6 +121,7 @@ TEST(Experiment, RunsTheRequestedNumberOfTicksThroughTheChain) {
   EXPECT_EQ(sink.phases.front(), RunPhase::kRunning);
   EXPECT_EQ(sink.phases.back(), RunPhase::kDone);
   EXPECT_EQ(sink.summary.ticks, 100);
+  EXPECT_EQ(process.safe_stops, 1);  // before the counters are read
 }
 
 TEST(Experiment, ControllerSeesMeasurementReferenceAndDifferenceVelocity) {

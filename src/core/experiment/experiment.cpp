@@ -228,6 +228,10 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         }
       }
       process_.safe_stop();
+    } else {
+      // A completed run ends in the safest state too (the rig descends and disarms here), before
+      // the counters are read so that summary.json includes that last stretch.
+      process_.safe_stop();
     }
   } catch (...) {
     process_.safe_stop();
