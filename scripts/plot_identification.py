@@ -36,6 +36,16 @@ def estimate_text(summary):
             z = t["z_score"]
             text += f"   (true {t['true']:.6g}" + (f", {z:+.2f} σ)" if z is not None else ")")
         lines.append(text)
+    for h, d in enumerate(summary.get("disturbance", [])):
+        for part in ("sine", "cosine"):
+            e = d[f"{part}_mm_s2"]
+            text = f"d_sys {part[:3]} {d['frequency_rad_s']:g}t = {e['value']:.4g} ± {e['std_error']:.2g} mm/s²"
+            td = truth.get("disturbance", [])
+            if h < len(td):
+                t = td[h][f"{part}_mm_s2"]
+                z = t["z_score"]
+                text += f"   (true {t['true']:.4g}" + (f", {z:+.2f} σ)" if z is not None else ")")
+            lines.append(text)
     lines.append(f"residual {summary['residual_std_mm']:.3g} mm, noise estimate "
                  f"{summary['noise_std_estimate_mm']:.3g} mm, {summary['stretches']} stretches "
                  f"({summary['stretches_up']} up, {summary['stretches_down']} down)")

@@ -125,23 +125,25 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     throw;
   }
   std::optional<TruePlant> truth;
-  if (!is_rig) {
-    truth = TruePlant{config.plant.b_mm_s2_per_us, config.plant.c_mm_s2,
-                      config.plant.friction_accel_mm_s2()};
-  }
+  if (!is_rig) truth = true_plant_of(config, spec.fit.disturbance_frequencies_rad_s);
   const std::string provenance = std::string(is_rig ? "rig" : "simulation") + " experiment, " +
                                  config_path + (file.empty() ? "" : " with " + file) + ", duav " +
                                  kVersion;
   write_identification_outputs(out_dir, recorder.data(), fit, config.plant.mass_kg, provenance,
-                               truth);
+                               truth, run_result.summary.counters);
   const bool figure = analysis::run_figure_script(
       "plot_identification.py", {out_dir, "--output", out_dir + "/identification.png"});
 
   if (!common.quiet) {
     std::cout << "identification (" << fit.samples_used << " samples in " << fit.stretches.size()
               << " stretches; residual " << std::setprecision(4) << fit.residual_std_mm
-              << " mm, noise estimate " << fit.noise_std_estimate_mm << " mm; condition number "
-              << std::setprecision(3) << fit.condition_number << "):\n";
+              << " mm, noise estimate ";
+    if (fit.noise_std_estimate_mm > 0.0) {
+      std::cout << fit.noise_std_estimate_mm << " mm";
+    } else {
+      std::cout << "0 (quantised data)";
+    }
+    std::cout << "; condition number " << std::setprecision(3) << fit.condition_number << "):\n";
     const auto t = [&](double v) { return truth ? std::optional<double>(v) : std::nullopt; };
     print_estimate(std::cout, "b", fit.b_mm_s2_per_us, "mm/s^2/us", t(config.plant.b_mm_s2_per_us));
     print_estimate(std::cout, "c", fit.c_mm_s2, "mm/s^2", t(config.plant.c_mm_s2));
@@ -149,6 +151,25 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
                    fit.friction_accel_mm_s2, "mm/s^2", t(config.plant.friction_accel_mm_s2()));
     print_estimate(std::cout, "fbar_b", fit.friction_force_N(config.plant.mass_kg), "N",
                    t(config.plant.friction_force_N));
+    for (std::size_t h = 0; h < fit.disturbance.size(); ++h) {
+      const DisturbanceEstimate& d = fit.disturbance[h];
+      const std::string w = std::to_string(d.frequency_rad_s).substr(0, 5);
+      print_estimate(std::cout, ("d sin " + w + "t").c_str(), d.sine_mm_s2, "mm/s^2",
+                     truth ? t(truth->disturbance[h].sine_mm_s2.value) : std::nullopt);
+      print_estimate(std::cout, ("d cos " + w + "t").c_str(), d.cosine_mm_s2, "mm/s^2",
+                     truth ? t(truth->disturbance[h].cosine_mm_s2.value) : std::nullopt);
+    }
+    if (is_rig) {
+      // Late or stale ticks break the zero-order-hold timing the fit assumes.
+      std::cout << "  rig:";
+      for (const auto& [name, value] : run_result.summary.counters) {
+        if (name == "rig_stale_ticks" || name == "rig_missed_ticks" ||
+            name == "rig_tick_late_p99_us" || name == "rig_watchdog_trips") {
+          std::cout << " " << name.substr(4) << " " << value;
+        }
+      }
+      std::cout << "\n";
+    }
     std::cout << "  outputs in " << out_dir << " (plant_identified.yaml"
               << (figure ? ", identification.png" : "") << ")\n";
   }

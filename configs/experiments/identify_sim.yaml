@@ -1,10 +1,9 @@
 # Identification of b, c and fbar_b of eq. (1)-(2) on the simulated plant (duav_run
 # --identify=configs/experiments/identify_sim.yaml). The plant, sensor noise, actuator and sample
 # time come from the experiment config below; the fit must recover that config's plant values
-# within its error bars (tests/analysis.cmake checks it).
+# (and its disturbance) within its error bars (tests/analysis.cmake checks it).
 config: ../sim_fsmfc.yaml
-set:
-  - disturbance=[]          # d_sys of eq. (3) is not part of the identified model; off here
+set:                        # sim_fsmfc.yaml keeps the paper's d_sys = 0.5 sin t (eq. 29)
   - noise.std_mm=0.5        # d_s of eq. (3): Gaussian measurement noise, seeded by run.seed
   - integrator.method=rk4   # fixed-step RK4, friction and contact events resolved per substep
   - integrator.rk4_substeps=4
@@ -30,3 +29,4 @@ fit:
   min_speed_mm_s: 0.2       # ... and this speed
   min_stretch_s: 2.0        # shorter one-direction stretches are dropped
   contact_margin_mm: 10     # samples this close to the ground or the top stop are dropped
+  disturbance_frequencies_rad_s: [1.0]   # eq. (29)'s 0.5 sin t is fitted too, so it biases nothing

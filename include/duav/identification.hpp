@@ -13,7 +13,8 @@
 //   U_k = the double integral of the held tau_u from t_k0 to t_k (exact for a staircase)
 //   F   = fbar_b / m, the friction acceleration of eq. (2) in mm/s^2
 //
-// with measurement noise e_k (d_s of eq. 3) and the stretch's unknown z0, v0. The nuisance
+// with measurement noise e_k (d_s of eq. 3) and the stretch's unknown z0, v0 (and, for each known
+// frequency w of a periodic d_sys, -(A_s sin w t_k + A_c cos w t_k) / w^2). The nuisance
 // (z0, v0) of every stretch is projected out (Frisch-Waugh-Lovell), which leaves an ordinary
 // least-squares problem in theta = (b, c, F), solved by SVD. Standard errors are the usual
 // sigma^2 (X'X)^-1 with sigma^2 = RSS / (N - 3 - 2 J), J stretches: valid for white measurement
@@ -149,11 +150,20 @@ struct FitParams {
   double ground_z_mm = 0.0;       ///< samples within contact_margin_mm of either stop are
   double top_stop_z_mm = 1000.0;  ///< dropped (the contact forces are not in eq. 1)
   double contact_margin_mm = 10.0;
+  /// Known frequencies of a periodic d_sys (eq. 3; eq. 29 has 1 rad/s): each adds a sine and a
+  /// cosine amplitude to the fit, so that the disturbance does not bias b, c and F.
+  std::vector<double> disturbance_frequencies_rad_s;
 };
 
 struct Estimate {
   double value = 0.0;
   double std_error = 0.0;
+};
+
+/// d(t) = sine sin(w t) + cosine cos(w t), in mm/s^2, one per fitted frequency.
+struct DisturbanceEstimate {
+  double frequency_rad_s = 0.0;
+  Estimate sine_mm_s2, cosine_mm_s2;
 };
 
 struct Stretch {
@@ -167,8 +177,11 @@ struct IdentificationResult {
   Estimate c_mm_s2;
   Estimate friction_accel_mm_s2;  ///< F = fbar_b / m; std_error 0 when fixed
   bool friction_estimated = true;
-  /// Covariance of (b, c, F) (the F row and column are zero when F is fixed).
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  std::vector<DisturbanceEstimate> disturbance;
+  /// Covariance of (b, c, F, A_sin1, A_cos1, ...) in parameter_names' order (the F row and
+  /// column are zero when F is fixed).
+  Eigen::MatrixXd covariance;
+  std::vector<std::string> parameter_names;
   double residual_std_mm = 0.0;        ///< sqrt(RSS / dof)
   double noise_std_estimate_mm = 0.0;  ///< from second differences of z, independent of the fit
   std::size_t samples_used = 0;
@@ -191,6 +204,7 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
 
 /// Robust estimate of white measurement noise: the median absolute second difference of z,
 /// which for smooth motion is the noise's, scaled for a Gaussian (6 sigma^2 per difference).
+/// 0 for noise-free quantised data, whose error is not white.
 double estimate_noise_std_mm(const std::vector<double>& z_mm);
 
 /// A `plant:` YAML section holding the identified b, c and fbar_b (mass as given), commented
@@ -201,7 +215,13 @@ std::string identified_plant_yaml(const IdentificationResult& result, double mas
 /// The parameters a simulation really used, to compare with (simulated data only).
 struct TruePlant {
   double b_mm_s2_per_us = 0.0, c_mm_s2 = 0.0, friction_accel_mm_s2 = 0.0;
+  /// The sine and cosine amplitudes of d_sys at each fitted frequency (0 where it has none).
+  std::vector<DisturbanceEstimate> disturbance;
 };
+
+/// The truth of a simulated experiment: the config's plant and its disturbance terms at the
+/// fitted frequencies (a sine term A sin(w t + phi) is A cos(phi) sin + A sin(phi) cos).
+TruePlant true_plant_of(const ExperimentConfig& config, const std::vector<double>& frequencies);
 
 /// Writes identification.csv (t_s, z_mm, tau_u_us, valid, z_true_mm, zdot_estimate_mm_s,
 /// stretch, z_fit_mm, residual_mm), identification.json (estimates, standard errors,
@@ -210,7 +230,8 @@ struct TruePlant {
 void write_identification_outputs(const std::string& dir, const IdentificationData& data,
                                   const IdentificationResult& result, double mass_kg,
                                   const std::string& provenance,
-                                  const std::optional<TruePlant>& truth);
+                                  const std::optional<TruePlant>& truth,
+                                  const Counters& process_counters = {});
 
 /// The recorded data alone, without fit columns (when a fit fails, for inspection), as
 /// <dir>/<file_name>.
@@ -224,7 +245,8 @@ void write_identification_data(const std::string& dir, const IdentificationData&
 //   experiment: {duration_s, prior: {b_mm_s2_per_us, c_mm_s2}, stabiliser: {...},
 //                excitation: {start_s, prbs: {...}, steps: [[t_s, offset_us], ...]}}
 //   fit: {friction: estimate|fixed, friction_force_N (fixed), velocity_half_window_s,
-//         sign_confidence, min_speed_mm_s, min_stretch_s, contact_margin_mm}
+//         sign_confidence, min_speed_mm_s, min_stretch_s, contact_margin_mm,
+//         disturbance_frequencies_rad_s: [1.0]}
 
 struct IdentificationSpec {
   std::string source_file;

@@ -216,7 +216,9 @@ TEST(IdentificationFit, FixedFrictionFitsBAndC) {
   EXPECT_NEAR(r.b_mm_s2_per_us.value, 0.024674, 1e-11);
   EXPECT_NEAR(r.c_mm_s2.value, -0.442705, 1e-8);
   EXPECT_EQ(r.friction_accel_mm_s2.std_error, 0.0);
+  ASSERT_EQ(r.covariance.rows(), 3);
   EXPECT_EQ(r.covariance(2, 2), 0.0);
+  EXPECT_GT(r.covariance(0, 0), 0.0);
 }
 
 std::string error_of(const IdentificationData& data, const FitParams& fp = {}) {
@@ -282,15 +284,23 @@ TEST(IdentificationFit, FailsCleanlyWhenTheVehicleNeverMoves) {
 
 // ---- the duav plant through the experiment loop ----------------------------------------------
 
-TEST(IdentificationExperiment, RecoversTheSimulatedPlantWithinItsErrorBars) {
-  const ExperimentConfig cfg = parse_config(R"(
+struct ExperimentRun {
+  ExperimentConfig cfg;
+  IdentificationData data;
+};
+
+/// The identification experiment on the duav plant through the experiment loop.
+ExperimentRun run_plant_experiment(const std::string& disturbance_yaml) {
+  ExperimentRun out{parse_config(R"(
 run: {sample_time_s: 0.002, duration_s: 300, seed: 7}
 plant: {b_mm_s2_per_us: 0.0231, c_mm_s2: -0.47, friction_force_N: 0.0008, mass_kg: 2.39}
 noise: {std_mm: 0.5}
 integrator: {method: rk4, rk4_substeps: 4}
 controller: {type: pid}
-)",
-                                            "test", {});
+)" + disturbance_yaml,
+                                 "test", {}),
+                    {}};
+  const ExperimentConfig& cfg = out.cfg;
   IdentificationExperimentParams e;  // the defaults of the experiment file
   e.duration_s = 300.0;
   e.prior = cfg.controller.pid.model;  // the prior is the (here correct) controller model
@@ -312,24 +322,33 @@ controller: {type: pid}
   IdentificationRecorder recorder;
   experiment.add_sink(&recorder);
   const ExperimentResult run = experiment.run(RunInfo{});
-  ASSERT_FALSE(run.aborted) << run.summary.outcome;
-  ASSERT_EQ(recorder.data().samples.size(), 150000u);  // every tick, not decimated
+  EXPECT_FALSE(run.aborted) << run.summary.outcome;
+  out.data = recorder.data();
+  return out;
+}
+
+void expect_within(const Estimate& e, double truth, double sigmas, const char* what) {
+  EXPECT_LT(std::fabs(e.value - truth), sigmas * e.std_error)
+      << what << ": " << e.value << " +- " << e.std_error << ", true " << truth;
+}
+
+TEST(IdentificationExperiment, RecoversTheSimulatedPlantWithinItsErrorBars) {
+  const ExperimentRun run = run_plant_experiment("disturbance: []\n");
+  const ExperimentConfig& cfg = run.cfg;
+  ASSERT_EQ(run.data.samples.size(), 150000u);  // every tick, not decimated
 
   FitParams fp;
   fp.ground_z_mm = cfg.plant.ground_z_mm;
   fp.top_stop_z_mm = cfg.plant.top_stop_z_mm;
-  const IdentificationResult r = fit_plant_model(recorder.data(), fp);
+  const IdentificationResult r = fit_plant_model(run.data, fp);
   const double F = cfg.plant.friction_accel_mm_s2();
-  EXPECT_LT(std::fabs(r.b_mm_s2_per_us.value - 0.0231), 4 * r.b_mm_s2_per_us.std_error)
-      << r.b_mm_s2_per_us.value << " +- " << r.b_mm_s2_per_us.std_error;
-  EXPECT_LT(std::fabs(r.c_mm_s2.value + 0.47), 4 * r.c_mm_s2.std_error)
-      << r.c_mm_s2.value << " +- " << r.c_mm_s2.std_error;
-  EXPECT_LT(std::fabs(r.friction_accel_mm_s2.value - F), 4 * r.friction_accel_mm_s2.std_error)
-      << r.friction_accel_mm_s2.value << " +- " << r.friction_accel_mm_s2.std_error;
+  expect_within(r.b_mm_s2_per_us, 0.0231, 4, "b");
+  expect_within(r.c_mm_s2, -0.47, 4, "c");
+  expect_within(r.friction_accel_mm_s2, F, 4, "F");
   EXPECT_LT(r.b_mm_s2_per_us.std_error, 0.005 * 0.0231);
   EXPECT_LT(r.friction_accel_mm_s2.std_error, 0.2 * F);
   EXPECT_NEAR(r.residual_std_mm, 0.5, 0.02);
-  EXPECT_NEAR(r.friction_force_N(2.39).value, 0.0008, 4 * r.friction_force_N(2.39).std_error);
+  expect_within(r.friction_force_N(2.39), 0.0008, 4, "fbar_b");
 
   // The plant section written for configs loads and carries the estimates.
   const std::string yaml = identified_plant_yaml(r, 2.39, "test");
@@ -337,6 +356,38 @@ controller: {type: pid}
   EXPECT_NEAR(back.plant.b_mm_s2_per_us, r.b_mm_s2_per_us.value, 1e-8 * 0.0231);
   EXPECT_NEAR(back.plant.c_mm_s2, r.c_mm_s2.value, 1e-8);
   EXPECT_NEAR(back.plant.friction_force_N, r.friction_force_N(2.39).value, 1e-12);
+}
+
+TEST(IdentificationExperiment, FitsAKnownPeriodicDisturbanceAlongside) {
+  // Eq. (29)'s d_sys = 0.5 sin t, here with a phase: 0.5 sin(t + 0.6) = 0.5 cos 0.6 sin t +
+  // 0.5 sin 0.6 cos t.
+  const ExperimentRun run = run_plant_experiment(
+      "disturbance: [{type: sine, amplitude_mm_s2: 0.5, frequency_rad_s: 1.0, phase_rad: 0.6}]\n");
+  FitParams fp;
+  fp.disturbance_frequencies_rad_s = {1.0};
+  const IdentificationResult r = fit_plant_model(run.data, fp);
+  const TruePlant t = true_plant_of(run.cfg, fp.disturbance_frequencies_rad_s);
+  ASSERT_EQ(r.disturbance.size(), 1u);
+  EXPECT_NEAR(t.disturbance[0].sine_mm_s2.value, 0.5 * std::cos(0.6), 1e-15);
+  expect_within(r.b_mm_s2_per_us, 0.0231, 4, "b");
+  expect_within(r.c_mm_s2, -0.47, 4, "c");
+  expect_within(r.friction_accel_mm_s2, t.friction_accel_mm_s2, 4, "F");
+  expect_within(r.disturbance[0].sine_mm_s2, 0.5 * std::cos(0.6), 4, "A_sin");
+  expect_within(r.disturbance[0].cosine_mm_s2, 0.5 * std::sin(0.6), 4, "A_cos");
+  EXPECT_LT(r.disturbance[0].sine_mm_s2.std_error, 0.02);
+  EXPECT_EQ(r.covariance.rows(), 5);
+  EXPECT_EQ(r.parameter_names[3], "A_sin(1.000000 rad/s)");
+  // Without the harmonic terms the same data fit worse, and b comes out biased: the
+  // disturbance, 0.5 mm of position at 1 rad/s, is left in the residual and leaks into the
+  // estimates.
+  const IdentificationResult blind = fit_plant_model(run.data, FitParams{});
+  EXPECT_GT(blind.residual_std_mm, 1.05 * r.residual_std_mm);
+  EXPECT_GT(std::fabs(blind.b_mm_s2_per_us.value - 0.0231), 4 * blind.b_mm_s2_per_us.std_error)
+      << blind.b_mm_s2_per_us.value << " +- " << blind.b_mm_s2_per_us.std_error;
+  // The phase survives into the disturbance line of the plant file.
+  EXPECT_NE(identified_plant_yaml(r, 2.39, "t").find("frequency_rad_s: 1, phase_rad: 0.6"),
+            std::string::npos)
+      << identified_plant_yaml(r, 2.39, "t");
 }
 
 // ---- the experiment file ---------------------------------------------------------------------

@@ -77,10 +77,30 @@ void write_identification_data(const std::string& dir, const IdentificationData&
   write_data_csv(make_dir(dir) / file_name, data, nullptr);
 }
 
+TruePlant true_plant_of(const ExperimentConfig& config, const std::vector<double>& frequencies) {
+  TruePlant t;
+  t.b_mm_s2_per_us = config.plant.b_mm_s2_per_us;
+  t.c_mm_s2 = config.plant.c_mm_s2;
+  t.friction_accel_mm_s2 = config.plant.friction_accel_mm_s2();
+  for (double w : frequencies) {
+    DisturbanceEstimate d;
+    d.frequency_rad_s = w;
+    for (const DisturbanceTerm& term : config.disturbance) {
+      if (term.kind == DisturbanceTerm::Kind::kSine && term.frequency_rad_s == w) {
+        d.sine_mm_s2.value += term.amplitude_mm_s2 * std::cos(term.phase_rad);
+        d.cosine_mm_s2.value += term.amplitude_mm_s2 * std::sin(term.phase_rad);
+      }
+    }
+    t.disturbance.push_back(d);
+  }
+  return t;
+}
+
 void write_identification_outputs(const std::string& dir, const IdentificationData& data,
                                   const IdentificationResult& r, double mass_kg,
                                   const std::string& provenance,
-                                  const std::optional<TruePlant>& truth) {
+                                  const std::optional<TruePlant>& truth,
+                                  const Counters& process_counters) {
   const fs::path out = make_dir(dir);
   write_data_csv(out / "identification.csv", data, &r);
 
@@ -92,13 +112,21 @@ void write_identification_outputs(const std::string& dir, const IdentificationDa
   j["friction_force_N"] = estimate_json(r.friction_force_N(mass_kg));
   j["friction_estimated"] = r.friction_estimated;
   j["mass_kg"] = mass_kg;
+  nlohmann::json dist = nlohmann::json::array();
+  for (const auto& d : r.disturbance) {
+    dist.push_back({{"frequency_rad_s", d.frequency_rad_s},
+                    {"sine_mm_s2", estimate_json(d.sine_mm_s2)},
+                    {"cosine_mm_s2", estimate_json(d.cosine_mm_s2)},
+                    {"amplitude_mm_s2", std::hypot(d.sine_mm_s2.value, d.cosine_mm_s2.value)}});
+  }
+  j["disturbance"] = dist;
   nlohmann::json cov = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) {
+  for (Eigen::Index i = 0; i < r.covariance.rows(); ++i) {
     nlohmann::json row = nlohmann::json::array();
-    for (int k = 0; k < 3; ++k) row.push_back(r.covariance(i, k));
+    for (Eigen::Index k = 0; k < r.covariance.cols(); ++k) row.push_back(r.covariance(i, k));
     cov.push_back(row);
   }
-  j["covariance_b_c_F"] = cov;
+  j["covariance"] = {{"parameters", r.parameter_names}, {"matrix", cov}};
   j["residual_std_mm"] = r.residual_std_mm;
   j["noise_std_estimate_mm"] = r.noise_std_estimate_mm;
   j["samples"] = data.samples.size();
@@ -110,6 +138,9 @@ void write_identification_outputs(const std::string& dir, const IdentificationDa
   j["stretches_up"] = up;
   j["stretches_down"] = r.stretches.size() - up;
   j["condition_number"] = r.condition_number;
+  nlohmann::json counters = nlohmann::json::object();
+  for (const auto& [name, value] : process_counters) counters[name] = value;
+  j["process_counters"] = counters;
   if (truth) {
     auto cmp = [](const Estimate& e, double t) {
       return nlohmann::json{

@@ -169,6 +169,10 @@ IdentificationSpec parse_identification_spec(const std::string& text, const std:
     p.min_stretch_s = f.number("min_stretch_s", p.min_stretch_s, NumberRange::positive());
     p.contact_margin_mm =
         f.number("contact_margin_mm", p.contact_margin_mm, NumberRange::non_negative());
+    p.disturbance_frequencies_rad_s = f.numbers("disturbance_frequencies_rad_s", {});
+    for (double w : p.disturbance_frequencies_rad_s) {
+      if (!(w > 0.0)) f.fail("disturbance_frequencies_rad_s", "frequencies must be > 0");
+    }
     f.finish();
   }
   top.finish();

@@ -179,7 +179,8 @@ double estimate_noise_std_mm(const std::vector<double>& z) {
   std::nth_element(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(d2.size() / 2), d2.end());
   const double median = d2[d2.size() / 2];
   // A second difference of white noise has variance 6 sigma^2; the median of |N(0, s^2)| is
-  // 0.6745 s.
+  // 0.6745 s. Quantised data (an ADC channel) without noise repeat codes, so that most second
+  // differences are exactly 0 and so is the estimate: their error is not white noise.
   return median / 0.6744897501960817 / std::sqrt(6.0);
 }
 
@@ -189,8 +190,6 @@ Estimate IdentificationResult::friction_force_N(double mass_kg) const {
 }
 
 namespace {
-
-constexpr const char* kParamNames[3] = {"b", "c", "F = fbar_b/m"};
 
 /// Removes the projection onto span{1, tau} from x over one stretch (Frisch-Waugh-Lovell), and
 /// returns the intercept and slope that were removed.
@@ -328,13 +327,28 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
     throw Error(os.str());
   }
 
-  // Regressors, exact for the zero-order-held command: U'' = tau_u, Q'' = 1 from the stretch start.
-  const std::size_t p = res.friction_estimated ? 3 : 2;
+  // Regressors, exact for the zero-order-held command: U'' = tau_u, Q'' = 1 from the stretch
+  // start. A sinusoidal disturbance A_s sin(w t) + A_c cos(w t) in eq. (3) adds
+  // -(A_s sin(w t) + A_c cos(w t)) / w^2 to z, plus a line the stretch's (z0, v0) absorb.
+  const std::size_t harmonics = fp.disturbance_frequencies_rad_s.size();
+  const std::size_t p = (res.friction_estimated ? 3 : 2) + 2 * harmonics;
+  // Column c of X holds parameter full[c] of (b, c, F, A_s1, A_c1, ...).
+  std::vector<std::size_t> full{0, 1};
+  if (res.friction_estimated) full.push_back(2);
+  for (std::size_t h = 0; h < 2 * harmonics; ++h) full.push_back(3 + h);
+  std::vector<std::string> names{"b", "c", "F = fbar_b/m"};
+  for (double w : fp.disturbance_frequencies_rad_s) {
+    if (!(w > 0.0) || !std::isfinite(w)) {
+      throw Error("identification: disturbance frequencies must be positive");
+    }
+    names.push_back("A_sin(" + std::to_string(w) + " rad/s)");
+    names.push_back("A_cos(" + std::to_string(w) + " rad/s)");
+  }
+  const std::size_t first_harmonic = res.friction_estimated ? 3 : 2;
   std::size_t rows = 0;
   for (const auto& st : res.stretches) rows += st.last - st.first + 1;
   Eigen::MatrixXd X(rows, p);
   Eigen::VectorXd y(rows);
-  std::vector<std::vector<double>> cols(p + 1);
   std::size_t up = 0, down = 0;
   double u_min = std::numeric_limits<double>::infinity();
   double u_max = -u_min;
@@ -357,6 +371,11 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
         X(row + i, 2) = -st.direction * q;
       } else {
         yk += st.direction * fp.fixed_friction_accel_mm_s2 * q;
+      }
+      for (std::size_t h = 0; h < harmonics; ++h) {
+        const double w = fp.disturbance_frequencies_rad_s[h];
+        X(row + i, first_harmonic + 2 * h) = -std::sin(w * s[k].t_s) / (w * w);
+        X(row + i, first_harmonic + 2 * h + 1) = -std::cos(w * s[k].t_s) / (w * w);
       }
       y(row + i) = yk;
       res.stretch_of_sample[k] = static_cast<int>(j);
@@ -436,7 +455,7 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
     std::ostringstream os;
     os << "identification: the data cannot separate the parameters (condition number "
        << res.condition_number << "); the unidentified combination is";
-    for (std::size_t c = 0; c < p; ++c) os << " " << v(c) << " " << kParamNames[c];
+    for (std::size_t c = 0; c < p; ++c) os << " " << v(c) << " " << names[full[c]];
     os << " (scaled). Add excitation";
     throw Error(os.str());
   }
@@ -454,11 +473,23 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
   Eigen::MatrixXd cov = res.residual_std_mm * res.residual_std_mm *
                         scale.cwiseInverse().asDiagonal() * cov_s *
                         scale.cwiseInverse().asDiagonal();
-  res.covariance.topLeftCorner(p, p) = cov;
+  res.parameter_names = names;
+  res.covariance = Eigen::MatrixXd::Zero(3 + 2 * harmonics, 3 + 2 * harmonics);
+  for (std::size_t a = 0; a < p; ++a) {
+    for (std::size_t c = 0; c < p; ++c) res.covariance(full[a], full[c]) = cov(a, c);
+  }
   res.b_mm_s2_per_us = {theta(0), std::sqrt(cov(0, 0))};
   res.c_mm_s2 = {theta(1), std::sqrt(cov(1, 1))};
   res.friction_accel_mm_s2 = res.friction_estimated ? Estimate{theta(2), std::sqrt(cov(2, 2))}
                                                     : Estimate{fp.fixed_friction_accel_mm_s2, 0.0};
+  for (std::size_t h = 0; h < harmonics; ++h) {
+    const std::size_t cs = first_harmonic + 2 * h;
+    DisturbanceEstimate d;
+    d.frequency_rad_s = fp.disturbance_frequencies_rad_s[h];
+    d.sine_mm_s2 = {theta(cs), std::sqrt(cov(cs, cs))};
+    d.cosine_mm_s2 = {theta(cs + 1), std::sqrt(cov(cs + 1, cs + 1))};
+    res.disturbance.push_back(d);
+  }
 
   // The fitted curve: each stretch's (z0, v0) from the unprojected residual.
   res.fitted_z_mm.assign(n, std::nan(""));
@@ -528,6 +559,17 @@ std::string identified_plant_yaml(const IdentificationResult& r, double mass_kg,
   std::snprintf(buf, sizeof buf, "  mass_kg: %.9g   # m, given (converts F = fbar_b/m to N)\n",
                 mass_kg);
   os << buf;
+  for (const DisturbanceEstimate& d : r.disturbance) {
+    // A sin(w t + phi) = A cos(phi) sin(w t) + A sin(phi) cos(w t).
+    const double a = std::hypot(d.sine_mm_s2.value, d.cosine_mm_s2.value);
+    const double phi = std::atan2(d.cosine_mm_s2.value, d.sine_mm_s2.value);
+    std::snprintf(buf, sizeof buf,
+                  "# d_sys of eq. (3) at %.6g rad/s, fitted alongside (a disturbance: entry, not "
+                  "plant:):\n#   {type: sine, amplitude_mm_s2: %.6g, frequency_rad_s: %.6g, "
+                  "phase_rad: %.6g}\n",
+                  d.frequency_rad_s, a, d.frequency_rad_s, phi);
+    os << buf;
+  }
   return os.str();
 }
 

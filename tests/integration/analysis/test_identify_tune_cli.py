@@ -30,6 +30,11 @@ def test_identification_recovers_the_simulated_plant(duav_run, tmp_path):
         est = summary[key]
         assert summary["truth"][key]["true"] == pytest.approx(true)
         assert abs(est["value"] - true) < 4 * est["std_error"], (key, est)
+    # ... and the paper's d_sys = 0.5 sin t of that config, fitted alongside.
+    (dist,) = summary["disturbance"]
+    assert dist["frequency_rad_s"] == 1.0
+    assert abs(dist["sine_mm_s2"]["value"] - 0.5) < 4 * dist["sine_mm_s2"]["std_error"]
+    assert abs(dist["cosine_mm_s2"]["value"]) < 4 * dist["cosine_mm_s2"]["std_error"]
     assert summary["b_mm_s2_per_us"]["std_error"] < 0.005 * 0.024674
     assert summary["residual_std_mm"] == pytest.approx(0.5, rel=0.05)  # the configured noise
     assert summary["stretches_up"] > 0 and summary["stretches_down"] > 0
