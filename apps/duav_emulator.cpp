@@ -21,6 +21,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -43,6 +44,8 @@ extern "C" void on_signal(int) {
 
 void write_trace(const std::string& path, const std::vector<duav::EmulatorSample>& trace) {
   std::ofstream out(path);
+  // Microsecond resolution: the tests compare watchdog trip times against a 1 ms tick.
+  out << std::setprecision(12);
   out << "t_s,z_true_mm,zdot_true_mm_s,device_pwm_us,esc_pwm_us,esc_armed,device_state,flags,"
          "laser_adc,load_adc,last_rx_s\n";
   for (const auto& s : trace) {

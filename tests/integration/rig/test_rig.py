@@ -193,8 +193,10 @@ def test_host_pause_trips_the_device_watchdog(duav_run, emulator, tmp_path):
     assert tripped is not None
     t_pause = paused_at - emu.started_at
     # Tripped 2 s (hardware.watchdog_timeout_s) after the last command, which came just before
-    # the pause (the emulator's clock starts within ~0.1 s of started_at).
-    assert 2.0 < tripped["t_s"] - tripped["last_rx_s"] <= 2.0 + 0.001 + 1e-6
+    # the pause (the emulator's clock starts within ~0.1 s of started_at). The device checks at
+    # its 1 ms tick, so the trip lands in [timeout, timeout + 1 tick]; 1e-6 absorbs the decimal
+    # trace's rounding.
+    assert 2.0 - 1e-6 <= tripped["t_s"] - tripped["last_rx_s"] <= 2.0 + 0.001 + 1e-6
     assert abs(tripped["last_rx_s"] - t_pause) < 0.3
 
 
