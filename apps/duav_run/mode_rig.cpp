@@ -53,10 +53,10 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
               << (rig.dry_run ? 0.0 : process->params().esc_arming_time_s) << " s\n";
   }
   install_signal_handlers();
+  // The loop safe-stops the rig however the run ends (descent, disarm) before it closes the
+  // outputs; an exception then reaches main's one error handler.
   const ExperimentResult result =
       run_experiment(config, *process, settings, std::cerr, &stop_flag());
-  // A completed run ends with the vehicle wherever the reference left it: descend and disarm.
-  process->safe_stop();
   if (!common.quiet) {
     print_summary_table(std::cout, result.summary);
     std::cout << "  outputs in " << settings.output_dir << "\n";

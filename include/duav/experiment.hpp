@@ -87,7 +87,8 @@ class Experiment {
              CommandChain chain, VelocityEstimator estimator, ExperimentOptions options);
   void add_sink(TelemetrySink* sink) { sinks_.push_back(sink); }
   /// Runs to duration_s, or until stop_requested turns true (then lands). On an exception the
-  /// process is safe-stopped first, then the exception is rethrown.
+  /// process is safe-stopped first, then the sinks get on_run_end with the outcome "error: ..."
+  /// and the process's counters, then the exception is rethrown.
   ExperimentResult run(const RunInfo& info, const std::atomic<bool>* stop_requested = nullptr);
 
  private:

@@ -321,9 +321,14 @@ Measurement RigProcess::step(double pwm_us) {
     link_->send(cmd);
     ++tick_;
     wait_for_tick(tick_);
-  } catch (const SerialError&) {
+  } catch (const SerialError& e) {
     disconnected_ = true;
-    throw;
+    if (params_.dry_run || !armed_) throw;
+    // Nothing reaches the device any more: say what brings the vehicle down instead.
+    std::ostringstream os;
+    os << e.what() << "; the device's watchdog sets the ESC to minimum "
+       << params_.watchdog_timeout_s << " s after the last command it received";
+    throw SerialError(os.str());
   }
   last_ = measure();
   check_error_storm();

@@ -7,6 +7,8 @@
 #include <atomic>
 #include <cmath>
 #include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "duav/experiment.hpp"
@@ -224,6 +226,30 @@ TEST(Experiment, NonFiniteCommandNeverReachesTheActuator) {
   EXPECT_NE(r.summary.outcome.find("non-finite"), std::string::npos);
 }
 
+/// Records how many safe stops the process had seen when the run's end reached the sink.
+class EndOrderSink final : public TelemetrySink {
+ public:
+  explicit EndOrderSink(const ScriptedProcess& p, bool throw_at_end = false)
+      : process_(p), throw_at_end_(throw_at_end) {}
+  void on_run_start(const RunInfo&) override {}
+  void on_tick(const TickRecord&) override {}
+  void on_phase(RunPhase p, const std::string&, double) override { phases.push_back(p); }
+  void on_run_end(const RunSummary& s) override {
+    summary = s;
+    safe_stops_at_end = process_.safe_stops;
+    ++ends;
+    if (throw_at_end_) throw std::runtime_error("disk full");
+  }
+  std::vector<RunPhase> phases;
+  RunSummary summary;
+  int safe_stops_at_end = -1;
+  int ends = 0;
+
+ private:
+  const ScriptedProcess& process_;
+  bool throw_at_end_;
+};
+
 TEST(Experiment, ExceptionSafeStopsFirstThenRethrows) {
   ScriptedProcess process(0.01);
   process.throw_at = 5;
@@ -231,8 +257,43 @@ TEST(Experiment, ExceptionSafeStopsFirstThenRethrows) {
   WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
   Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
                  VelocityEstimator({}), options(10.0));
+  EndOrderSink sink(process);
+  exp.add_sink(&sink);
   EXPECT_THROW(exp.run(RunInfo{}), std::runtime_error);
   EXPECT_EQ(process.safe_stops, 1);
+  // The outputs are closed after the safe stop, with the failure and the counters.
+  EXPECT_EQ(sink.ends, 1);
+  EXPECT_EQ(sink.safe_stops_at_end, 1);
+  EXPECT_EQ(sink.summary.outcome, "error: link exploded");
+  ASSERT_EQ(sink.summary.counters.size(), 1u);
+  EXPECT_EQ(sink.summary.counters[0], (std::pair<std::string, std::int64_t>{"steps", 5}));
+  // Ticks 0-3 completed; the fifth step (tick 4) threw.
+  EXPECT_EQ(sink.summary.ticks, 4);
+  EXPECT_EQ(sink.summary.overall.samples, 5);
+  ASSERT_FALSE(sink.phases.empty());
+  EXPECT_EQ(sink.phases.back(), RunPhase::kDone);
+}
+
+TEST(Experiment, ASinkFailingAtTheEndOfAFailedRunHidesNeitherTheErrorNorTheOtherSinks) {
+  ScriptedProcess process(0.01);
+  process.throw_at = 3;
+  ConstantController controller(10.0);
+  WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
+                 VelocityEstimator({}), options(10.0));
+  EndOrderSink failing(process, true);
+  EndOrderSink after(process);
+  exp.add_sink(&failing);
+  exp.add_sink(&after);
+  try {
+    exp.run(RunInfo{});
+    FAIL() << "expected the process's exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "link exploded");
+  }
+  EXPECT_EQ(failing.ends, 1);
+  EXPECT_EQ(after.ends, 1);
+  EXPECT_EQ(after.summary.outcome, "error: link exploded");
 }
 
 TEST(VelocityEstimatorTest, FilteredDifferenceConvergesToTheSlope) {

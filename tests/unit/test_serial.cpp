@@ -18,8 +18,10 @@
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
+#include "duav/experiment.hpp"
 #include "duav/pacer.hpp"
 #include "duav/protocol.h"
+#include "duav/reference.hpp"
 #include "duav/rig.hpp"
 #include "duav/rig_emulator.hpp"
 
@@ -454,6 +456,111 @@ TEST(RigProcess, CorruptionStormEndsTheRun) {
   const Counters c = rig.counters();
   EXPECT_EQ(counter(c, "rig_error_storm"), 1);
   EXPECT_GT(counter(c, "link_crc_errors") + counter(c, "link_cobs_errors"), 10);
+}
+
+// The experiment loop on the rig when something throws: the vehicle comes down first, then the
+// sinks see the failure with the counters of that descent (docs/rig.md, "Failsafes").
+
+/// Asks for a fixed tau_u: tau_ESC = 1580 + tau_u (eq. 30).
+class FixedController final : public Controller {
+ public:
+  explicit FixedController(double tau_u) : tau_u_(tau_u) {}
+  const char* name() const override { return "fixed"; }
+  void reset() override {}
+  double update(const ControllerInput&) override { return tau_u_; }
+  const ControllerTelemetry& telemetry() const override { return telemetry_; }
+
+ private:
+  double tau_u_;
+  ControllerTelemetry telemetry_;
+};
+
+/// Keeps the end of the run; optionally throws from its n-th tick (a sink whose disk filled up).
+class EndSink final : public TelemetrySink {
+ public:
+  explicit EndSink(int throw_at_tick = -1) : throw_at_tick_(throw_at_tick) {}
+  void on_run_start(const RunInfo&) override {}
+  void on_tick(const TickRecord&) override {
+    if (++ticks == throw_at_tick_) throw Error("timeseries.csv: disk full");
+  }
+  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_run_end(const RunSummary& s) override {
+    summary = s;
+    ++ends;
+  }
+  int ticks = 0;
+  int ends = 0;
+  RunSummary summary;
+
+ private:
+  int throw_at_tick_;
+};
+
+ExperimentOptions rig_run_options() {
+  ExperimentOptions o;
+  o.duration_s = 5.0;
+  o.safety.max_stale_ticks = 50;
+  return o;
+}
+
+TEST(RigExperiment, AnExceptionInTheLoopDescendsAndDisarmsBeforeTheOutputsClose) {
+  EmulatorThread emu(EmulatorParams{});
+  RigProcess rig(rig_params(emu.device()));
+  FixedController controller(-80.0);  // 1500 us
+  const WaypointReference ref({{0.0, 0.0}, {5.0, 0.0}});
+  Experiment exp(rig, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 rig_run_options());
+  EndSink sink(30);  // ticks 0-28 sent 1500 us; the 30th record fails
+  exp.add_sink(&sink);
+  try {
+    exp.run(RunInfo{});
+    FAIL() << "the sink's exception did not leave the loop";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "timeseries.csv: disk full");
+  }
+  ASSERT_EQ(sink.ends, 1);
+  EXPECT_EQ(sink.summary.outcome, "error: timeseries.csv: disk full");
+  const Counters& c = sink.summary.counters;
+  // Read after safe_stop: 500 us at 2500 us/s and 100 Hz = 20 ticks of descent, then DISARM.
+  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
+  EXPECT_EQ(counter(c, "rig_disarmed"), 1);
+  EXPECT_EQ(counter(c, "rig_link_lost"), 0);
+  EXPECT_GE(counter(c, "link_acked_commands"), 29);
+  emu.stop();
+  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
+  EXPECT_EQ(emu.rig().trace().back().device_pwm_us, 1000);
+}
+
+TEST(RigExperiment, ALostLinkIsRecordedAndRethrown) {
+  EmulatorParams ep;
+  ep.faults.disconnect_after_s = 0.6;  // after the handshake and the 0.2 s arming
+  EmulatorThread emu(ep);
+  RigProcess rig(rig_params(emu.device()));
+  FixedController controller(-80.0);
+  const WaypointReference ref({{0.0, 0.0}, {5.0, 0.0}});
+  Experiment exp(rig, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 rig_run_options());
+  EndSink sink;
+  exp.add_sink(&sink);
+  std::string message;
+  try {
+    exp.run(RunInfo{});
+    FAIL() << "no error after the disconnect";
+  } catch (const SerialError& e) {
+    message = e.what();
+  }
+  EXPECT_NE(message.find("serial link lost"), std::string::npos) << message;
+  // What the vehicle does next is the device's watchdog: the message says so.
+  EXPECT_NE(message.find("watchdog"), std::string::npos) << message;
+  ASSERT_EQ(sink.ends, 1);
+  EXPECT_EQ(sink.summary.outcome, "error: " + message);
+  EXPECT_GT(sink.summary.ticks, 0);
+  EXPECT_LT(sink.summary.ticks, 500);
+  const Counters& c = sink.summary.counters;
+  EXPECT_EQ(counter(c, "rig_link_lost"), 1);
+  EXPECT_EQ(counter(c, "rig_disarmed"), 0);  // nothing could reach the device
+  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 0);
+  EXPECT_GT(counter(c, "link_telemetry_received"), 0);
 }
 
 TEST(RigProcess, NoDeviceNoHandshake) {

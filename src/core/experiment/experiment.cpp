@@ -3,6 +3,8 @@
 #include <cmath>
 #include <exception>
 #include <sstream>
+#include <string>
+#include <utility>
 
 #include "duav/error.hpp"
 #include "duav/metrics.hpp"
@@ -90,6 +92,17 @@ struct Abort {
   RunPhase phase = RunPhase::kLanding;
 };
 
+/// The message of the exception in flight, for the outcome of a failed run.
+std::string current_exception_text() {
+  try {
+    throw;
+  } catch (const std::exception& e) {
+    return e.what();
+  } catch (...) {
+    return "unknown exception";
+  }
+}
+
 }  // namespace
 
 ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* stop_requested) {
@@ -120,6 +133,16 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
   TickRecord rec;
   Abort abort;
   std::int64_t tick = 0;
+  auto finish = [&](std::string outcome) {
+    summary.outcome = std::move(outcome);
+    summary.final_phase = RunPhase::kDone;
+    summary.overall = metrics.overall();
+    summary.segments = metrics.per_segment();
+    summary.counters = process_.counters();
+    if (pace) summary.counters.emplace_back("missed_deadlines", pacer.missed_deadlines());
+    summary.ticks = tick;
+    summary.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns) * 1e-9;
+  };
   try {
     for (auto* s : sinks_) s->on_run_start(info);
     Measurement m = process_.start();
@@ -234,18 +257,26 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       process_.safe_stop();
     }
   } catch (...) {
+    // The vehicle first: nothing else is attempted before the process is in its safest state.
     process_.safe_stop();
+    // Then the outputs are closed as after an abort, with what failed as the outcome ("error:",
+    // as a sweep counts failed runs) and the counters after the safe stop, so that a failed run
+    // leaves the same complete record. A sink that fails now must not hide the original error.
+    try {
+      finish("error: " + current_exception_text());
+    } catch (...) {
+    }
+    for (auto* s : sinks_) {
+      try {
+        s->on_phase(RunPhase::kDone, summary.outcome, static_cast<double>(tick) * dt);
+        s->on_run_end(summary);
+      } catch (...) {
+      }
+    }
     throw;
   }
 
-  summary.overall = metrics.overall();
-  summary.segments = metrics.per_segment();
-  summary.counters = process_.counters();
-  if (pace) summary.counters.emplace_back("missed_deadlines", pacer.missed_deadlines());
-  summary.ticks = tick;
-  summary.final_phase = RunPhase::kDone;
-  summary.outcome = abort.requested ? "aborted: " + abort.reason : "completed";
-  summary.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns) * 1e-9;
+  finish(abort.requested ? "aborted: " + abort.reason : "completed");
   emit_phase(RunPhase::kDone, summary.outcome, static_cast<double>(tick) * dt);
   for (auto* s : sinks_) s->on_run_end(summary);
 

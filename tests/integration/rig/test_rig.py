@@ -38,6 +38,28 @@ def check_lcm_log(out):
     return log
 
 
+def check_failed_run(r, message):
+    """What a run that ended on an exception leaves (docs/rig.md, "Failsafes"): exit 1, one
+    error line naming `message`, and outputs as complete as an aborted run's: summary.json with
+    outcome "error: ..." and the rig counters, the CSV, and an LCM log that decodes through its
+    summary, whose outcome matches summary.json."""
+    assert r.returncode == 1, r.stderr
+    errors = [line for line in r.stderr.splitlines() if line.startswith("duav_run:")]
+    assert len(errors) == 1 and message in errors[0], r.stderr
+    summary = r.summary
+    assert summary["outcome"].startswith("error: ") and message in summary["outcome"]
+    assert errors[0] == "duav_run: " + summary["outcome"][len("error: "):]
+    assert summary["ticks"] > 10  # it failed in flight, not at the handshake
+    assert summary["counters"]["link_telemetry_received"] > 10
+    # The CSV (decimated) is complete up to the failure, within one telemetry period of 0.1 s.
+    t_failed_s = summary["ticks"] * summary["sample_time_s"]
+    assert float(r.rows()[-1]["t_s"]) >= t_failed_s - 0.1 - 1e-9
+    log = check_lcm_log(r.out)
+    assert list(log["DUAV_SUMMARY"].outcome) == [summary["outcome"]]
+    assert log["DUAV_STATUS"].messages[-1].phase_name == "done"
+    return summary["counters"]
+
+
 def test_flight_matches_simulation(duav_run, emulator, tmp_path):
     emu = emulator()
     hw = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=SHORT_TRAPEZOID)
@@ -101,13 +123,14 @@ def test_corruption_storm_lands_and_disarms(duav_run, emulator, tmp_path):
     r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
                  sets=BRIEF + ["hardware.handshake.attempts=30"])
     trace = emu.stop()
-    assert r.returncode == 1
-    assert "protocol error storm" in r.stderr
-    # safe_stop ramped down and disarmed (or, had every DISARM been lost, the watchdog took
-    # over): the ESC ends at minimum either way.
+    c = check_failed_run(r, "protocol error storm")
+    assert c["rig_error_storm"] == 1 and c["rig_link_lost"] == 0
+    # safe_stop ramped down (one SET_PWM per tick at landing.pwm_ramp_us_per_s) and disarmed,
+    # before summary.json was written; had every DISARM been lost, the watchdog took over. The
+    # ESC ends at minimum either way, and the counter says which.
+    assert c["rig_safe_stop_ticks"] > 0
     assert trace[-1]["device_pwm_us"] == 1000
-    assert trace[-1]["device_state"] in (0, 3)
-    assert r.rows()  # the CSV is complete up to the abort
+    assert trace[-1]["device_state"] == (0 if c["rig_disarmed"] else 3)
 
 
 def test_delayed_frames_show_in_latency(duav_run, emulator, tmp_path):
@@ -142,8 +165,10 @@ def test_disconnect_fails_and_device_goes_failsafe(duav_run, emulator, tmp_path)
     emu = emulator("--disconnect-after", "3", "--linger-s", "3")
     r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
     trace = emu.stop(wait_for_exit_s=15)  # it exits 3 s after the disconnect
-    assert r.returncode == 1
-    assert "serial link lost" in r.stderr
+    c = check_failed_run(r, "serial link lost")
+    assert "the device's watchdog sets the ESC to minimum 2 s after" in r.stderr
+    assert c["rig_link_lost"] == 1
+    assert c["rig_disarmed"] == 0 and c["rig_safe_stop_ticks"] == 0  # nothing reached it
     # The device, still powered, trips its watchdog hardware.watchdog_timeout_s after the last
     # frame it got, at its next 1 ms timer tick.
     tripped = first(trace, lambda row: row["device_state"] == 3)
