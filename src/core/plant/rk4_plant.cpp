@@ -5,10 +5,20 @@
 // located by regula falsi (Illinois) on the RK4 solution as a function of the step length, and
 // finished in the new regime. So friction and contact are not smeared either, but the event time
 // is that of the RK4 solution, not of the exact one (docs/model.md, "Integrators").
+//
+// The sine terms of d_sys (eq. 29) are the one transcendental cost of a step: RK4 needs them at
+// t + h/2 and t + h. They are carried as (sin, cos) of each term's phase and advanced by a
+// rotation through omega h/2, computed once for the step length the loop repeats, which makes a
+// step cost a few multiplications instead of two calls of sin per term. Each rotation rounds at
+// about 1e-16; the phase is re-anchored to sin(omega t + phi) every kReanchorSteps accepted
+// steps and at every reset, so the carried values never drift by more than ~1e-13 of the
+// amplitude (RK4's own error at 1 ms is ~1e-11 mm), and a run stays deterministic.
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "duav/error.hpp"
 #include "plant_factories.hpp"
@@ -19,15 +29,90 @@ namespace {
 
 // More events than this inside one substep means the regimes chatter on the same instant.
 constexpr int kMaxEventsPerSubstep = 64;
+// Accepted steps between two exact evaluations of the sine terms (see the top of the file).
+constexpr int kReanchorSteps = 1024;
 
 struct X {
   double z, v, lag;
 };
 
+/// The sine terms of d_sys as rotating phasors: sin and cos of omega t + phi for each term, at
+/// the plant's accepted time.
+class SinePhasors {
+ public:
+  struct Phasor {
+    double s = 0.0, c = 1.0;
+    Phasor rotated(const Phasor& r) const { return {s * r.c + c * r.s, c * r.c - s * r.s}; }
+    /// Rotated by a small angle d (|d| < 1e-8): first order, the d^2/2 left out is < 1e-16.
+    Phasor nudged(double d) const { return {s + d * c, c - d * s}; }
+  };
+
+  explicit SinePhasors(const DisturbanceSplit& d) : terms_(d.sines()) {
+    phase_.resize(terms_.size());
+    half_turn_.resize(terms_.size());
+  }
+
+  /// Exact values at t (a reset or a re-anchor).
+  void anchor(double t) {
+    for (std::size_t i = 0; i < terms_.size(); ++i) {
+      const double a = terms_[i].omega * t + terms_[i].phase;
+      phase_[i] = {std::sin(a), std::cos(a)};
+    }
+    steps_since_anchor_ = 0;
+  }
+
+  /// d_sine at t + h/2 and t + h from the accepted time t; the phasors at t + h go to `end` for
+  /// accept(). The rotation through omega h/2 is reused while h stays within kSameStep of the
+  /// step it was made for (the loop's steps differ in their last bits, k dt - (k-1) dt), and the
+  /// difference is rotated in to first order.
+  void ahead(double h, double* mid, double* at_end, std::vector<Phasor>* end) {
+    *mid = *at_end = 0.0;
+    if (terms_.empty()) return;
+    constexpr double kSameStep = 1e-6;
+    if (!(std::fabs(h - cached_h_) <= kSameStep * cached_h_)) {
+      for (std::size_t i = 0; i < terms_.size(); ++i) {
+        const double a = 0.5 * terms_[i].omega * h;
+        half_turn_[i] = {std::sin(a), std::cos(a)};
+      }
+      cached_h_ = h;
+    }
+    const double dh = h - cached_h_;
+    end->resize(terms_.size());
+    for (std::size_t i = 0; i < terms_.size(); ++i) {
+      const Phasor& r = half_turn_[i];
+      const double w = terms_[i].omega;
+      const Phasor m = phase_[i].rotated(r);
+      const Phasor e = m.rotated(r).nudged(w * dh);
+      *mid += terms_[i].amplitude * m.nudged(0.5 * w * dh).s;
+      *at_end += terms_[i].amplitude * e.s;
+      (*end)[i] = e;
+    }
+  }
+
+  /// Moves the phasors to the end t of an accepted step (`end` is left unspecified).
+  void accept(std::vector<Phasor>* end, double t) {
+    if (terms_.empty()) return;
+    phase_.swap(*end);
+    if (++steps_since_anchor_ >= kReanchorSteps) anchor(t);
+  }
+
+ private:
+  std::vector<DisturbanceSplit::Sine> terms_;
+  std::vector<Phasor> phase_, half_turn_;
+  double cached_h_ = 0.0;
+  int steps_since_anchor_ = 0;
+};
+
 class Rk4Plant final : public Plant {
  public:
   Rk4Plant(const PlantParams& params, const Disturbance& disturbance, int substeps)
-      : m_(params), d_(disturbance), substeps_(substeps), inv_lag_T_(1.0 / m_.lag_T) {
+      : m_(params),
+        d_(disturbance),
+        phasors_(d_),
+        has_switches_(d_.next_switch_after(-std::numeric_limits<double>::infinity()) !=
+                      std::numeric_limits<double>::infinity()),
+        substeps_(substeps),
+        inv_lag_T_(1.0 / m_.lag_T) {
     reset(default_state(m_));
   }
 
@@ -40,6 +125,7 @@ class Rk4Plant final : public Plant {
     x_.v = initial.zdot_mm_s;
     x_.lag = m_.lag == PlantLag::kSensor ? initial.sensed_z_mm : initial.applied_pwm_us;
     ds_ = smooth(t_);
+    phasors_.anchor(t_);
     regime_ = settle(m_, x_.z, x_.v, a_net(x_, ds_));
     arm_events(m_, regime_, x_.z, x_.v, true);
     update_forcing();
@@ -59,7 +145,7 @@ class Rk4Plant final : public Plant {
     u_ = commanded_pwm_us;
     double t = t_;
     while (t < t_end_s) {
-      const double t1 = std::min(t_end_s, d_.next_switch_after(t));
+      const double t1 = has_switches_ ? std::min(t_end_s, d_.next_switch_after(t)) : t_end_s;
       begin_piece(t);
       const double h = (t1 - t) / substeps_;
       for (int j = 0; j < substeps_; ++j) {
@@ -116,10 +202,8 @@ class Rk4Plant final : public Plant {
   }
 
   template <PlantLag L, bool Held>
-  X rk4_step(double t, const X& x, double h, double ds0, double* ds1) const {
+  X rk4_step(const X& x, double h, double ds0, double dsm, double* ds1) const {
     const double hh = 0.5 * h;
-    const double dsm = smooth(t + hh);
-    *ds1 = smooth(t + h);
     const X k1 = deriv<L, Held>(x, ds0);
     const X k2 = deriv<L, Held>({x.z + hh * k1.z, x.v + hh * k1.v, x.lag + hh * k1.lag}, dsm);
     const X k3 = deriv<L, Held>({x.z + hh * k2.z, x.v + hh * k2.v, x.lag + hh * k2.lag}, dsm);
@@ -130,33 +214,38 @@ class Rk4Plant final : public Plant {
             x.lag + s * (k1.lag + 2.0 * k2.lag + 2.0 * k3.lag + k4.lag)};
   }
 
-  // One classical RK4 step of length h from (t, x) in the current regime, d_sine(t) = ds0.
-  X rk4(double t, const X& x, double h, double ds0, double* ds1) {
+  // One classical RK4 step of length h from the accepted state (t_now, x_) in the current
+  // regime; d_sine at its end in *ds1, the sine phasors there in *end (for accept()).
+  X rk4(double h, double* ds1, std::vector<SinePhasors::Phasor>* end) {
     ++stats_.steps;
     stats_.rhs_evals += 4;
+    double dsm = 0.0;
+    phasors_.ahead(h, &dsm, ds1, end);
     const bool held = regime_.held();
     switch (m_.lag) {
       case PlantLag::kActuator:
-        return held ? rk4_step<PlantLag::kActuator, true>(t, x, h, ds0, ds1)
-                    : rk4_step<PlantLag::kActuator, false>(t, x, h, ds0, ds1);
+        return held ? rk4_step<PlantLag::kActuator, true>(x_, h, ds_, dsm, ds1)
+                    : rk4_step<PlantLag::kActuator, false>(x_, h, ds_, dsm, ds1);
       case PlantLag::kSensor:
-        return held ? rk4_step<PlantLag::kSensor, true>(t, x, h, ds0, ds1)
-                    : rk4_step<PlantLag::kSensor, false>(t, x, h, ds0, ds1);
+        return held ? rk4_step<PlantLag::kSensor, true>(x_, h, ds_, dsm, ds1)
+                    : rk4_step<PlantLag::kSensor, false>(x_, h, ds_, dsm, ds1);
       case PlantLag::kNone:
         break;
     }
-    return held ? rk4_step<PlantLag::kNone, true>(t, x, h, ds0, ds1)
-                : rk4_step<PlantLag::kNone, false>(t, x, h, ds0, ds1);
+    return held ? rk4_step<PlantLag::kNone, true>(x_, h, ds_, dsm, ds1)
+                : rk4_step<PlantLag::kNone, false>(x_, h, ds_, dsm, ds1);
   }
 
   void events(const X& x, double ds, double* g) const {
     event_functions(m_, regime_, x.z, x.v, regime_.held() ? a_net(x, ds) : 0.0, g);
   }
 
-  void accept(const X& x1, double ds1) {
+  void accept(const X& x1, double ds1, double t1) {
     x_ = x1;
     ds_ = ds1;
-    if (!regime_.held()) arm_events(m_, regime_, x_.z, x_.v, false);
+    phasors_.accept(&end_, t1);
+    const bool all_armed = regime_.armed_velocity && regime_.armed_ground && regime_.armed_top;
+    if (!regime_.held() && !all_armed) arm_events(m_, regime_, x_.z, x_.v, false);
   }
 
   // Cheap test at the end of a step: can any event function have crossed? The start of a step is
@@ -186,9 +275,9 @@ class Rk4Plant final : public Plant {
       }
       const double h = tb - t;
       double ds1 = 0.0;
-      const X x1 = rk4(t, x_, h, ds_, &ds1);
+      const X x1 = rk4(h, &ds1, &end_);
       if (!may_have_crossed(x1, ds1)) {
-        accept(x1, ds1);
+        accept(x1, ds1, tb);
         return;
       }
       double g0[kNumEventFunctions], g1[kNumEventFunctions];
@@ -200,7 +289,7 @@ class Rk4Plant final : public Plant {
       int slot = -1;
       for (int s = 0; s < kNumEventFunctions; ++s) {
         if (!crossed(g0[s], g1[s], dirs[s])) continue;
-        const double th = locate(t, h, s, dirs[s]);
+        const double th = locate(h, s, dirs[s]);
         // Contact wins over a simultaneous z' = 0, as in the CVODE plant.
         if (th < theta || (th == theta && s != 0)) {
           theta = th;
@@ -208,28 +297,29 @@ class Rk4Plant final : public Plant {
         }
       }
       if (slot < 0) {
-        accept(x1, ds1);
+        accept(x1, ds1, tb);
         return;
       }
       const double te = theta >= 1.0 ? tb : t + theta * h;
       double dse = 0.0;
-      X xe = rk4(t, x_, te - t, ds_, &dse);
+      X xe = rk4(te - t, &dse, &end_);
       regime_ = after_event(m_, event_kind(regime_, slot), xe.z, xe.v, a_net(xe, dse));
       arm_events(m_, regime_, xe.z, xe.v, true);
       update_forcing();
       ++stats_.root_events;
       x_ = xe;
       ds_ = dse;
+      phasors_.accept(&end_, te);
       t = te;
     }
   }
 
-  // Smallest fraction theta of the step h from (t, x_) at which event function `slot` has
-  // crossed: g(theta) on the crossed side, found by Illinois regula falsi on [0, 1].
-  double locate(double t, double h, int slot, int dir) {
+  // Smallest fraction theta of the step h from the accepted state x_ at which event function
+  // `slot` has crossed: g(theta) on the crossed side, found by Illinois regula falsi on [0, 1].
+  double locate(double h, int slot, int dir) {
     auto g_at = [&](double theta) {
       double ds1 = 0.0;
-      const X x = rk4(t, x_, theta * h, ds_, &ds1);
+      const X x = rk4(theta * h, &ds1, &scratch_);
       double g[kNumEventFunctions];
       events(x, ds1, g);
       return g[slot];
@@ -260,7 +350,7 @@ class Rk4Plant final : public Plant {
   }
 
   void begin_piece(double t) {
-    d_held_ = d_.held(t);
+    if (has_switches_) d_held_ = d_.held(t);
     update_forcing();
     if (!regime_.held()) return;
     EventKind kind;
@@ -283,6 +373,9 @@ class Rk4Plant final : public Plant {
 
   ModelConstants m_;
   DisturbanceSplit d_;
+  SinePhasors phasors_;
+  bool has_switches_;  // step terms in d_sys: the held forcing changes at their switching times
+  std::vector<SinePhasors::Phasor> end_, scratch_;  // phasors at the end of a trial step
   int substeps_;
   double t_ = 0.0;
   double u_ = 0.0;
