@@ -27,26 +27,39 @@ set(DUAV_INCLUDE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../include")
 set(DUAV_FW_EXTRA_SOURCES "" CACHE STRING "Additional sources (tests only)")
 mark_as_advanced(DUAV_FW_EXTRA_SOURCES)
 
+# Every AVR program here: C11, -Os, warnings are errors in every build, not only in CI.
+function(duav_fw_program target)
+  target_include_directories(${target} PRIVATE src "${DUAV_INCLUDE_DIR}")
+  set_target_properties(${target} PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
+    C_EXTENSIONS OFF)
+  target_compile_definitions(${target} PRIVATE F_CPU=${DUAV_FW_F_CPU}UL)
+  target_compile_options(${target} PRIVATE
+    -mmcu=${DUAV_FW_MCU} -Os -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes
+    -ffunction-sections -fdata-sections)
+  target_link_options(${target} PRIVATE
+    -mmcu=${DUAV_FW_MCU} -Wl,--gc-sections -Wl,--fatal-warnings)
+endfunction()
+
 # The protocol sources are the host's own (shared with duav_run and duav_emulator), unchanged.
 add_executable(duav.elf
   src/main.c src/fw_app.c src/fw_timing.c
   "${DUAV_PROTOCOL_DIR}/protocol.c" "${DUAV_PROTOCOL_DIR}/device.c" ${DUAV_FW_EXTRA_SOURCES})
-target_include_directories(duav.elf PRIVATE src "${DUAV_INCLUDE_DIR}")
-set_target_properties(duav.elf PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+duav_fw_program(duav.elf)
 target_compile_definitions(duav.elf PRIVATE
-  F_CPU=${DUAV_FW_F_CPU}UL
   DUAV_FW_BAUD=${DUAV_FW_BAUD}UL
   DUAV_FW_PWM_FRAME_US=${DUAV_FW_PWM_FRAME_US}u
   DUAV_FW_SAMPLE_PERIOD_MS=${DUAV_FW_SAMPLE_PERIOD_MS}u
   DUAV_FW_VERSION_MAJOR=${PROJECT_VERSION_MAJOR}u
   DUAV_FW_VERSION_MINOR=${PROJECT_VERSION_MINOR}u)
-# Warnings are errors in every build of the firmware, not only in CI.
-target_compile_options(duav.elf PRIVATE
-  -mmcu=${DUAV_FW_MCU} -Os -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes
-  -ffunction-sections -fdata-sections)
-target_link_options(duav.elf PRIVATE
-  -mmcu=${DUAV_FW_MCU} -Wl,--gc-sections -Wl,--fatal-warnings
-  "-Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/duav.map")
+target_link_options(duav.elf PRIVATE "-Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/duav.map")
+
+# The CRC on the chip (probe/crc_probe.c, run by test_firmware_sim): the firmware's byte step
+# (avr-libc) and the portable one, from the same protocol.c.
+add_executable(crc_probe.elf probe/crc_probe.c "${DUAV_PROTOCOL_DIR}/protocol.c")
+add_executable(crc_probe_portable.elf probe/crc_probe.c "${DUAV_PROTOCOL_DIR}/protocol.c")
+duav_fw_program(crc_probe.elf)
+duav_fw_program(crc_probe_portable.elf)
+target_compile_definitions(crc_probe_portable.elf PRIVATE DUAV_CRC16_PORTABLE)
 
 # duav.hex for avrdude; then the size report and the checks (no heap, within the budgets).
 add_custom_command(TARGET duav.elf POST_BUILD

@@ -38,6 +38,7 @@ ExternalProject_Add(duav_firmware
   BUILD_ALWAYS ON
   INSTALL_COMMAND ""
   BUILD_BYPRODUCTS "${DUAV_FIRMWARE_ELF}" "${DUAV_FIRMWARE_HEX}"
+    "${DUAV_FIRMWARE_BINARY_DIR}/crc_probe.elf" "${DUAV_FIRMWARE_BINARY_DIR}/crc_probe_portable.elf"
   USES_TERMINAL_BUILD ON)
 
 # simavr: `pkg-config simavr` fails on Debian (its .pc names libelf, which has no .pc there), so

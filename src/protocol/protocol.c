@@ -1,6 +1,10 @@
 /* Framing, CRC and message coding of the duav serial protocol (docs/protocol.md). */
 #include "duav/protocol.h"
 
+#if defined(__AVR__) && !defined(DUAV_CRC16_PORTABLE)
+#include <util/crc16.h>
+#endif
+
 const char* duav_status_name(duav_status_t status) {
   switch (status) {
     case DUAV_OK:
@@ -54,11 +58,22 @@ const char* duav_msg_type_name(uint8_t type) {
 
 /* ------------------------------------------------------------------------------------------- */
 
-/* Byte-wise CRC-16 with polynomial 0x1021, MSB first, without a table (512 bytes of table would
- * cost a quarter of what the firmware may spend on RAM). The shifts fold the eight polynomial
- * divisions of one byte into closed form: x^16 + x^12 + x^5 + 1 gives the 4-, 12- and 5-bit
- * terms. */
-uint16_t duav_crc16_update(uint16_t crc, uint8_t byte) {
+/* CRC-16/CCITT-FALSE, one byte at a time (docs/protocol.md, "Frames").
+ *
+ * On the AVR: avr-libc's _crc_xmodem_update (<util/crc16.h>), the byte step of this CRC in
+ * hand-scheduled assembly (polynomial 0x1021, MSB first, not reflected; started at 0xFFFF it is
+ * CRC-16/CCITT-FALSE, at 0 XMODEM). The portable step below costs the AVR 2.2 times the cycles: it
+ * has no barrel shifter, so avr-gcc turns the 4- and 5-bit shifts into loops (docs/firmware.md
+ * has both measured on the chip). DUAV_CRC16_PORTABLE selects the portable step on the AVR too,
+ * for that comparison.
+ *
+ * Elsewhere: the byte step without a table (512 bytes of table would cost a quarter of what the
+ * firmware may spend on RAM); the shifts fold the eight polynomial divisions of one byte into
+ * closed form, x^16 + x^12 + x^5 + 1 giving the 4-, 12- and 5-bit terms. */
+#if defined(__AVR__) && !defined(DUAV_CRC16_PORTABLE)
+#define DUAV_CRC16_STEP(crc, byte) _crc_xmodem_update((crc), (byte))
+#else
+static uint16_t crc16_step(uint16_t crc, uint8_t byte) {
   crc = (uint16_t)((crc >> 8) | (crc << 8));
   crc ^= byte;
   crc ^= (uint16_t)((crc & 0xFFu) >> 4);
@@ -66,12 +81,23 @@ uint16_t duav_crc16_update(uint16_t crc, uint8_t byte) {
   crc ^= (uint16_t)((crc & 0xFFu) << 5);
   return crc;
 }
+#define DUAV_CRC16_STEP(crc, byte) crc16_step((crc), (byte))
+#endif
+
+/* The one place that steps the CRC: avr-gcc -Os inlines _crc_xmodem_update into a single
+ * caller only, and the frame loop is where it matters. */
+static uint16_t crc16_run(uint16_t crc, const uint8_t* data, uint8_t length) {
+  uint8_t i;
+  for (i = 0; i < length; ++i) crc = DUAV_CRC16_STEP(crc, data[i]);
+  return crc;
+}
+
+uint16_t duav_crc16_update(uint16_t crc, uint8_t byte) {
+  return crc16_run(crc, &byte, 1);
+}
 
 uint16_t duav_crc16(const uint8_t* data, uint8_t length) {
-  uint16_t crc = DUAV_CRC16_INIT;
-  uint8_t i;
-  for (i = 0; i < length; ++i) crc = duav_crc16_update(crc, data[i]);
-  return crc;
+  return crc16_run(DUAV_CRC16_INIT, data, length);
 }
 
 /* ------------------------------------------------------------------------------------------- */

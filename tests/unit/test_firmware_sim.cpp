@@ -15,11 +15,19 @@
 #include <functional>
 #include <optional>
 #include <random>
+#include <string>
 #include <vector>
+
+#include <boost/crc.hpp>
 
 #include "board.hpp"
 #include "duav/protocol.h"
 #include "hil_rig.hpp"
+
+extern "C" {
+#include <simavr/sim_avr.h>
+#include <simavr/sim_io.h>
+}
 
 // simavr 1.6 does not free its IRQ bookkeeping in avr_terminate(): the pool array and the IRQ
 // names (avr_init_irq) and some notify hooks (avr_irq_register_notify). The board frees
@@ -213,7 +221,7 @@ TEST_F(Firmware, DeviceClockKeepsSimulatedTime) {
   ASSERT_TRUE(b);
   // A reply carries the newest complete sample: taken on a 1 ms tick and published 0.21 ms
   // later (two conversions), so up to 1.21 ms old when the command arrives; then the firmware's
-  // processing (about 0.4 ms) and the reply's 22 bytes (0.24 ms). The device clock starts a few
+  // processing (about 0.35 ms) and the reply's 22 bytes (0.24 ms). The device clock starts a few
   // microseconds after reset, with the firmware.
   const double ta = a->msg.body.telemetry.device_time_us * 1e-6;
   const double tb = b->msg.body.telemetry.device_time_us * 1e-6;
@@ -347,7 +355,7 @@ TEST_F(Firmware, AnswersEveryCommandAt500HzAndEveryPulseIsACommandedWidth) {
   EXPECT_GE(pulses_checked, 790);  // 2 s at 400 Hz
   std::sort(latency_s.begin(), latency_s.end());
   // SET_PWM (11 bytes) in and TELEMETRY (22 bytes) out at 11 us a byte in simavr: 0.36 ms on
-  // the wire; the firmware's processing (CRC and COBS both ways, about 0.4 ms) is the rest.
+  // the wire; the firmware's processing (CRC and COBS both ways, about 0.35 ms) is the rest.
   EXPECT_LT(latency_s[latency_s.size() * 99 / 100], 0.001);
   std::printf("command-to-telemetry in simulated time: median %.3f ms, p99 %.3f ms, max %.3f ms\n",
               latency_s[latency_s.size() / 2] * 1e3, latency_s[latency_s.size() * 99 / 100] * 1e3,
@@ -419,6 +427,114 @@ TEST(FirmwareOnRig, EscArmsOnIdlePulsesAndTheVehicleStaysOnTheGround) {
   // At 1000 us eq. (1) gives b (1000 - 1580) + c = -14.75 mm/s^2: the vehicle rests at z = 0.
   EXPECT_EQ(rig.last().z_mm, 0.0);
   EXPECT_EQ(rig.stats().plant_steps, 1100);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The CRC on the chip: firmware/probe/crc_probe.c, built from the firmware's own protocol.c with
+// avr-libc's byte step (what duav.elf runs) and with the portable one.
+
+/// Watches the probe's reports: GPIOR0 takes a marker, GPIOR2:GPIOR1 a value.
+class CrcProbe {
+ public:
+  static constexpr avr_io_addr_t kGpior0 = 0x1E + 0x20;  // I/O address + 0x20 = data address
+  static constexpr avr_io_addr_t kGpior1 = 0x2A + 0x20;
+  static constexpr avr_io_addr_t kGpior2 = 0x2B + 0x20;
+  enum : std::uint8_t { kStart = 1, kStop = 2, kValue = 3, kDone = 4 };
+
+  explicit CrcProbe(const char* elf) : board_(elf) {
+    for (avr_io_addr_t a : {kGpior0, kGpior1, kGpior2}) {
+      avr_register_io_write(board_.core(), a, &CrcProbe::on_write, this);
+    }
+    // A few thousand cycles at most; the bound only keeps a broken probe from hanging the test.
+    while (!done_ && board_.cycle() < 1'000'000) board_.run_until(board_.cycle() + 1000);
+  }
+  bool done() const { return done_; }
+  const std::vector<std::uint16_t>& values() const { return values_; }
+  /// Cycles of each timed call of duav_crc16 (argument set-up, call and return included), less
+  /// what the markers themselves take (the probe's first, empty START/STOP pair).
+  std::vector<std::int64_t> crc_cycles() const {
+    std::vector<std::int64_t> net;
+    for (std::size_t k = 1; k < sections_.size(); ++k) net.push_back(sections_[k] - sections_[0]);
+    return net;
+  }
+
+ private:
+  static void on_write(avr_t* avr, avr_io_addr_t addr, std::uint8_t v, void* param) {
+    auto* self = static_cast<CrcProbe*>(param);
+    avr->data[addr] = v;  // a write hook stores the value itself
+    if (addr != kGpior0) return;
+    // The cycle counter at a write is the cycle the OUT instruction starts in.
+    const auto cycle = static_cast<std::int64_t>(avr->cycle);
+    switch (v) {
+      case kStart:
+        self->start_ = cycle;
+        break;
+      case kStop:
+        self->sections_.push_back(cycle - self->start_);
+        break;
+      case kValue:
+        self->values_.push_back(
+            static_cast<std::uint16_t>(avr->data[kGpior1] | (avr->data[kGpior2] << 8)));
+        break;
+      case kDone:
+        self->done_ = true;
+        break;
+      default:
+        ADD_FAILURE() << "unknown probe marker " << int{v};
+    }
+  }
+
+  SimulatedBoard board_;
+  std::int64_t start_ = 0;
+  std::vector<std::int64_t> sections_;
+  std::vector<std::uint16_t> values_;
+  bool done_ = false;
+};
+
+/// The probe's input pattern, byte i = 37 i + 11 (mod 256), and its CRC from Boost.CRC's
+/// generic CRC-16/CCITT-FALSE (not from the code under test).
+std::uint16_t reference_crc(std::size_t length) {
+  boost::crc_optimal<16, 0x1021, 0xFFFF, 0, false, false> crc;
+  for (std::size_t i = 0; i < length; ++i) crc.process_byte(static_cast<std::uint8_t>(37 * i + 11));
+  return crc.checksum();
+}
+
+TEST(FirmwareCrc, CheckValueAndFrameCrcsOnTheChipAndAvrLibcIsFaster) {
+  const std::size_t set_pwm = DUAV_HEADER_SIZE + duav_body_size(DUAV_MSG_SET_PWM);
+  const std::size_t telemetry = DUAV_HEADER_SIZE + duav_body_size(DUAV_MSG_TELEMETRY);
+  const std::size_t device_info = DUAV_HEADER_SIZE + duav_body_size(DUAV_MSG_DEVICE_INFO);
+  const std::vector<std::size_t> lengths = {9, set_pwm, telemetry, device_info};
+  std::vector<std::int64_t> cycles[2];
+  const char* elves[2] = {DUAV_CRC_PROBE_ELF, DUAV_CRC_PROBE_PORTABLE_ELF};
+  for (int v = 0; v < 2; ++v) {
+    SCOPED_TRACE(elves[v]);
+    const CrcProbe probe(elves[v]);
+    ASSERT_TRUE(probe.done());
+    ASSERT_EQ(probe.values().size(), 4u);
+    EXPECT_EQ(probe.values()[0], 0x29B1);  // the catalogue's check value of "123456789"
+    for (std::size_t k = 1; k < 4; ++k) EXPECT_EQ(probe.values()[k], reference_crc(lengths[k]));
+    cycles[v] = probe.crc_cycles();
+    ASSERT_EQ(cycles[v].size(), 4u);
+    // Both byte steps are branch-free: a frame's cost is a + b n, so the per-byte cost between
+    // any two frame lengths is the same whole number of cycles (and no interrupt ran between
+    // the markers). (The check string's call sets up its arguments differently.)
+    const std::int64_t per_byte =
+        (cycles[v][2] - cycles[v][1]) / static_cast<std::int64_t>(telemetry - set_pwm);
+    EXPECT_EQ(cycles[v][2] - cycles[v][1],
+              per_byte * static_cast<std::int64_t>(telemetry - set_pwm));
+    EXPECT_EQ(cycles[v][3] - cycles[v][2],
+              per_byte * static_cast<std::int64_t>(device_info - telemetry));
+    std::printf(
+        "%s: per byte %lld cycles; SET_PWM (%zu bytes) %lld, TELEMETRY (%zu) %lld, "
+        "DEVICE_INFO (%zu) %lld cycles at 16 MHz\n",
+        v == 0 ? "avr-libc _crc_xmodem_update" : "portable C", static_cast<long long>(per_byte),
+        set_pwm, static_cast<long long>(cycles[v][1]), telemetry,
+        static_cast<long long>(cycles[v][2]), device_info, static_cast<long long>(cycles[v][3]));
+  }
+  // The reason the firmware uses avr-libc's step: fewer cycles for every frame.
+  for (std::size_t k = 0; k < 4; ++k) EXPECT_LT(cycles[0][k], cycles[1][k]) << lengths[k];
+  ::testing::Test::RecordProperty("crc_telemetry_cycles_avr_libc", std::to_string(cycles[0][2]));
+  ::testing::Test::RecordProperty("crc_telemetry_cycles_portable", std::to_string(cycles[1][2]));
 }
 
 }  // namespace
