@@ -41,9 +41,10 @@ struct EmulatorParams {
   /// The ESC spins only after seeing a pulse <= esc_idle_max_us for esc_arming_s.
   double esc_arming_s = 1.0;
   double esc_idle_max_us = 1050.0;
-  /// The UART transmit buffer: a reply that does not fit is dropped rather than block the
-  /// device's loop (the firmware's ring buffer behaves the same way).
-  std::size_t tx_buffer_bytes = 128;
+  /// The transmit queue: bytes not yet on the wire. A reply that does not fit whole is dropped
+  /// rather than block the device's loop. The firmware's queue (firmware/src/fw_ring.h,
+  /// FW_RING_CAPACITY) holds 255 bytes; test_firmware_logic checks that the two agree.
+  std::size_t tx_buffer_bytes = 255;
   /// Receive FIFO while stalled: what does not fit is lost (hardware overrun).
   std::size_t rx_overrun_bytes = 64;
   double noise_std_mm = 0.0;  ///< d_s of eq. (3), on the laser before quantisation

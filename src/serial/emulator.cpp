@@ -113,10 +113,13 @@ void EmulatedRig::send(const duav_message_t& msg, std::int64_t t_ns) {
     const std::size_t at = 1 + rng_() % (f.bytes.size() - 2);  // not the delimiters
     f.bytes[at] ^= static_cast<std::uint8_t>(1u << (rng_() % 8));
   }
-  // UART transmit buffer: bytes still waiting for the wire at t.
+  // Transmit queue: bytes not yet on the wire at t, as the firmware's queue holds them (the
+  // frame being sent counts only with its unsent bytes).
   std::size_t backlog = 0;
   for (const TxFrame& q : tx_wire_) {
-    if (q.done_ns > t_ns) backlog += q.bytes.size();
+    if (q.done_ns <= t_ns) continue;
+    const auto unsent = static_cast<std::size_t>((q.done_ns - t_ns + byte_ns_ - 1) / byte_ns_);
+    backlog += std::min(unsent, q.bytes.size());
   }
   if (backlog + f.bytes.size() > params_.tx_buffer_bytes) {
     ++stats_.tx_overruns;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "duav/protocol.h"
+#include "duav/rig_emulator.hpp"
 #include "fw_app.h"
 #include "fw_config.h"
 #include "fw_ring.h"
@@ -346,6 +347,11 @@ TEST(FirmwareTiming, UartDivisorForDoubleSpeedMode) {
 
 // ---------------------------------------------------------------------------------------------
 // The interrupt-to-loop queue (fw_ring.h).
+
+TEST(FirmwareRing, TheEmulatorModelsTheSameTransmitQueue) {
+  // duav_emulator drops a reply that does not fit, as the firmware does: at the same fill level.
+  EXPECT_EQ(duav::EmulatorParams{}.tx_buffer_bytes, FW_RING_CAPACITY);
+}
 
 TEST(FirmwareRing, HoldsExactlyItsCapacityInOrderAcrossIndexWrap) {
   fw_ring_t ring{};

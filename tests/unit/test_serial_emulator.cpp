@@ -153,17 +153,28 @@ TEST(EmulatorWire, EveryCommandGetsOneReply) {
   EXPECT_EQ(b.received_.back().body.telemetry.ack_seq, 499);
 }
 
-TEST(EmulatorWire, BurstBeyondTransmitBufferDropsReplies) {
-  // 10 commands at once: replies of 22 bytes queue behind each other; the 128-byte transmit
-  // buffer holds 5 whole frames (110 bytes), so the burst loses some replies instead of
-  // stalling the device.
+TEST(EmulatorWire, BurstBeyondTransmitQueueDropsWholeReplies) {
+  // 24 HEARTBEATs written at once at 1 Mbaud: each is 9 bytes on the wire (6-byte payload, COBS
+  // byte, two delimiters), so command k is complete at 90 (k + 1) us and answered then with a
+  // 22-byte TELEMETRY, 220 us on the wire. The uplink is busy from the first reply on, so at
+  // command k it has sent 9 k bytes of the 22 A accepted so far: 22 A - 9 k are queued, and the
+  // reply fits the 255-byte queue if 22 A - 9 k + 22 <= 255. While every reply fits, A = k and
+  // the queue holds 13 k bytes: k = 0..17 fit, k = 18 (234 + 22 = 256) is dropped; then
+  // k = 19 fits (22 * 18 - 171 + 22 = 247), 20 is dropped (260), 21 fits (251), 22 is dropped
+  // (264), 23 fits (255, exactly full).
   Bench b;
   b.run_to(2 * kMs);
-  for (int i = 0; i < 10; ++i) b.send_type(DUAV_MSG_HEARTBEAT);
+  for (int i = 0; i < 24; ++i) b.send_type(DUAV_MSG_HEARTBEAT);
   b.run_to(b.now() + 20 * kMs);
-  EXPECT_EQ(b.rig().stats().frames_from_host, 10);
-  EXPECT_GT(b.rig().stats().tx_overruns, 0);
-  EXPECT_EQ(static_cast<std::int64_t>(b.received_.size()) + b.rig().stats().tx_overruns, 10);
+  EXPECT_EQ(b.rig().stats().frames_from_host, 24);
+  EXPECT_EQ(b.rig().stats().tx_overruns, 3);
+  std::vector<int> acked;
+  for (const auto& m : b.received_) acked.push_back(m.body.telemetry.ack_seq);
+  std::vector<int> expected;
+  for (int k = 0; k < 24; ++k) {
+    if (k != 18 && k != 20 && k != 22) expected.push_back(k);
+  }
+  EXPECT_EQ(acked, expected);
 }
 
 TEST(EmulatorDevice, IdleTelemetryEveryHundredMilliseconds) {
