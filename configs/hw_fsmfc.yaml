@@ -21,9 +21,14 @@ plant:                     # eq. (1)-(3)
   tau_esc0_us: 1580        # tau_ESC(0) of eq. (30): tau_u = tau_ESC - 1580
   ground_z_mm: 0           # the vehicle rests on the ground at z = 0 (eq. 30: z(0) = 0)
   top_stop_z_mm: 1000      # guide-bar top stop (laser range 200-1000 mm, Table 5)
-  lag:
-    placement: reference   # the 1/(s+1) of section 4 prefilters z_d (docs/model.md); or actuator, sensor, none
-    time_constant_s: 1.0   # 1/(s+1)
+  lag:                     # the 1/(s+1) of section 4, here as a prefilter on z_d (not sim_*'s none)
+    # reference on the rig, deliberately: without it every corner of eq. (31) kicks the undamped
+    # printed F-SMFC (e'' + k_2 e = 0, docs/controllers.md) into a saturated limit cycle, the
+    # ESC switching between its PWM limits for most of the run, on a real vehicle; PID and SMC
+    # keep the same reference so that the three rig runs compare (docs/rig.md, docs/model.md).
+    # The same file without --hw simulates this reading. Or none, actuator, sensor.
+    placement: reference
+    time_constant_s: 1.0   # T of 1/(T s + 1)
   initial:                 # eq. (30)
     z_mm: 0
     zdot_mm_s: 0

@@ -20,22 +20,24 @@ plant:                     # eq. (1)-(3)
   tau_esc0_us: 1580        # tau_ESC(0) of eq. (30): tau_u = tau_ESC - 1580
   ground_z_mm: 0           # the vehicle rests on the ground at z = 0 (eq. 30: z(0) = 0)
   top_stop_z_mm: 1000      # guide-bar top stop (laser range 200-1000 mm, Table 5)
-  lag:
-    placement: reference   # the 1/(s+1) of section 4 prefilters z_d (docs/model.md); or actuator, sensor, none
-    time_constant_s: 1.0   # 1/(s+1)
+  lag:                     # the 1/(s+1) of section 4; the paper does not say where it sits
+    # none: no filter anywhere. Chosen knowing Table 4: PID and SMC land near it, in the paper's
+    # order, only without the filter, and an in-loop filter destabilises the printed F-SMFC
+    # (docs/model.md, "The 1/(T s + 1) filter"; docs/reproduction.md sweeps every placement).
+    # reference: prefilter on z_d, under which the printed F-SMFC tracks smoothly; actuator,
+    # sensor: in the loop.
+    placement: none
+    time_constant_s: 1.0   # T of 1/(T s + 1); unused with placement: none
   initial:                 # eq. (30)
     z_mm: 0
     zdot_mm_s: 0
     pwm_us: 1580
 
 integrator:
-  # rk4 here, not cvode: against Coulomb friction the SMC's per-sample relay (+-28.6 us) makes the
-  # vehicle stick and slip at most samples during the holds, and CVODE's root finding then
-  # restarts thousands of times per sample (a known performance issue, docs/model.md).
-  method: rk4
+  method: cvode            # SUNDIALS CVODE with root finding for friction and contact; or rk4
   rtol: 1.0e-8
   atol: 1.0e-8
-  rk4_substeps: 4          # 0.25 ms steps; friction and contact resolved per substep
+  rk4_substeps: 1          # only for method: rk4
   max_step_s: 0            # 0 = no limit
 
 disturbance:               # d_sys(t) of eq. (29): 0.5 sin(t) mm/s^2
