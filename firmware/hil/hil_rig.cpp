@@ -6,44 +6,22 @@
 
 namespace duav::hil {
 
-namespace {
-constexpr double kStandardGravity_mm_s2 = 9806.65;
-}
-
-double laser_pin_volts(const LaserParams& laser, double z_mm) {
-  const double sign = laser.distance_grows_with_altitude ? 1.0 : -1.0;
-  const double distance_mm = laser.ground_distance_mm + sign * z_mm;
-  const double sensor_v =
-      std::clamp((distance_mm - laser.mm_at_zero_v) / laser.mm_per_v, 0.0, laser.output_max_v);
-  return sensor_v * laser.adc.divider_ratio;
-}
-
-double load_pin_volts(const LoadCellParams& load_cell, double load_kgf) {
-  const double sensor_v =
-      std::clamp(load_cell.zero_v + load_kgf / load_cell.kgf_per_v, 0.0, load_cell.output_max_v);
-  return sensor_v * load_cell.adc.divider_ratio;
-}
-
-double thrust_kgf(const PlantParams& plant, double applied_pwm_us) {
-  const double accel_mm_s2 =
-      plant.b_mm_s2_per_us * (applied_pwm_us - plant.tau_esc0_us) + plant.c_mm_s2;
-  return plant.mass_kg * (1.0 + accel_mm_s2 / kStandardGravity_mm_s2);
-}
-
 HilRig::HilRig(SimulatedBoard& board, HilParams params)
     : board_(board),
       params_(std::move(params)),
       plant_(make_plant(params_.plant, Disturbance(params_.disturbance), params_.integrator)),
-      rng_(params_.seed) {
+      calibration_(AdcParams{}, params_.sensors.laser, params_.sensors.load_cell),
+      rng_(params_.seed),
+      esc_(params_.esc.arming_s, params_.esc.idle_max_us) {
   PlantState initial = params_.initial;
   initial.t_s = board_.time_s();
   plant_->reset(initial);
   last_.t_s = initial.t_s;
   last_.z_mm = initial.z_mm;
-  last_.esc_us = esc_us_;
+  last_.esc_us = esc_.output_us();
   // The sensors are live from power-on, before the first plant step.
-  last_.laser_v = laser_pin_volts(params_.sensors.laser, initial.sensed_z_mm);
-  last_.load_v = load_pin_volts(params_.sensors.load_cell, 0.0);
+  last_.laser_v = calibration_.laser_pin_volts(initial.sensed_z_mm);
+  last_.load_v = calibration_.load_pin_volts(0.0);
   last_.laser_code = board_.set_adc_volts(0, last_.laser_v);
   last_.load_code = board_.set_adc_volts(1, last_.load_v);
   board_.every(params_.plant_step_us, [this] { step(); });
@@ -70,10 +48,8 @@ void HilRig::update_esc(double t_s) {
           ? static_cast<double>(*meter.last_fall_cycle()) / SimulatedBoard::kCpuHz
           : 0.0;
   if (t_s - last_fall_s > esc.signal_loss_s) {
-    if (esc_armed_) ++stats_.signal_losses;
-    esc_armed_ = false;
-    idle_since_s_ = -1.0;
-    esc_us_ = DUAV_PWM_HARD_MIN_US;
+    if (esc_.armed()) ++stats_.signal_losses;
+    esc_.disarm();
     return;
   }
   if (!new_pulse) return;  // zero-order hold of the last pulse between frames
@@ -91,35 +67,29 @@ void HilRig::update_esc(double t_s) {
   }
   pulse_us = std::clamp(pulse_us, static_cast<double>(DUAV_PWM_HARD_MIN_US),
                         static_cast<double>(DUAV_PWM_HARD_MAX_US));
-  if (pulse_us <= esc.idle_max_us) {
-    if (idle_since_s_ < 0.0) idle_since_s_ = t_s;
-    if (!esc_armed_ && t_s - idle_since_s_ >= esc.arming_s - 1e-9) {
-      esc_armed_ = true;
-      ++stats_.esc_armings;
-    }
-  } else {
-    idle_since_s_ = -1.0;
-  }
-  esc_us_ = esc_armed_ ? pulse_us : static_cast<double>(DUAV_PWM_HARD_MIN_US);
+  const bool was_armed = esc_.armed();
+  esc_.on_pulse(t_s, pulse_us);
+  if (esc_.armed() && !was_armed) ++stats_.esc_armings;
 }
 
 void HilRig::step() {
   const double t_s = board_.time_s();
   // The motor followed the ESC's previous output over the step that ends now (zero-order hold).
-  plant_->advance_to(t_s, esc_us_);
+  plant_->advance_to(t_s, esc_.output_us());
   update_esc(t_s);
   const PlantState& x = plant_->state();
 
   const double sensed_z_mm = x.sensed_z_mm + params_.sensors.noise_std_mm * gauss_(rng_);
-  const double load_kgf = esc_armed_ ? thrust_kgf(params_.plant, x.applied_pwm_us) : 0.0;
+  const double load_kgf =
+      esc_.armed() ? load_cell_thrust_kgf(params_.plant, x.applied_pwm_us) : 0.0;
   last_.t_s = t_s;
   last_.z_mm = x.z_mm;
   last_.zdot_mm_s = x.zdot_mm_s;
   last_.pulse_us = board_.esc_signal().last_pulse_us().value_or(0.0);
-  last_.esc_us = esc_us_;
-  last_.esc_armed = esc_armed_;
-  last_.laser_v = laser_pin_volts(params_.sensors.laser, sensed_z_mm);
-  last_.load_v = load_pin_volts(params_.sensors.load_cell, load_kgf);
+  last_.esc_us = esc_.output_us();
+  last_.esc_armed = esc_.armed();
+  last_.laser_v = calibration_.laser_pin_volts(sensed_z_mm);
+  last_.load_v = calibration_.load_pin_volts(load_kgf);
   last_.laser_code = board_.set_adc_volts(0, last_.laser_v);
   last_.load_code = board_.set_adc_volts(1, last_.load_v);
   last_.last_rx_s = board_.last_host_write_s();

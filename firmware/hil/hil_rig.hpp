@@ -14,12 +14,13 @@
 #include "board.hpp"
 #include "duav/plant.hpp"
 #include "duav/rig.hpp"
+#include "duav/rig_emulator.hpp"
 
 namespace duav::hil {
 
-/// The ESC between OC1A and the motor, as duav_emulator models it (rig_emulator.hpp): it arms
-/// after seeing an idle pulse for a while, then follows the pulse width; it stops the motor and
-/// disarms when the pulses stop.
+/// The ESC between OC1A and the motor: duav_emulator's EscModel (rig_emulator.hpp), which arms
+/// after seeing an idle pulse for a while and then follows the pulse width, plus what only a
+/// real pulse train has: it stops the motor and disarms when the pulses stop.
 struct EscParams {
   double arming_s = 1.0;      ///< continuous idle pulses needed to arm (EmulatorParams default)
   double idle_max_us = 1050;  ///< a pulse at most this wide counts as idle (EmulatorParams)
@@ -28,6 +29,8 @@ struct EscParams {
   double signal_loss_s = 0.25;
 };
 
+/// The sensors as the host calibrates them (the hardware: section): HilRig puts
+/// RigCalibration's pin voltages on ADC0/ADC1, and the chip quantises them.
 struct SensorParams {
   LaserParams laser;
   LoadCellParams load_cell;
@@ -45,15 +48,6 @@ struct HilParams {
       1000;  ///< the plant advances (and the ADC inputs change) this often
   std::uint64_t seed = 1;
 };
-
-/// Laser output at the ADC pin for altitude z: distance -> 0-10 V (Table 5) -> divider. The
-/// same relation RigCalibration inverts on the host.
-double laser_pin_volts(const LaserParams& laser, double z_mm);
-/// Load-cell output at the ADC pin for a load in kgf (Table 5: 20 kgf at 10 V) -> divider.
-double load_pin_volts(const LoadCellParams& load_cell, double load_kgf);
-/// The thrust the load cell carries while the motor runs, in kgf: m (g + b tau_u + c) / g with
-/// tau_u = PWM - tau_ESC0 (eq. 1, 30), as in duav_emulator.
-double thrust_kgf(const PlantParams& plant, double applied_pwm_us);
 
 /// One row of the harness's trace, at every plant step.
 struct HilSample {
@@ -97,12 +91,12 @@ class HilRig {
   SimulatedBoard& board_;
   HilParams params_;
   std::unique_ptr<Plant> plant_;
+  /// Only its pin voltages are used: the chip's own ADC (SimulatedBoard) makes the codes.
+  RigCalibration calibration_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> gauss_{0.0, 1.0};
   std::int64_t seen_pulses_ = 0;
-  double idle_since_s_ = -1.0;
-  bool esc_armed_ = false;
-  double esc_us_ = DUAV_PWM_HARD_MIN_US;
+  EscModel esc_;
   HilSample last_;
   HilStats stats_;
   std::FILE* trace_ = nullptr;

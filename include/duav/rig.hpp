@@ -68,9 +68,15 @@ class RigCalibration {
   std::uint16_t adc_code(double adc_volts) const;
   double laser_volts(std::uint16_t code) const;  ///< at the sensor, before the divider
   double z_mm(std::uint16_t laser_code) const;
-  /// The code a laser would produce at altitude z (sensor output clipped to 0-10 V).
+  /// Volts at the ADC pin for altitude z: the laser's output for that distance (Table 5,
+  /// clipped to 0-output_max_v) through the divider. What the simulated rigs (duav_emulator,
+  /// duav_hil) put on the ADC.
+  double laser_pin_volts(double z_mm) const;
+  /// The code a laser would produce at altitude z: adc_code(laser_pin_volts(z)).
   std::uint16_t laser_code(double z_mm) const;
   double load_kgf(std::uint16_t load_code) const;
+  /// Volts at the ADC pin for a load (output clipped to 0-output_max_v), through the divider.
+  double load_pin_volts(double load_kgf) const;
   std::uint16_t load_code(double load_kgf) const;
   /// Altitude change of one ADC code.
   double z_resolution_mm() const;

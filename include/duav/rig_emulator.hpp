@@ -21,6 +21,32 @@
 
 namespace duav {
 
+/// What the load cell carries while the motor runs, in kgf: the weight the thrust of eq. (1)
+/// supports, m (1 + (b tau_u + c) / g) with tau_u = tau_ESC - tau_ESC0 (eq. 30). Both simulated
+/// rigs (EmulatedRig, duav_hil) load the cell with it.
+double load_cell_thrust_kgf(const PlantParams& plant, double applied_pwm_us);
+
+/// The ESC between the device's pulse and the motor, in both simulated rigs: it arms only after
+/// seeing an idle pulse (at most idle_max_us) continuously for arming_s, as ESCs do at power-up;
+/// until then the motor is off (DUAV_PWM_HARD_MIN_US); armed, the motor follows the pulse.
+class EscModel {
+ public:
+  EscModel(double arming_s, double idle_max_us) : arming_s_(arming_s), idle_max_us_(idle_max_us) {}
+  /// The ESC sees a pulse of `pulse_us` at `t_s`; returns what the motor follows.
+  double on_pulse(double t_s, double pulse_us);
+  /// The signal was lost: the motor stops, and the ESC must be armed again.
+  void disarm();
+  bool armed() const { return armed_; }
+  double output_us() const { return output_us_; }
+
+ private:
+  double arming_s_;
+  double idle_max_us_;
+  double idle_since_s_ = -1.0;
+  bool armed_ = false;
+  double output_us_ = DUAV_PWM_HARD_MIN_US;
+};
+
 /// Faults, each off by default. Times are seconds after the first valid host frame (the
 /// handshake), so that they fall at the same point of a flight whatever the start-up took.
 struct EmulatorFaults {
@@ -145,9 +171,7 @@ class EmulatedRig {
   std::int64_t next_sample_ns_;
   std::optional<std::int64_t> first_frame_ns_;
 
-  bool esc_armed_ = false;
-  double esc_idle_since_s_ = -1.0;
-  double esc_output_us_ = DUAV_PWM_HARD_MIN_US;
+  EscModel esc_;
   std::optional<std::uint16_t> stuck_laser_;
   bool disconnected_ = false;
   bool tracing_ = false;

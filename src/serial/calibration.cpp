@@ -36,12 +36,16 @@ double RigCalibration::z_mm(std::uint16_t laser_code) const {
   return sign * (distance_mm - laser_.ground_distance_mm);
 }
 
-std::uint16_t RigCalibration::laser_code(double z_mm) const {
+double RigCalibration::laser_pin_volts(double z_mm) const {
   const double sign = laser_.distance_grows_with_altitude ? 1.0 : -1.0;
   const double distance_mm = laser_.ground_distance_mm + sign * z_mm;
-  const double volts =
+  const double sensor_v =
       std::clamp((distance_mm - laser_.mm_at_zero_v) / laser_.mm_per_v, 0.0, laser_.output_max_v);
-  return adc_code(volts * laser_.adc.divider_ratio);
+  return sensor_v * laser_.adc.divider_ratio;
+}
+
+std::uint16_t RigCalibration::laser_code(double z_mm) const {
+  return adc_code(laser_pin_volts(z_mm));
 }
 
 double RigCalibration::load_kgf(std::uint16_t load_code) const {
@@ -49,10 +53,14 @@ double RigCalibration::load_kgf(std::uint16_t load_code) const {
   return (volts - load_cell_.zero_v) * load_cell_.kgf_per_v;
 }
 
-std::uint16_t RigCalibration::load_code(double load_kgf) const {
-  const double volts =
+double RigCalibration::load_pin_volts(double load_kgf) const {
+  const double sensor_v =
       std::clamp(load_cell_.zero_v + load_kgf / load_cell_.kgf_per_v, 0.0, load_cell_.output_max_v);
-  return adc_code(volts * load_cell_.adc.divider_ratio);
+  return sensor_v * load_cell_.adc.divider_ratio;
+}
+
+std::uint16_t RigCalibration::load_code(double load_kgf) const {
+  return adc_code(load_pin_volts(load_kgf));
 }
 
 double RigCalibration::z_resolution_mm() const {

@@ -19,13 +19,37 @@ namespace duav {
 
 namespace {
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
-constexpr double kStandardGravity_mm_s2 = 9806.65;
 /// Bytes between delimiters kept for the per-frame fault decision; longer runs are garbage and
 /// go to the decoder unjudged.
 constexpr std::size_t kMaxJudgedFrame = 64;
 /// A wake-up this much later than the emulator's 1 ms event period means it was starved.
 constexpr std::int64_t kStarved_ns = 20'000'000;
 }  // namespace
+
+double load_cell_thrust_kgf(const PlantParams& plant, double applied_pwm_us) {
+  constexpr double kStandardGravity_mm_s2 = 9806.65;
+  const double accel_mm_s2 =
+      plant.b_mm_s2_per_us * (applied_pwm_us - plant.tau_esc0_us) + plant.c_mm_s2;
+  return plant.mass_kg * (1.0 + accel_mm_s2 / kStandardGravity_mm_s2);
+}
+
+double EscModel::on_pulse(double t_s, double pulse_us) {
+  if (pulse_us <= idle_max_us_) {
+    if (idle_since_s_ < 0.0) idle_since_s_ = t_s;
+    // 1e-9: a pulse exactly arming_s after the first idle one arms, despite rounding of t_s.
+    if (t_s - idle_since_s_ >= arming_s_ - 1e-9) armed_ = true;
+  } else {
+    idle_since_s_ = -1.0;
+  }
+  output_us_ = armed_ ? pulse_us : static_cast<double>(DUAV_PWM_HARD_MIN_US);
+  return output_us_;
+}
+
+void EscModel::disarm() {
+  armed_ = false;
+  idle_since_s_ = -1.0;
+  output_us_ = DUAV_PWM_HARD_MIN_US;
+}
 
 EmulatedRig::EmulatedRig(EmulatorParams params, RigCalibration calibration,
                          PlantParams plant_params, std::unique_ptr<Plant> plant, PlantState initial,
@@ -40,7 +64,8 @@ EmulatedRig::EmulatedRig(EmulatorParams params, RigCalibration calibration,
       rng_(params.seed),
       rx_wire_free_ns_(start_ns),
       tx_wire_free_ns_(start_ns),
-      next_sample_ns_(start_ns + period_ns_) {
+      next_sample_ns_(start_ns + period_ns_),
+      esc_(params.esc_arming_s, params.esc_idle_max_us) {
   const duav_device_config_t config{
       1, 0, static_cast<std::uint8_t>(calibration_.adc().bits),
       static_cast<std::uint16_t>(std::lround(calibration_.adc().reference_v * 1000.0)),
@@ -54,7 +79,7 @@ EmulatedRig::EmulatedRig(EmulatorParams params, RigCalibration calibration,
   adc_.load_adc = calibration_.load_code(0.0);
   last_.z_true_mm = plant_->state().z_mm;
   last_.device_pwm_us = duav_device_pwm_us(&device_);
-  last_.esc_pwm_us = esc_output_us_;
+  last_.esc_pwm_us = esc_.output_us();
   last_.laser_adc = adc_.laser_adc;
   last_.load_adc = adc_.load_adc;
 }
@@ -188,19 +213,11 @@ void EmulatedRig::sample(std::int64_t t_ns) {
   const EmulatorFaults& faults = params_.faults;
   const double since_first = since_first_frame_s(t_ns);
 
-  // ESC: arms after a continuous idle pulse; the motor stays off until then.
+  // ESC: arms after a continuous idle pulse; the motor stays off until then. An ESC that
+  // ignores its input keeps the output it had.
   const bool ignoring = faults.esc_ignore_at_s >= 0.0 && since_first >= faults.esc_ignore_at_s;
-  const double pulse_us = duav_device_pwm_us(&device_);
-  if (!ignoring) {
-    if (pulse_us <= params_.esc_idle_max_us) {
-      if (esc_idle_since_s_ < 0.0) esc_idle_since_s_ = t_s;
-      if (t_s - esc_idle_since_s_ >= params_.esc_arming_s - 1e-9) esc_armed_ = true;
-    } else {
-      esc_idle_since_s_ = -1.0;
-    }
-    esc_output_us_ = esc_armed_ ? pulse_us : static_cast<double>(DUAV_PWM_HARD_MIN_US);
-  }
-  plant_->advance_to(t_s, esc_output_us_);
+  if (!ignoring) esc_.on_pulse(t_s, duav_device_pwm_us(&device_));
+  plant_->advance_to(t_s, esc_.output_us());
   const PlantState& x = plant_->state();
 
   const bool running = !stalled(t_ns);
@@ -211,18 +228,12 @@ void EmulatedRig::sample(std::int64_t t_ns) {
       if (!stuck_laser_) stuck_laser_ = laser;
       laser = *stuck_laser_;
     }
-    // The load cell carries the weight the thrust of eq. (1) supports: m (g + b tau_u + c),
-    // with tau_u = tau_ESC - tau_ESC0 (eq. 30); nothing while the motor is off.
-    double thrust_kgf = 0.0;
-    if (esc_armed_) {
-      const double accel_mm_s2 =
-          plant_params_.b_mm_s2_per_us * (x.applied_pwm_us - plant_params_.tau_esc0_us) +
-          plant_params_.c_mm_s2;
-      thrust_kgf = plant_params_.mass_kg * (1.0 + accel_mm_s2 / kStandardGravity_mm_s2);
-    }
+    // Nothing on the load cell while the motor is off.
+    const double load_kgf =
+        esc_.armed() ? load_cell_thrust_kgf(plant_params_, x.applied_pwm_us) : 0.0;
     adc_.time_us = device_us(t_ns);
     adc_.laser_adc = laser;
-    adc_.load_adc = calibration_.load_code(thrust_kgf);
+    adc_.load_adc = calibration_.load_code(load_kgf);
     duav_message_t reply{};
     if (duav_device_poll(&device_, device_us(t_ns), &adc_, &reply)) send(reply, t_ns);
     if (device_.watchdog_trips != last_watchdog_trips_) {
@@ -235,8 +246,8 @@ void EmulatedRig::sample(std::int64_t t_ns) {
   last_.z_true_mm = x.z_mm;
   last_.zdot_true_mm_s = x.zdot_mm_s;
   last_.device_pwm_us = duav_device_pwm_us(&device_);
-  last_.esc_pwm_us = esc_output_us_;
-  last_.esc_armed = esc_armed_;
+  last_.esc_pwm_us = esc_.output_us();
+  last_.esc_armed = esc_.armed();
   last_.device_state = device_.state;
   last_.flags = duav_device_flags(&device_);
   last_.laser_adc = adc_.laser_adc;

@@ -1,6 +1,6 @@
-// The harness's own models (firmware/hil/): the pulse meter that reads OC1A, and the sensors
-// between the plant and the ADC pins. Expected values are Table 5 of the paper and eq. (1),
-// worked out by hand.
+// The harness's own models (firmware/hil/): the pulse meter that reads OC1A, and the chip's ADC
+// against the host's calibration. (The sensors' pin voltages, the load cell's thrust and the ESC
+// are the emulator's, tested in test_serial.cpp and test_serial_emulator.cpp.)
 
 #include <gtest/gtest.h>
 
@@ -43,50 +43,20 @@ TEST(PulseMeter, IgnoresRepeatedLevelsAndALeadingLow) {
   EXPECT_DOUBLE_EQ(*meter.last_pulse_us(), 1200.0);
 }
 
-TEST(SensorModel, LaserPinVoltageFollowsTable5ThroughTheDivider) {
-  duav::LaserParams laser;  // 200 mm at 0 V, 80 mm/V, on the ground at 200 mm, 1:2 divider
-  EXPECT_DOUBLE_EQ(duav::hil::laser_pin_volts(laser, 0.0), 0.0);
-  // z = 400 mm: distance 600 mm -> (600 - 200) / 80 = 5 V at the sensor, 2.5 V at the pin.
-  EXPECT_DOUBLE_EQ(duav::hil::laser_pin_volts(laser, 400.0), 2.5);
-  EXPECT_DOUBLE_EQ(duav::hil::laser_pin_volts(laser, 800.0), 5.0);
-  // Out of range the sensor saturates at 0 and 10 V.
-  EXPECT_DOUBLE_EQ(duav::hil::laser_pin_volts(laser, -50.0), 0.0);
-  EXPECT_DOUBLE_EQ(duav::hil::laser_pin_volts(laser, 900.0), 5.0);
-  // Mounted looking down from above: distance shrinks as z grows. z = 200 mm: 800 mm ->
-  // (800 - 200) / 80 = 7.5 V at the sensor, 3.75 V at the pin.
-  laser.distance_grows_with_altitude = false;
-  laser.ground_distance_mm = 1000.0;
-  EXPECT_DOUBLE_EQ(duav::hil::laser_pin_volts(laser, 200.0), 3.75);
-}
-
-TEST(SensorModel, LoadCellAndThrustOfEquation1) {
-  duav::LoadCellParams cell;  // 2 kgf/V, no offset, 1:2 divider
-  EXPECT_DOUBLE_EQ(duav::hil::load_pin_volts(cell, 2.0), 0.5);
-  EXPECT_DOUBLE_EQ(duav::hil::load_pin_volts(cell, 20.0), 5.0);
-  EXPECT_DOUBLE_EQ(duav::hil::load_pin_volts(cell, 30.0), 5.0);  // saturated at 10 V
-  duav::PlantParams plant;
-  // Hover: b tau_u + c = 0 at tau_u = -c/b, so the thrust carries the weight, m = 2.39 kgf.
-  EXPECT_NEAR(duav::hil::thrust_kgf(plant, plant.tau_esc0_us + plant.hover_tau_u_us()), 2.39,
-              1e-12);
-  // At tau_ESC0 = 1580 us: m (1 + c / g) = 2.39 (1 - 0.442705 / 9806.65).
-  EXPECT_NEAR(duav::hil::thrust_kgf(plant, 1580.0), 2.39 * (1.0 - 0.442705 / 9806.65), 1e-12);
-}
-
 TEST(SensorModel, TheChipsCodesAreTheOnesTheHostCalibrationExpects) {
-  // The harness's sensor physics (pin voltage) and the host's RigCalibration (code <-> z) are
-  // written separately; through the chip's ADC they must give the same code for every altitude
-  // and load, or HIL flights would carry a calibration error the rig does not have.
-  duav::AdcParams adc;
-  duav::LaserParams laser;
-  duav::LoadCellParams cell;
-  const duav::RigCalibration calibration(adc, laser, cell);
+  // The harness puts RigCalibration's pin voltages on the simulated chip, whose ADC model
+  // (SimulatedBoard::adc_code, from the datasheet) is written separately from the host's
+  // (RigCalibration::adc_code): they must agree on the code for every altitude and load, or HIL
+  // flights would carry a calibration error the rig does not have.
+  const duav::RigCalibration calibration(duav::AdcParams{}, duav::LaserParams{},
+                                         duav::LoadCellParams{});
   for (double z = -50.0; z <= 900.0; z += 0.0937) {
-    ASSERT_EQ(duav::hil::SimulatedBoard::adc_code(duav::hil::laser_pin_volts(laser, z)),
+    ASSERT_EQ(duav::hil::SimulatedBoard::adc_code(calibration.laser_pin_volts(z)),
               calibration.laser_code(z))
         << "z = " << z;
   }
   for (double kgf = -1.0; kgf <= 25.0; kgf += 0.00731) {
-    ASSERT_EQ(duav::hil::SimulatedBoard::adc_code(duav::hil::load_pin_volts(cell, kgf)),
+    ASSERT_EQ(duav::hil::SimulatedBoard::adc_code(calibration.load_pin_volts(kgf)),
               calibration.load_code(kgf))
         << kgf << " kgf";
   }

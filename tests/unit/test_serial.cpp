@@ -74,6 +74,28 @@ TEST(Calibration, LaserLookingDown) {
   EXPECT_NEAR(c.z_mm(512), 300.0, 0.78125);
 }
 
+TEST(Calibration, PinVoltagesFollowTable5ThroughTheDivider) {
+  // What the simulated rigs put on the ADC (Table 5: 200 mm at 0 V, 80 mm/V; 1:2 divider).
+  const RigCalibration c = table5();
+  EXPECT_DOUBLE_EQ(c.laser_pin_volts(0.0), 0.0);
+  // z = 400 mm: distance 600 mm -> (600 - 200) / 80 = 5 V at the sensor, 2.5 V at the pin.
+  EXPECT_DOUBLE_EQ(c.laser_pin_volts(400.0), 2.5);
+  EXPECT_DOUBLE_EQ(c.laser_pin_volts(800.0), 5.0);
+  // Out of range the sensor saturates at 0 and 10 V.
+  EXPECT_DOUBLE_EQ(c.laser_pin_volts(-50.0), 0.0);
+  EXPECT_DOUBLE_EQ(c.laser_pin_volts(900.0), 5.0);
+  // Looking down from 1000 mm: z = 200 mm is 800 mm -> 7.5 V at the sensor, 3.75 V at the pin.
+  LaserParams down;
+  down.distance_grows_with_altitude = false;
+  down.ground_distance_mm = 1000.0;
+  EXPECT_DOUBLE_EQ(RigCalibration(AdcParams{}, down, LoadCellParams{}).laser_pin_volts(200.0),
+                   3.75);
+  // Load cell, 2 kgf/V: 2 kgf = 1 V at the sensor, 0.5 V at the pin; 10 V at 20 kgf and above.
+  EXPECT_DOUBLE_EQ(c.load_pin_volts(2.0), 0.5);
+  EXPECT_DOUBLE_EQ(c.load_pin_volts(20.0), 5.0);
+  EXPECT_DOUBLE_EQ(c.load_pin_volts(30.0), 5.0);
+}
+
 TEST(Calibration, LoadCellByHand) {
   const RigCalibration c = table5();
   // 2.39 kgf (the vehicle's mass, section 4) = 1.195 V = 0.5975 V at the ADC = code 122.

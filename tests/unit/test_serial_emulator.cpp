@@ -222,6 +222,32 @@ TEST(EmulatorDevice, EscSpinsOnlyAfterItsArmingTime) {
 
 // With the ESC at a constant pulse P from rest on the ground, eq. (1)-(2) give
 // z(t) = (b (P - tau_ESC0) + c - fbar/m) t^2 / 2 while z' > 0 (no disturbance, no lag).
+TEST(EmulatorEsc, ArmsAfterContinuousIdlePulsesAndForgetsOnSignalLoss) {
+  EscModel esc(0.5, 1050.0);
+  EXPECT_DOUBLE_EQ(esc.on_pulse(0.0, 1000.0), 1000.0);
+  EXPECT_DOUBLE_EQ(esc.on_pulse(0.3, 1600.0), 1000.0);  // not armed: the motor stays off
+  // The 1600 us pulse restarted the count: idle from 0.4 s, armed at 0.9 s, not at 0.5 s.
+  esc.on_pulse(0.4, 1000.0);
+  esc.on_pulse(0.5, 1000.0);
+  EXPECT_FALSE(esc.armed());
+  esc.on_pulse(0.9, 1040.0);
+  EXPECT_TRUE(esc.armed());
+  EXPECT_DOUBLE_EQ(esc.on_pulse(1.0, 1700.0), 1700.0);
+  EXPECT_TRUE(esc.armed());  // armed, a working pulse does not disarm
+  esc.disarm();
+  EXPECT_FALSE(esc.armed());
+  EXPECT_DOUBLE_EQ(esc.output_us(), 1000.0);
+  EXPECT_DOUBLE_EQ(esc.on_pulse(1.1, 1700.0), 1000.0);
+}
+
+TEST(EmulatorSensors, LoadCellCarriesTheThrustOfEquationOne) {
+  const PlantParams plant;  // m = 2.39 kg, b, c of section 4
+  // Hover: b tau_u + c = 0 at tau_u = -c/b, so the thrust carries the weight, 2.39 kgf.
+  EXPECT_NEAR(load_cell_thrust_kgf(plant, plant.tau_esc0_us + plant.hover_tau_u_us()), 2.39, 1e-12);
+  // At tau_ESC0 = 1580 us: m (1 + c / g) = 2.39 (1 - 0.442705 / 9806.65).
+  EXPECT_NEAR(load_cell_thrust_kgf(plant, 1580.0), 2.39 * (1.0 - 0.442705 / 9806.65), 1e-12);
+}
+
 TEST(EmulatorPlant, ClimbFollowsEquationOne) {
   EmulatorParams p;
   p.esc_arming_s = 0.0;
