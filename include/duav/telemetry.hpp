@@ -2,6 +2,8 @@
 // What the experiment loop reports, and the interface of everything that consumes it: the CSV
 // writer, summary.json, the LCM publisher and the LCM log file.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -21,10 +23,10 @@ const char* to_string(RunPhase phase);
 /// Everything known about one control tick.
 struct TickRecord {
   std::int64_t tick = 0;
-  double t_s = 0.0;  ///< experiment time (simulated time, or rig time since start)
+  double t_s = 0.0;               ///< experiment time (simulated time, or rig time since start)
   std::int64_t wall_time_us = 0;  ///< wall clock (microseconds since the Unix epoch)
-  ReferenceSample ref;      ///< the reference as defined (e.g. eq. 31)
-  ReferenceSample tracked;  ///< what the controller tracks: ref after the optional prefilter
+  ReferenceSample ref;            ///< the reference as defined (e.g. eq. 31)
+  ReferenceSample tracked;        ///< what the controller tracks: ref after the optional prefilter
   Measurement meas;
   double zdot_estimate_mm_s = 0.0;
   /// Tracking error as the metrics judge it: z - z_d with the true z where known (simulation),
@@ -56,6 +58,14 @@ struct TelemetryParams {
   bool publish = true;         ///< false: log file only, no bus
 };
 
+/// Every how many control ticks telemetry.rate_hz publishes (and logs): tick k is sent when
+/// k % decimation == 0. The rate is rounded to a whole divisor of the control rate (300 Hz at
+/// 1 ms sends every 3rd tick, 333 Hz); 0 (or no known sample time) sends every tick.
+inline int telemetry_decimation(double rate_hz, double sample_time_s) {
+  if (!(rate_hz > 0.0) || !(sample_time_s > 0.0)) return 1;
+  return std::max(1, static_cast<int>(std::lround(1.0 / (rate_hz * sample_time_s))));
+}
+
 /// Final result of a run, as in summary.json and summary_t.
 struct RunSummary {
   std::string run_id;
@@ -69,6 +79,9 @@ struct RunSummary {
   std::int64_t ticks = 0;
 };
 
+/// A consumer of the loop's events. The loop may hand on_tick every tick or only some
+/// (ExperimentOptions::sink_decimation); a sink that keeps fewer decides by TickRecord::tick, so
+/// that its rows are the same whichever ticks it is shown.
 class TelemetrySink {
  public:
   virtual ~TelemetrySink() = default;

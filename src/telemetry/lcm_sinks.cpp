@@ -1,13 +1,19 @@
-// The LCM publisher and the LCM log writer. Both turn the loop's events into the same duav
-// messages (one encoder, LcmMessageSink) and differ only in where the bytes go (a Transport).
+// The LCM publisher and the LCM log writer. Both are one LcmSink: the control loop copies each
+// published tick, as the plain TickRecord it already has, into a lock-free single-producer ring;
+// a thread of the sink's own turns it into the duav messages (one encoder for both) and hands
+// the bytes to a Transport, the bus or the log file. The loop thread never encodes a tick, makes
+// a system call or takes a lock for it.
 
 #include "duav/lcm_sinks.hpp"
 
 #include <arpa/inet.h>
+#include <endian.h>
+#include <fcntl.h>
 #include <netinet/in.h>
 #include <pthread.h>
-#include <stdio_ext.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -15,16 +21,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <functional>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 #include <vector>
-
-#include <boost/lockfree/spsc_queue.hpp>
 
 #include <lcm/lcm.h>
 
@@ -53,19 +57,34 @@ static_assert(static_cast<int>(CommandStatus::kNonFinite) == command_t::STATUS_N
 static_assert(static_cast<int>(SampleStatus::kOk) == state_t::SAMPLE_OK);
 static_assert(static_cast<int>(SampleStatus::kStale) == state_t::SAMPLE_STALE);
 static_assert(static_cast<int>(SampleStatus::kFailsafe) == state_t::SAMPLE_FAILSAFE);
+// The loop hands a tick to the writing thread as a plain copy of its bytes.
+static_assert(std::is_trivially_copyable_v<TickRecord>);
 
 // LCM's built-in default (lcm.c); ttl=0 keeps multicast on this host.
 constexpr const char* kLcmDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
 constexpr const char* kLcmDefaultGroup = "239.255.76.67";
 constexpr int kLcmDefaultPort = 7667;
 
-// Queues of the publishing threads, in bytes (a tick's three messages take about 450). The bus:
-// 1 MiB is about 2 s of every-tick telemetry at 1 kHz, far more than a scheduling hiccup; beyond
-// that the bus cannot keep up and messages are dropped. The log: 4 MiB before the loop waits for
-// the disk.
-constexpr std::size_t kBusQueueBytes = 1 << 20;
-constexpr std::size_t kLogQueueBytes = 4 << 20;
-constexpr std::size_t kLogFileBufferBytes = 1 << 20;
+// Ring sizes in published ticks (a slot is 320 bytes). The bus: 1024 ticks are 1 s of every-tick
+// telemetry at 1 kHz, far more than a scheduling hiccup; beyond that the bus cannot keep up and
+// ticks are dropped. The ring is also what is still sent after the run ends (at most about 10 ms
+// of sendmsg). The log: 16384 ticks (5 MiB) before the loop waits for the disk.
+constexpr std::size_t kBusQueueTicks = 1024;
+constexpr std::size_t kLogQueueTicks = 16384;
+// The bus thread is best effort: when the machine is busy it yields to the control loop and to
+// the log thread (nice 10 has a tenth of the CPU share of nice 0). It needs about 9 us per tick
+// (three sendmsg), under 1 % of a core at 1 kHz in real time, which it gets at any nice value;
+// only a run faster than real time, which it could never keep up with, loses to it.
+constexpr int kBusThreadNice = 10;
+// The log thread collects events and hands them to the kernel in one write(2) when this much is
+// buffered, or whenever it has caught up with the loop (at least every kPoll).
+constexpr std::size_t kLogWriteBytes = 1 << 20;
+
+// LCM's log file format (lcm-proj.github.io/lcm, "LCM Log File format"): each event is the sync
+// word, then big-endian int64 event number (0, 1, ...), int64 timestamp, int32 channel length,
+// int32 data length, then the channel (no terminator) and the data.
+constexpr std::uint32_t kLogSyncWord = 0xEDA1DA01u;
+constexpr std::size_t kLogEventHeaderBytes = 4 + 8 + 8 + 4 + 4;
 
 constexpr const char* kMulticastFix =
     "  To publish on a machine without a network, route multicast over the loopback interface\n"
@@ -84,157 +103,163 @@ std::int64_t experiment_time_to_utime(double t_s) {
   return std::llround(t_s * 1e6);
 }
 
-/// Where encoded messages go. `utime` is the message's own timestamp.
+// One byte swap and one store each (a byte-by-byte loop compiles to a stack round trip that
+// stalls store forwarding, which cost the log thread 5 % of its time).
+void put_be32(std::uint8_t* p, std::uint32_t v) {
+  v = htobe32(v);
+  std::memcpy(p, &v, sizeof v);
+}
+
+void put_be64(std::uint8_t* p, std::uint64_t v) {
+  v = htobe64(v);
+  std::memcpy(p, &v, sizeof v);
+}
+
+/// Where the encoded messages go; used by the sink's own thread only. A message is encoded in
+/// place: begin_message gives room for it, end_message sends it.
 class Transport {
  public:
   virtual ~Transport() = default;
-  virtual void send(const std::string& channel, const std::vector<std::uint8_t>& data,
-                    std::int64_t utime) = 0;
-  /// The run ended: make everything sent so far durable.
-  virtual void flush() {}
-  /// False when every message would be dropped anyway (no bus): then nothing is encoded.
-  virtual bool active() const { return true; }
+  /// Room for one message of `size` bytes on `channel`, valid until end_message(). `utime` is
+  /// the message's own timestamp.
+  virtual std::uint8_t* begin_message(const std::string& channel, std::int64_t utime,
+                                      std::size_t size) = 0;
+  virtual void end_message() = 0;
+  /// The thread has caught up with the loop for now: pass on what is buffered.
+  virtual void idle() {}
+  /// The run ended: pass on everything sent so far.
+  virtual void flush() { idle(); }
 };
 
-/// Runs another Transport on a thread of its own. A socket send costs about 3 us of CPU and a
-/// log write can stall on disk write-back; the control loop (1 ms deadlines on the rig) only
-/// encodes and copies into a lock-free single-producer ring, without a lock or a system call.
-/// Messages keep their order. The worker polls the ring every kPoll, which bounds the delay a
-/// live viewer sees.
-class AsyncTransport final : public Transport {
+/// A message that is encoded on the loop thread (run info, phase changes, summary: a few per run,
+/// so their cost does not matter) and queued as bytes.
+struct EncodedMessage {
+  const std::string* channel = nullptr;  // a channel name of the LcmSink, which outlives it
+  std::int64_t utime = 0;
+  std::vector<std::uint8_t> bytes;
+  std::string controller;  // run_info_t only: the controller named in every gains_t
+};
+
+/// One slot of the ring: five cache lines of their own, so that the loop filling one slot and
+/// the thread reading the one before never write to the same line.
+struct alignas(64) Slot {
+  enum class Kind : std::uint8_t { kTick, kMessage, kFlush };
+  TickRecord tick;         // kTick
+  std::int64_t utime = 0;  // kTick: the tick's utime
+  union {
+    EncodedMessage* message;  // kMessage: owned by the slot until the thread takes it
+    std::uint64_t flush_id;   // kFlush
+  };
+  Kind kind = Kind::kTick;
+};
+static_assert(sizeof(Slot) == 5 * 64);
+
+/// A single-producer, single-consumer ring of slots that the producer fills in place (one copy
+/// of a tick, straight into shared memory) and the consumer reads in place. Lamport's queue, with
+/// each side caching the other's index so that it reads the other core's cache line only when
+/// the ring looks full (producer) or empty (consumer). boost::lockfree::spsc_queue has neither:
+/// its push copies a finished element and reloads the consumer's index every time.
+class SlotRing {
+ public:
+  explicit SlotRing(std::size_t capacity) : slots_(capacity + 1) {}  // every page touched now
+
+  /// Producer: the next free slot, or nullptr when the ring is full.
+  Slot* claim() {
+    const std::size_t next = advance(head_);
+    if (next == tail_seen_) {
+      tail_seen_ = tail_.load(std::memory_order_acquire);
+      if (next == tail_seen_) return nullptr;
+    }
+    return &slots_[head_];
+  }
+  /// Producer: hands the claimed slot to the consumer, and asks for the next slot's cache lines
+  /// for writing. They were last read by the consumer's core (or have left the caches, the ring
+  /// being larger than L2): fetching them now overlaps that miss with the loop's own work until
+  /// the next tick, where it would otherwise stall the copy (about 60 ns of a 0.4 us tick).
+  void publish() {
+    head_ = advance(head_);
+    head_shared_.store(head_, std::memory_order_release);
+    const char* next = reinterpret_cast<const char*>(&slots_[head_]);
+    for (std::size_t line = 0; line < sizeof(Slot); line += 64) {
+      __builtin_prefetch(next + line, 1 /* for writing */, 3);
+    }
+  }
+
+  /// Consumer: the oldest published slot, or nullptr when there is none.
+  Slot* front() {
+    if (tail_local_ == head_seen_) {
+      head_seen_ = head_shared_.load(std::memory_order_acquire);
+      if (tail_local_ == head_seen_) return nullptr;
+    }
+    return &slots_[tail_local_];
+  }
+  /// Consumer: gives the front slot back to the producer.
+  void pop() {
+    tail_local_ = advance(tail_local_);
+    tail_.store(tail_local_, std::memory_order_release);
+  }
+
+ private:
+  std::size_t advance(std::size_t i) const { return i + 1 == slots_.size() ? 0 : i + 1; }
+
+  std::vector<Slot> slots_;
+  // One cache line per writer and per shared index.
+  alignas(64) std::size_t head_ = 0, tail_seen_ = 0;        // producer only
+  alignas(64) std::size_t tail_local_ = 0, head_seen_ = 0;  // consumer only
+  alignas(64) std::atomic<std::size_t> head_shared_{0};
+  alignas(64) std::atomic<std::size_t> tail_{0};
+};
+
+/// The loop's events as duav_*_t messages on one Transport. The loop side (on_*) only copies a
+/// tick into the ring; encoding and sending happen on the thread, in the order of the events.
+class LcmSink final : public TelemetrySink {
  public:
   enum class WhenFull {
-    kWait,  ///< the producer waits for room: nothing is lost (the log file)
-    kDrop,  ///< the message is dropped and counted (the bus: best effort, like UDP itself)
+    kWait,       ///< the loop waits for room: nothing is lost (the log file)
+    kDropTicks,  ///< a tick that finds no room is dropped and counted (the bus: best effort,
+                 ///< like UDP itself); run info, phase changes and the summary still wait
   };
   /// Called at destruction when messages were dropped.
   using DropReport = std::function<void(std::int64_t dropped, std::int64_t total)>;
 
-  /// capacity_bytes: size of the ring. thread_name: shown by top -H and gdb (<= 15 characters).
-  AsyncTransport(std::unique_ptr<Transport> inner, WhenFull when_full, std::size_t capacity_bytes,
-                 const char* thread_name, DropReport on_close = {})
-      : inner_(std::move(inner)),
-        when_full_(when_full),
-        on_close_(std::move(on_close)),
-        ring_(capacity_bytes),
-        worker_([this] { run(); }) {
-    pthread_setname_np(worker_.native_handle(), thread_name);
-  }
-
-  ~AsyncTransport() override {
-    stop_.store(true, std::memory_order_release);
-    worker_.join();  // the worker sends what is still queued first
-    if (dropped_ > 0 && on_close_) on_close_(dropped_, total_);
-  }
-
-  void send(const std::string& channel, const std::vector<std::uint8_t>& data,
-            std::int64_t utime) override {
-    rethrow_if_failed();
-    ++total_;
-    const Header header{&channel, utime, data.size()};
-    record_.resize(sizeof header + data.size());
-    std::memcpy(record_.data(), &header, sizeof header);
-    std::memcpy(record_.data() + sizeof header, data.data(), data.size());
-    if (record_.size() > ring_.write_available()) {  // the only load of the worker's index
-      if (when_full_ == WhenFull::kDrop) {
-        ++dropped_;
-        return;
-      }
-      if (record_.size() > ring_.write_available() + ring_.read_available()) {
-        throw Error("LCM message of " + std::to_string(data.size()) + " bytes on " + channel +
-                    " is larger than the telemetry queue");
-      }
-      // Only the worker makes room; it is not waiting for anything but time.
-      while (record_.size() > ring_.write_available()) {
-        std::this_thread::sleep_for(std::chrono::microseconds(50));
-        rethrow_if_failed();
-      }
-    }
-    // One push publishes the whole record at once: the worker never sees half of one.
-    ring_.push(record_.data(), record_.size());
-    pushed_.store(++pushed_count_, std::memory_order_release);  // one writer: no locked add
-  }
-
-  void flush() override {
-    while (done_.load(std::memory_order_acquire) != pushed_.load(std::memory_order_relaxed)) {
-      std::this_thread::sleep_for(std::chrono::microseconds(100));
-    }
-    rethrow_if_failed();
-    inner_->flush();  // the worker has nothing to send and the only producer is here
-  }
-
- private:
-  struct Header {
-    const std::string* channel;  // a channel name of the LcmMessageSink, which outlives us
-    std::int64_t utime;
-    std::size_t size;
-  };
-  static constexpr std::chrono::milliseconds kPoll{2};
-
-  void rethrow_if_failed() const {
-    if (failed_.load(std::memory_order_acquire)) std::rethrow_exception(error_);
-  }
-
-  void run() {
-    std::vector<std::uint8_t> data;
-    while (true) {
-      const bool stopping = stop_.load(std::memory_order_acquire);
-      Header header{};
-      while (ring_.read_available() >= sizeof header) {
-        ring_.pop(reinterpret_cast<std::uint8_t*>(&header), sizeof header);
-        data.resize(header.size);
-        ring_.pop(data.data(), header.size);
-        if (!failed_.load(std::memory_order_relaxed)) {
-          try {
-            inner_->send(*header.channel, data, header.utime);
-          } catch (...) {
-            // Keep draining, so that a waiting producer wakes to the error, not to a full ring.
-            error_ = std::current_exception();
-            failed_.store(true, std::memory_order_release);
-          }
-        }
-        done_.store(++done_count_, std::memory_order_release);
-      }
-      if (stopping) return;  // stop_ was set before this last drain
-      std::this_thread::sleep_for(kPoll);
-    }
-  }
-
-  std::unique_ptr<Transport> inner_;
-  const WhenFull when_full_;
-  DropReport on_close_;
-  boost::lockfree::spsc_queue<std::uint8_t> ring_;
-  std::vector<std::uint8_t> record_;  // producer's staging buffer, reused
-  // Each counter has one writer; they sit on separate cache lines so that the producer and the
-  // worker do not invalidate each other's line on every message.
-  alignas(64) std::atomic<std::uint64_t> pushed_{0};
-  std::uint64_t pushed_count_ = 0;        // producer only
-  std::int64_t total_ = 0, dropped_ = 0;  // producer only
-  alignas(64) std::atomic<std::uint64_t> done_{0};
-  std::uint64_t done_count_ = 0;  // worker only
-  std::atomic<bool> stop_{false}, failed_{false};
-  std::exception_ptr error_;  // written by the worker before failed_ turns true
-  std::thread worker_;        // last: starts once everything above exists
-};
-
-/// Turns sink events into duav_*_t messages and hands the encoded bytes to a Transport.
-class LcmMessageSink final : public TelemetrySink {
- public:
-  LcmMessageSink(const TelemetryParams& params, std::unique_ptr<Transport> transport)
-      : transport_(std::move(transport)),
-        channel_state_(params.channel_prefix + kChannelState),
+  /// transport == nullptr: the sink is inert (no bus, or publish: false) and starts no thread.
+  /// thread_name: shown by top -H and gdb (<= 15 characters). thread_nice: added to the thread's
+  /// nice value (0: the loop's own priority).
+  LcmSink(const TelemetryParams& params, std::unique_ptr<Transport> transport, WhenFull when_full,
+          std::size_t capacity_ticks, const char* thread_name, int thread_nice = 0,
+          DropReport on_close = {})
+      : channel_state_(params.channel_prefix + kChannelState),
         channel_command_(params.channel_prefix + kChannelCommand),
         channel_gains_(params.channel_prefix + kChannelGains),
         channel_status_(params.channel_prefix + kChannelStatus),
         channel_run_info_(params.channel_prefix + kChannelRunInfo),
         channel_summary_(params.channel_prefix + kChannelSummary),
-        active_(transport_->active()) {}
-  // An asynchronous transport still refers to the channel names: it goes first.
-  ~LcmMessageSink() override { transport_.reset(); }
+        rate_hz_(params.rate_hz),
+        when_full_(when_full),
+        on_close_(std::move(on_close)),
+        transport_(std::move(transport)),
+        ring_(transport_ ? capacity_ticks : 1) {
+    if (!transport_) return;
+    worker_ = std::thread([this, thread_nice] {
+      // Linux keeps a nice value per thread; raising it needs no privilege. A failure leaves the
+      // thread at the loop's priority, which only costs the loop more of a shared core.
+      if (thread_nice != 0) setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), thread_nice);
+      run();
+    });
+    pthread_setname_np(worker_.native_handle(), thread_name);
+  }
+
+  ~LcmSink() override {
+    if (!worker_.joinable()) return;
+    stop_.store(true, std::memory_order_release);
+    worker_.join();  // the thread sends what is still queued first
+    if (dropped_ > 0 && on_close_) on_close_(dropped_, total_);
+  }
 
   void on_run_start(const RunInfo& info) override {
     wall_clock_ = info.utime_is_wall_clock;
-    controller_ = info.controller;
+    decimation_ = telemetry_decimation(rate_hz_, info.sample_time_s);
+    if (!transport_) return;
     run_info_t msg;
     // t = 0 of the experiment, in the run's time base.
     msg.utime = wall_clock_ ? info.start_wall_time_us : 0;
@@ -247,63 +272,31 @@ class LcmMessageSink final : public TelemetrySink {
     msg.sample_time_s = info.sample_time_s;
     msg.utime_is_wall_clock = info.utime_is_wall_clock;
     msg.start_wall_time_us = info.start_wall_time_us;
-    emit(channel_run_info_, msg, msg.utime);
+    emit(channel_run_info_, msg, msg.utime, info.controller);
   }
 
   void on_tick(const TickRecord& tick) override {
-    if (!active_) return;
+    if (!transport_ || (decimation_ != 1 && tick.tick % decimation_ != 0)) return;
+    rethrow_if_failed();
     const std::int64_t utime = wall_clock_ ? tick.wall_time_us : experiment_time_to_utime(tick.t_s);
-
-    state_.utime = utime;
-    state_.tick = tick.tick;
-    state_.t_s = tick.t_s;
-    state_.z_mm = tick.meas.z_true_mm;
-    state_.zdot_mm_s = tick.meas.zdot_true_mm_s;
-    state_.z_d_mm = tick.ref.z_mm;
-    state_.zdot_d_mm_s = tick.ref.zdot_mm_s;
-    state_.zddot_d_mm_s2 = tick.ref.zddot_mm_s2;
-    state_.z_cmd_mm = tick.tracked.z_mm;
-    state_.zdot_cmd_mm_s = tick.tracked.zdot_mm_s;
-    state_.zddot_cmd_mm_s2 = tick.tracked.zddot_mm_s2;
-    state_.error_mm = tick.error_mm;
-    state_.control_error_mm = tick.control_error_mm;
-    state_.z_measured_mm = tick.meas.z_mm;
-    state_.zdot_estimate_mm_s = tick.zdot_estimate_mm_s;
-    state_.mode = static_cast<std::int8_t>(tick.phase);
-    state_.sample_status = static_cast<std::int8_t>(tick.meas.status);
-    emit(channel_state_, state_, utime);
-
-    command_.utime = utime;
-    command_.tick = tick.tick;
-    command_.tau_u_requested_us = tick.command.tau_u_requested_us;
-    command_.tau_u_applied_us = tick.command.tau_u_applied_us;
-    command_.tau_esc_us = tick.command.pwm_us;
-    command_.applied_pwm_us = tick.meas.applied_pwm_us;
-    command_.saturated = tick.command.saturated;
-    command_.rate_limited = tick.command.rate_limited;
-    command_.status = static_cast<std::int8_t>(tick.command.status);
-    emit(channel_command_, command_, utime);
-
-    const ControllerTelemetry& g = tick.gains;
-    gains_.utime = utime;
-    gains_.tick = tick.tick;
-    gains_.controller = controller_;
-    gains_.sigma = g.sigma;
-    gains_.kp = g.kp;
-    gains_.ki = g.ki;
-    gains_.kd = g.kd;
-    gains_.integral = g.integral;
-    gains_.k = g.k;
-    gains_.delta = g.delta;
-    for (int i = 0; i < 3; ++i) {
-      gains_.mu_k[i] = g.mu_k[i];
-      gains_.mu_delta[i] = g.mu_delta[i];
+    last_utime_ = utime;
+    total_ += 3;  // state_t, command_t, gains_t
+    Slot* slot = ring_.claim();
+    if (slot == nullptr) {
+      if (when_full_ == WhenFull::kDropTicks) {
+        dropped_ += 3;
+        return;
+      }
+      slot = claim_waiting();
     }
-    gains_.tau_v_mm_s2 = g.tau_v;
-    emit(channel_gains_, gains_, utime);
+    slot->tick = tick;  // the loop's whole cost: one copy
+    slot->utime = utime;
+    slot->kind = Slot::Kind::kTick;
+    ring_.publish();
   }
 
   void on_phase(RunPhase phase, const std::string& message, double t_s) override {
+    if (!transport_) return;
     status_t msg;
     msg.utime = wall_clock_ ? wall_clock_now_us() : experiment_time_to_utime(t_s);
     msg.t_s = t_s;
@@ -314,6 +307,7 @@ class LcmMessageSink final : public TelemetrySink {
   }
 
   void on_run_end(const RunSummary& summary) override {
+    if (!transport_) return;
     summary_t msg;
     // In simulation the run ends with its last event; on the rig, now.
     msg.utime = wall_clock_ ? wall_clock_now_us() : last_utime_;
@@ -361,34 +355,198 @@ class LcmMessageSink final : public TelemetrySink {
       msg.counter_value.push_back(value);
     }
     emit(channel_summary_, msg, msg.utime);
-    transport_->flush();
+    flush();
   }
 
  private:
+  static constexpr std::chrono::milliseconds kPoll{2};
+
+  void rethrow_if_failed() const {
+    if (failed_.load(std::memory_order_acquire)) std::rethrow_exception(error_);
+  }
+
+  /// Only the thread makes room, and it waits for nothing but time (and the disk).
+  Slot* claim_waiting() {
+    Slot* slot = nullptr;
+    while ((slot = ring_.claim()) == nullptr) {
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+      rethrow_if_failed();
+    }
+    return slot;
+  }
+
   template <class Message>
-  void emit(const std::string& channel, const Message& msg, std::int64_t utime) {
-    if (!active_) return;
+  void emit(const std::string& channel, const Message& msg, std::int64_t utime,
+            std::string controller = {}) {
+    rethrow_if_failed();
+    auto encoded = std::make_unique<EncodedMessage>();
+    encoded->channel = &channel;
+    encoded->utime = utime;
+    encoded->controller = std::move(controller);
     const int size = msg.getEncodedSize();
-    buffer_.resize(static_cast<std::size_t>(size));
-    if (msg.encode(buffer_.data(), 0, size) != size) {
+    encoded->bytes.resize(static_cast<std::size_t>(size));
+    if (msg.encode(encoded->bytes.data(), 0, size) != size) {
       throw Error("LCM encoding of a message for " + channel + " failed");
     }
     last_utime_ = utime;
-    transport_->send(channel, buffer_, utime);
+    ++total_;
+    Slot* slot = claim_waiting();
+    slot->message = encoded.release();  // the thread deletes it
+    slot->kind = Slot::Kind::kMessage;
+    ring_.publish();
   }
 
-  std::unique_ptr<Transport> transport_;
+  /// Returns once the thread has sent everything queued before and flushed the transport.
+  void flush() {
+    const std::uint64_t id = ++flush_requested_;
+    Slot* slot = claim_waiting();
+    slot->flush_id = id;
+    slot->kind = Slot::Kind::kFlush;
+    ring_.publish();
+    while (flushed_.load(std::memory_order_acquire) < id) {
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    rethrow_if_failed();
+  }
+
+  // --- The sink's thread ------------------------------------------------------------------------
+
+  void run() {
+    while (true) {
+      const bool stopping = stop_.load(std::memory_order_acquire);
+      bool any = false;
+      while (Slot* slot = ring_.front()) {
+        handle(*slot);
+        ring_.pop();
+        any = true;
+      }
+      if (any) guarded([this] { transport_->idle(); });
+      if (stopping) return;  // stop_ was set before this last drain
+      std::this_thread::sleep_for(kPoll);
+    }
+  }
+
+  /// Runs an action of the transport; after a failure it runs none (but the ring is still
+  /// drained, so that a waiting loop wakes to the error, not to a full ring).
+  template <class Action>
+  void guarded(Action&& action) {
+    if (failed_.load(std::memory_order_relaxed)) return;
+    try {
+      action();
+    } catch (...) {
+      error_ = std::current_exception();
+      failed_.store(true, std::memory_order_release);
+    }
+  }
+
+  void handle(Slot& slot) {
+    switch (slot.kind) {
+      case Slot::Kind::kTick:
+        guarded([&] { send_tick(slot.tick, slot.utime); });
+        break;
+      case Slot::Kind::kMessage: {
+        const std::unique_ptr<EncodedMessage> m(slot.message);
+        if (!m->controller.empty()) gains_.controller = m->controller;
+        guarded([&] {
+          std::uint8_t* dst = transport_->begin_message(*m->channel, m->utime, m->bytes.size());
+          std::memcpy(dst, m->bytes.data(), m->bytes.size());
+          transport_->end_message();
+        });
+        break;
+      }
+      case Slot::Kind::kFlush:
+        guarded([this] { transport_->flush(); });
+        flushed_.store(slot.flush_id, std::memory_order_release);
+        break;
+    }
+  }
+
+  template <class Message>
+  void send(const std::string& channel, const Message& msg, std::int64_t utime) {
+    const int size = msg.getEncodedSize();
+    std::uint8_t* dst = transport_->begin_message(channel, utime, static_cast<std::size_t>(size));
+    if (msg.encode(dst, 0, size) != size) {
+      throw Error("LCM encoding of a message for " + channel + " failed");
+    }
+    transport_->end_message();
+  }
+
+  void send_tick(const TickRecord& tick, std::int64_t utime) {
+    state_.utime = utime;
+    state_.tick = tick.tick;
+    state_.t_s = tick.t_s;
+    state_.z_mm = tick.meas.z_true_mm;
+    state_.zdot_mm_s = tick.meas.zdot_true_mm_s;
+    state_.z_d_mm = tick.ref.z_mm;
+    state_.zdot_d_mm_s = tick.ref.zdot_mm_s;
+    state_.zddot_d_mm_s2 = tick.ref.zddot_mm_s2;
+    state_.z_cmd_mm = tick.tracked.z_mm;
+    state_.zdot_cmd_mm_s = tick.tracked.zdot_mm_s;
+    state_.zddot_cmd_mm_s2 = tick.tracked.zddot_mm_s2;
+    state_.error_mm = tick.error_mm;
+    state_.control_error_mm = tick.control_error_mm;
+    state_.z_measured_mm = tick.meas.z_mm;
+    state_.zdot_estimate_mm_s = tick.zdot_estimate_mm_s;
+    state_.mode = static_cast<std::int8_t>(tick.phase);
+    state_.sample_status = static_cast<std::int8_t>(tick.meas.status);
+    send(channel_state_, state_, utime);
+
+    command_.utime = utime;
+    command_.tick = tick.tick;
+    command_.tau_u_requested_us = tick.command.tau_u_requested_us;
+    command_.tau_u_applied_us = tick.command.tau_u_applied_us;
+    command_.tau_esc_us = tick.command.pwm_us;
+    command_.applied_pwm_us = tick.meas.applied_pwm_us;
+    command_.saturated = tick.command.saturated;
+    command_.rate_limited = tick.command.rate_limited;
+    command_.status = static_cast<std::int8_t>(tick.command.status);
+    send(channel_command_, command_, utime);
+
+    const ControllerTelemetry& g = tick.gains;
+    gains_.utime = utime;
+    gains_.tick = tick.tick;
+    gains_.sigma = g.sigma;
+    gains_.kp = g.kp;
+    gains_.ki = g.ki;
+    gains_.kd = g.kd;
+    gains_.integral = g.integral;
+    gains_.k = g.k;
+    gains_.delta = g.delta;
+    for (int i = 0; i < 3; ++i) {
+      gains_.mu_k[i] = g.mu_k[i];
+      gains_.mu_delta[i] = g.mu_delta[i];
+    }
+    gains_.tau_v_mm_s2 = g.tau_v;
+    send(channel_gains_, gains_, utime);
+  }
+
+  // Fixed at construction, read by both sides.
   const std::string channel_state_, channel_command_, channel_gains_, channel_status_,
       channel_run_info_, channel_summary_;
-  const bool active_;
+  const double rate_hz_;
+  const WhenFull when_full_;
+  DropReport on_close_;
+  std::unique_ptr<Transport> transport_;  // used by the thread only
+  SlotRing ring_;
+
+  // The loop's side.
   bool wall_clock_ = false;
-  std::string controller_;
+  int decimation_ = 1;
   std::int64_t last_utime_ = 0;
-  // Reused every tick so that the loop does not allocate.
-  std::vector<std::uint8_t> buffer_;
+  std::int64_t total_ = 0, dropped_ = 0;  // messages
+  std::uint64_t flush_requested_ = 0;
+
+  // The thread's side. Reused every tick so that encoding does not allocate; gains_.controller is
+  // set once, from the run info.
   state_t state_;
   command_t command_;
   gains_t gains_;
+
+  // Shared. Each has one writer; the thread's acknowledgement sits on its own cache line.
+  alignas(64) std::atomic<std::uint64_t> flushed_{0};
+  std::atomic<bool> stop_{false}, failed_{false};
+  std::exception_ptr error_;  // written by the thread before failed_ turns true
+  std::thread worker_;        // last: starts once everything above exists
 };
 
 /// Why a udpm:// URL cannot reach its group, or "" when it can (or is not a udpm URL). LCM's
@@ -420,30 +578,35 @@ std::string udpm_route_problem(const std::string& url) {
   return problem;
 }
 
+/// lcm_publish, one datagram (one sendmsg, about 3 us of CPU) per message.
 class BusTransport final : public Transport {
  public:
   /// owned: destroy lcm with the transport. warnings: where the one warning goes (may be null
   /// when the caller owns a working instance).
-  BusTransport(lcm_t* lcm, bool owned, std::string url, std::ostream* warnings, bool warned)
-      : lcm_(lcm), owned_(owned), url_(std::move(url)), warnings_(warnings), warned_(warned) {}
+  BusTransport(lcm_t* lcm, bool owned, std::string url, std::ostream* warnings)
+      : lcm_(lcm), owned_(owned), url_(std::move(url)), warnings_(warnings) {}
   ~BusTransport() override {
-    if (owned_ && lcm_ != nullptr) lcm_destroy(lcm_);
+    if (owned_) lcm_destroy(lcm_);
   }
 
-  bool active() const override { return lcm_ != nullptr; }
+  std::uint8_t* begin_message(const std::string& channel, std::int64_t /*utime*/,
+                              std::size_t size) override {
+    channel_ = &channel;
+    buffer_.resize(size);
+    return buffer_.data();
+  }
 
-  void send(const std::string& channel, const std::vector<std::uint8_t>& data,
-            std::int64_t /*utime*/) override {
-    if (lcm_ == nullptr) return;
-    if (lcm_publish(lcm_, channel.c_str(), data.data(), static_cast<unsigned>(data.size())) != 0 &&
+  void end_message() override {
+    if (lcm_publish(lcm_, channel_->c_str(), buffer_.data(),
+                    static_cast<unsigned>(buffer_.size())) != 0 &&
         !warned_) {
       warned_ = true;
       if (warnings_ != nullptr) {
         // One write: this runs on the publishing thread, beside the loop's own output.
         std::ostringstream text;
         text << "duav: warning: publishing on the LCM bus " << url_ << " failed (channel "
-             << channel << "); telemetry messages that cannot be sent are dropped, the run goes "
-             << "on.\n"
+             << *channel_ << "); telemetry messages that cannot be sent are dropped, the run "
+             << "goes on.\n"
              << kMulticastFix;
         *warnings_ << text.str() << std::flush;
       }
@@ -455,53 +618,88 @@ class BusTransport final : public Transport {
   bool owned_;
   std::string url_;
   std::ostream* warnings_;
-  bool warned_;
+  bool warned_ = false;
+  const std::string* channel_ = nullptr;
+  std::vector<std::uint8_t> buffer_;
 };
 
-/// A sink that drops everything (publish: false).
-class NullTransport final : public Transport {
+/// An LCM event log written directly: each event is laid out in a buffer (header, channel and
+/// the message encoded in place) and the buffer goes to the kernel in one write(2) per about
+/// 1 MiB. LCM's own lcm_eventlog_write_event makes seven stdio calls per event.
+class LogFileTransport final : public Transport {
  public:
-  void send(const std::string&, const std::vector<std::uint8_t>&, std::int64_t) override {}
-  bool active() const override { return false; }
-};
-
-class LogTransport final : public Transport {
- public:
-  explicit LogTransport(const std::string& path)
-      : path_(path), log_(lcm_eventlog_create(path.c_str(), "w")) {
-    if (log_ == nullptr) {
+  explicit LogFileTransport(const std::string& path) : path_(path), fd_(open_new(path)) {
+    if (fd_ < 0) {
       throw Error("cannot create the LCM log file " + path + ": " + std::strerror(errno));
     }
-    // LCM writes each event as seven small fwrite calls. One thread at a time uses the FILE (the
-    // writer thread, or flush() once that thread is idle), so stdio's per-call lock is not needed;
-    // with a larger buffer that makes writing about 30 % cheaper.
-    std::setvbuf(log_->f, nullptr, _IOFBF, kLogFileBufferBytes);
-    __fsetlocking(log_->f, FSETLOCKING_BYCALLER);
+    buffer_.resize(kLogWriteBytes);
   }
-  ~LogTransport() override { lcm_eventlog_destroy(log_); }
-
-  void send(const std::string& channel, const std::vector<std::uint8_t>& data,
-            std::int64_t utime) override {
-    lcm_eventlog_event_t event{};
-    event.timestamp = utime;
-    event.channellen = static_cast<std::int32_t>(channel.size());
-    event.datalen = static_cast<std::int32_t>(data.size());
-    event.channel = const_cast<char*>(channel.c_str());
-    event.data = const_cast<std::uint8_t*>(data.data());
-    if (lcm_eventlog_write_event(log_, &event) != 0) {
-      throw Error("writing the LCM log file " + path_ + " failed: " + std::strerror(errno));
+  ~LogFileTransport() override {
+    try {
+      write_out();
+    } catch (const Error&) {
+      // A failed write has already been reported, or the run is unwinding from another error.
     }
+    ::close(fd_);
   }
 
-  void flush() override {
-    if (std::fflush(log_->f) != 0) {
-      throw Error("writing the LCM log file " + path_ + " failed: " + std::strerror(errno));
+  std::uint8_t* begin_message(const std::string& channel, std::int64_t utime,
+                              std::size_t size) override {
+    const std::size_t event_bytes = kLogEventHeaderBytes + channel.size() + size;
+    if (used_ + event_bytes > buffer_.size()) {
+      write_out();
+      if (event_bytes > buffer_.size()) buffer_.resize(event_bytes);
     }
+    std::uint8_t* p = buffer_.data() + used_;
+    put_be32(p, kLogSyncWord);
+    put_be64(p + 4, static_cast<std::uint64_t>(event_number_));
+    put_be64(p + 12, static_cast<std::uint64_t>(utime));
+    put_be32(p + 20, static_cast<std::uint32_t>(channel.size()));
+    put_be32(p + 24, static_cast<std::uint32_t>(size));
+    std::memcpy(p + kLogEventHeaderBytes, channel.data(), channel.size());
+    pending_ = event_bytes;
+    return p + kLogEventHeaderBytes + channel.size();
   }
+
+  void end_message() override {
+    used_ += pending_;
+    pending_ = 0;
+    ++event_number_;
+  }
+
+  void idle() override { write_out(); }
 
  private:
+  /// A regular file from an earlier run into the same folder is removed rather than truncated:
+  /// ext4 (auto_da_alloc) writes a file that was truncated to zero and written again out to disk
+  /// when it is closed, which stalls the end of a run by tens of milliseconds per 100 MiB of
+  /// log; a new file is written back in the background as usual. Anything else (a device such
+  /// as /dev/full, a link) is opened as it is.
+  static int open_new(const std::string& path) {
+    struct stat st {};
+    if (::lstat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode)) ::unlink(path.c_str());
+    return ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  }
+
+  void write_out() {
+    std::size_t done = 0;
+    while (done < used_) {
+      const ssize_t n = ::write(fd_, buffer_.data() + done, used_ - done);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        used_ = 0;  // the bytes are lost either way; do not report them twice
+        throw Error("writing the LCM log file " + path_ + " failed: " + std::strerror(errno));
+      }
+      done += static_cast<std::size_t>(n);
+    }
+    used_ = 0;
+  }
+
   std::string path_;
-  lcm_eventlog_t* log_;
+  int fd_;
+  std::vector<std::uint8_t> buffer_;
+  std::size_t used_ = 0, pending_ = 0;
+  std::int64_t event_number_ = 0;
 };
 
 }  // namespace
@@ -515,9 +713,10 @@ std::string resolve_lcm_url(const TelemetryParams& params) {
 
 std::unique_ptr<TelemetrySink> make_lcm_publisher(const TelemetryParams& params,
                                                   std::ostream& warnings) {
-  if (!params.publish) {
-    return std::make_unique<LcmMessageSink>(params, std::make_unique<NullTransport>());
-  }
+  auto inert = [&params] {
+    return std::make_unique<LcmSink>(params, nullptr, LcmSink::WhenFull::kDropTicks, 0, "");
+  };
+  if (!params.publish) return inert();
   const std::string url = resolve_lcm_url(params);
   lcm_t* lcm = nullptr;
   const std::string route_problem = udpm_route_problem(url);
@@ -528,9 +727,8 @@ std::unique_ptr<TelemetrySink> make_lcm_publisher(const TelemetryParams& params,
                                        : route_problem)
              << "); telemetry is not published, the run goes on.\n"
              << kMulticastFix << std::flush;
+    return inert();
   }
-  auto bus = std::make_unique<BusTransport>(lcm, true, url, &warnings, lcm == nullptr);
-  if (lcm == nullptr) return std::make_unique<LcmMessageSink>(params, std::move(bus));
   std::ostream* out = &warnings;
   auto report = [out, url](std::int64_t dropped, std::int64_t total) {
     std::ostringstream text;
@@ -539,25 +737,22 @@ std::unique_ptr<TelemetrySink> make_lcm_publisher(const TelemetryParams& params,
          << "all; to watch live use --realtime or a lower telemetry.rate_hz).\n";
     *out << text.str() << std::flush;
   };
-  return std::make_unique<LcmMessageSink>(
-      params, std::make_unique<AsyncTransport>(std::move(bus), AsyncTransport::WhenFull::kDrop,
-                                               kBusQueueBytes, "duav-lcm-bus", report));
+  return std::make_unique<LcmSink>(params, std::make_unique<BusTransport>(lcm, true, url, out),
+                                   LcmSink::WhenFull::kDropTicks, kBusQueueTicks, "duav-lcm-bus",
+                                   kBusThreadNice, report);
 }
 
 std::unique_ptr<TelemetrySink> make_lcm_publisher(lcm_t* lcm, const TelemetryParams& params) {
   if (lcm == nullptr) throw Error("make_lcm_publisher: no LCM instance given");
-  auto bus = std::make_unique<BusTransport>(lcm, false, "(caller's instance)", nullptr, false);
-  return std::make_unique<LcmMessageSink>(
-      params, std::make_unique<AsyncTransport>(std::move(bus), AsyncTransport::WhenFull::kDrop,
-                                               kBusQueueBytes, "duav-lcm-bus"));
+  return std::make_unique<LcmSink>(
+      params, std::make_unique<BusTransport>(lcm, false, "(caller's instance)", nullptr),
+      LcmSink::WhenFull::kDropTicks, kBusQueueTicks, "duav-lcm-bus", kBusThreadNice);
 }
 
 std::unique_ptr<TelemetrySink> make_lcm_log_writer(const std::string& path,
                                                    const TelemetryParams& params) {
-  return std::make_unique<LcmMessageSink>(
-      params, std::make_unique<AsyncTransport>(std::make_unique<LogTransport>(path),
-                                               AsyncTransport::WhenFull::kWait, kLogQueueBytes,
-                                               "duav-lcm-log"));
+  return std::make_unique<LcmSink>(params, std::make_unique<LogFileTransport>(path),
+                                   LcmSink::WhenFull::kWait, kLogQueueTicks, "duav-lcm-log");
 }
 
 }  // namespace duav

@@ -7,10 +7,13 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include <lcm/lcm.h>
 #include <lcm/lcm-cpp.hpp>
 
 #include "duav/command_t.hpp"
@@ -439,10 +442,10 @@ TEST(LcmLogWriter, IsCompleteOnDiskAtRunEndBeforeTheSinkCloses) {
 }
 
 TEST(LcmLogWriter, KeepsEveryMessageInOrderWhenTheRunOutpacesTheDisk) {
-  // 60000 messages: several times the writer's queue, so the loop must wait for room rather
-  // than drop (the log is the complete record of a run).
+  // 50000 ticks fed without pause: three times the writer's queue of 16384 ticks, so the loop
+  // must wait for room rather than drop (the log is the complete record of a run).
   const std::string path = temp_path("long.lcmlog");
-  const int ticks = 20000;
+  const int ticks = 50000;
   {
     auto sink = make_lcm_log_writer(path, TelemetryParams{});
     sink->on_run_start(make_run_info());
@@ -476,6 +479,125 @@ TEST(LcmLogWriter, AFullDiskFailsTheRunInsteadOfLosingTheLog) {
         sink->on_run_end(make_summary());
       },
       Error);
+}
+
+std::vector<std::uint8_t> file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+std::uint64_t big_endian(const std::vector<std::uint8_t>& bytes, std::size_t at, int size) {
+  std::uint64_t v = 0;
+  for (int i = 0; i < size; ++i) v = (v << 8) | bytes.at(at + i);
+  return v;
+}
+
+TEST(LcmLogWriter, WritesLcmsLogFormatByteForByte) {
+  const std::string path = temp_path("format.lcmlog");
+  {
+    auto sink = make_lcm_log_writer(path, TelemetryParams{});
+    feed(*sink, make_run_info());
+  }
+  const std::vector<std::uint8_t> ours = file_bytes(path);
+
+  // The first event by hand, from the format's documentation: sync word 0xEDA1DA01, then
+  // big-endian event number 0, timestamp 0 (t = 0), channel length 13 ("DUAV_RUN_INFO"), data
+  // length, the channel without terminator, and the encoded run_info_t.
+  const std::vector<RawMessage> events = read_log(path);
+  ASSERT_EQ(events.size(), 9u);
+  ASSERT_GT(ours.size(), 28u + 13u);
+  EXPECT_EQ(big_endian(ours, 0, 4), 0xEDA1DA01u);
+  EXPECT_EQ(big_endian(ours, 4, 8), 0u);
+  EXPECT_EQ(big_endian(ours, 12, 8), 0u);
+  EXPECT_EQ(big_endian(ours, 20, 4), 13u);
+  EXPECT_EQ(big_endian(ours, 24, 4), events[0].data.size());
+  EXPECT_EQ(std::string(ours.begin() + 28, ours.begin() + 41), "DUAV_RUN_INFO");
+  EXPECT_TRUE(std::equal(events[0].data.begin(), events[0].data.end(), ours.begin() + 41));
+  // The second event follows at once, numbered 1.
+  const std::size_t second = 41 + events[0].data.size();
+  EXPECT_EQ(big_endian(ours, second, 4), 0xEDA1DA01u);
+  EXPECT_EQ(big_endian(ours, second + 4, 8), 1u);
+
+  // The same events written by LCM's own writer give the same file.
+  const std::string theirs_path = temp_path("format_lcm.lcmlog");
+  lcm_eventlog_t* log = lcm_eventlog_create(theirs_path.c_str(), "w");
+  ASSERT_NE(log, nullptr);
+  for (const RawMessage& e : events) {
+    lcm_eventlog_event_t event{};
+    event.timestamp = e.timestamp;
+    event.channellen = static_cast<std::int32_t>(e.channel.size());
+    event.datalen = static_cast<std::int32_t>(e.data.size());
+    event.channel = const_cast<char*>(e.channel.c_str());
+    event.data = const_cast<std::uint8_t*>(e.data.data());
+    ASSERT_EQ(lcm_eventlog_write_event(log, &event), 0);
+  }
+  lcm_eventlog_destroy(log);
+  EXPECT_EQ(ours, file_bytes(theirs_path));
+  std::remove(path.c_str());
+  std::remove(theirs_path.c_str());
+}
+
+TEST(LcmLogWriter, AMessageLargerThanItsWriteBufferIsWrittenWhole) {
+  // The writer hands the kernel about 1 MiB at a time; a 3 MiB config must still be one event.
+  const std::string path = temp_path("large.lcmlog");
+  RunInfo info = make_run_info();
+  info.config_text = std::string(3 << 20, 'x') + "\nend: true\n";
+  {
+    auto sink = make_lcm_log_writer(path, TelemetryParams{});
+    feed(*sink, info);
+  }
+  const std::vector<RawMessage> events = read_log(path);
+  ASSERT_EQ(events.size(), 9u);
+  EXPECT_EQ(decode<run_info_t>(events[0]).config_yaml, info.config_text);
+  expect_state(decode<state_t>(events[1]), 0, 0.0, 0);
+  expect_summary(decode<summary_t>(events[8]), 280'000'000);
+  std::remove(path.c_str());
+}
+
+/// The ticks of the DUAV_STATE messages in `messages`.
+std::vector<std::int64_t> state_ticks(const std::vector<RawMessage>& messages) {
+  std::vector<std::int64_t> ticks;
+  for (const RawMessage& m : messages) {
+    if (m.channel == "DUAV_STATE") ticks.push_back(decode<state_t>(m).tick);
+  }
+  return ticks;
+}
+
+std::vector<std::int64_t> every(std::int64_t step, std::int64_t end) {
+  std::vector<std::int64_t> v;
+  for (std::int64_t k = 0; k < end; k += step) v.push_back(k);
+  return v;
+}
+
+TEST(LcmSinks, PublishAndLogEveryTickThatTheRateKeeps) {
+  // At 1 ms ticks, 100 Hz keeps every 10th tick and 300 Hz every 3rd (333 Hz: the nearest whole
+  // divisor of the control rate); the sinks decide by the tick's index, so they may be handed
+  // every tick.
+  for (const auto& [rate_hz, step] : {std::pair{100.0, 10}, std::pair{300.0, 3}}) {
+    TelemetryParams params;
+    params.rate_hz = rate_hz;
+    lcm::LCM bus("memq://");
+    Recorder recorder;
+    bus.subscribe(".*", &Recorder::handle, &recorder)->setQueueCapacity(0);
+    const std::string path = temp_path("rate.lcmlog");
+    {
+      auto log = make_lcm_log_writer(path, params);
+      auto publisher = make_lcm_publisher(bus.getUnderlyingLCM(), params);
+      for (TelemetrySink* sink : {log.get(), publisher.get()}) {
+        sink->on_run_start(make_run_info());  // sample_time_s = 0.001
+        for (int k = 0; k < 100; ++k) sink->on_tick(make_tick(k, 0.001 * k));
+        sink->on_run_end(make_summary());
+      }
+    }
+    dispatch_all(bus);
+    EXPECT_EQ(state_ticks(read_log(path)), every(step, 100)) << rate_hz << " Hz";
+    EXPECT_EQ(state_ticks(recorder.messages), every(step, 100)) << rate_hz << " Hz";
+    std::remove(path.c_str());
+  }
+  EXPECT_EQ(telemetry_decimation(0.0, 0.001), 1);
+  EXPECT_EQ(telemetry_decimation(1000.0, 0.001), 1);
+  EXPECT_EQ(telemetry_decimation(100.0, 0.001), 10);
+  EXPECT_EQ(telemetry_decimation(100.0, 0.0), 1);  // no sample time known: every tick
 }
 
 TEST(LcmPublisher, KeepsOrderAcrossItsThread) {

@@ -43,12 +43,16 @@ def test_unreachable_bus_still_gives_a_complete_log(routeless_namespace, duav_ru
     np.testing.assert_array_equal(state.utime, np.round(state.t_s * 1e6).astype(np.int64))
     np.testing.assert_array_equal(np.diff(state.utime), 1000)
     assert not log["DUAV_RUN_INFO"].messages[0].utime_is_wall_clock
-    # The last event of the file is the summary: nothing was cut off.
+    # LCM's own Python reader walks the whole file (duav writes it without LCM's writer): the
+    # events are numbered 0, 1, 2, ... in order, and the last one is the summary, so nothing was
+    # cut off.
     events = duav_lcm.lcm.EventLog(str(out / "run.lcmlog"), "r")
+    numbers = []
     last = None
     for last in events:
-        pass
+        numbers.append(last.eventnum)
     events.close()
+    assert numbers == list(range(sum(counts.values())))
     assert last is not None and last.channel == "DUAV_SUMMARY"
 
     checks.assert_matches_csv(log, out / "timeseries.csv")
