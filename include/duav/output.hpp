@@ -15,7 +15,9 @@ const std::vector<std::string>& csv_columns();
 
 class CsvSink final : public TelemetrySink {
  public:
-  /// Throws duav::Error when the file cannot be created.
+  /// One row per `decimation` control ticks (output.csv_decimation): the ticks k with
+  /// k % decimation == 0, whatever telemetry.rate_hz is. Throws duav::Error when the file cannot
+  /// be created.
   CsvSink(const std::string& path, int decimation);
   void on_run_start(const RunInfo&) override {}
   void on_tick(const TickRecord& tick) override;
@@ -26,7 +28,6 @@ class CsvSink final : public TelemetrySink {
   std::ofstream out_;
   std::string path_;
   int decimation_;
-  std::int64_t rows_seen_ = 0;
 };
 
 /// Writes summary.json at the end of the run.

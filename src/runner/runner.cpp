@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
+#include <numeric>
 
 #include "duav/error.hpp"
 #include "duav/lcm_sinks.hpp"
@@ -30,10 +31,12 @@ ExperimentOptions make_experiment_options(const ExperimentConfig& config,
   }
   o.safety = config.safety;
   o.landing = config.landing;
-  const double rate = config.telemetry.rate_hz;
-  o.sink_decimation =
-      rate > 0.0 ? std::max(1, static_cast<int>(std::lround(1.0 / (rate * config.run.sample_time_s))))
-                 : 1;
+  // Each sink keeps its own ticks by their index (the LCM sinks every
+  // telemetry_decimation(rate_hz) ticks, the CSV every csv_decimation ticks); the loop hands on
+  // only the ticks that at least one of them keeps.
+  o.sink_decimation = telemetry_decimation(config.telemetry.rate_hz, config.run.sample_time_s);
+  if (config.output.csv)
+    o.sink_decimation = std::gcd(o.sink_decimation, config.output.csv_decimation);
   return o;
 }
 

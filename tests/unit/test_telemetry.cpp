@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <sstream>
@@ -17,10 +18,12 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "duav/command_t.hpp"
+#include "duav/config.hpp"
 #include "duav/error.hpp"
 #include "duav/gains_t.hpp"
 #include "duav/lcm_sinks.hpp"
 #include "duav/run_info_t.hpp"
+#include "duav/runner.hpp"
 #include "duav/state_t.hpp"
 #include "duav/status_t.hpp"
 #include "duav/summary_t.hpp"
@@ -598,6 +601,74 @@ TEST(LcmSinks, PublishAndLogEveryTickThatTheRateKeeps) {
   EXPECT_EQ(telemetry_decimation(1000.0, 0.001), 1);
   EXPECT_EQ(telemetry_decimation(100.0, 0.001), 10);
   EXPECT_EQ(telemetry_decimation(100.0, 0.0), 1);  // no sample time known: every tick
+}
+
+// --- The CSV beside the log: output.csv_decimation counts control ticks -------------------------
+
+/// t_s of every row of a timeseries.csv.
+std::vector<double> csv_times(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);  // header
+  std::vector<double> t;
+  while (std::getline(in, line)) t.push_back(std::stod(line.substr(0, line.find(','))));
+  return t;
+}
+
+struct RunOutputs {
+  std::vector<double> csv_t_s;
+  std::vector<std::int64_t> logged_ticks;
+};
+
+/// One second of the PID scenario at 1 ms (1000 ticks) through run_experiment, as duav_run runs it.
+RunOutputs run_one_second(const std::string& name, double rate_hz, int csv_decimation) {
+  const ExperimentConfig config =
+      load_config(std::string(DUAV_SOURCE_DIR) + "/configs/sim_pid.yaml",
+                  {"run.sample_time_s=0.001", "telemetry.publish=false", "output.csv=true",
+                   "telemetry.rate_hz=" + std::to_string(rate_hz),
+                   "output.csv_decimation=" + std::to_string(csv_decimation)});
+  RunSettings settings;
+  settings.output_dir = temp_path(name);
+  settings.duration_s = 1.0;
+  auto process = make_simulated_process(config);
+  std::ostringstream log;
+  const ExperimentResult result = run_experiment(config, *process, settings, log);
+  EXPECT_EQ(result.summary.ticks, 1000);
+  RunOutputs out{csv_times(settings.output_dir + "/timeseries.csv"),
+                 state_ticks(read_log(settings.output_dir + "/run.lcmlog"))};
+  std::filesystem::remove_all(settings.output_dir);
+  return out;
+}
+
+std::vector<double> times_of(const std::vector<std::int64_t>& ticks) {
+  std::vector<double> t;
+  for (std::int64_t k : ticks) t.push_back(0.001 * static_cast<double>(k));
+  return t;
+}
+
+TEST(CsvDecimation, CountsControlTicksWhateverTheTelemetryRate) {
+  // The configs' pairing: telemetry at 100 Hz, "csv_decimation: 10  # one CSV row per 10 ms".
+  // Both give the ticks 0, 10, ..., 990: 100 rows, 10 ms apart (not every 10th published tick,
+  // 100 ms apart).
+  RunOutputs r = run_one_second("csv10", 100.0, 10);
+  EXPECT_EQ(r.csv_t_s, times_of(every(10, 1000)));
+  EXPECT_EQ(r.logged_ticks, every(10, 1000));
+
+  // Every control tick in the CSV while the log keeps 100 Hz.
+  r = run_one_second("csv1", 100.0, 1);
+  EXPECT_EQ(r.csv_t_s, times_of(every(1, 1000)));
+  EXPECT_EQ(r.logged_ticks, every(10, 1000));
+
+  // Decimations that do not divide each other: the CSV every 7th tick (143 rows), the log every
+  // 10th, each counted from tick 0.
+  r = run_one_second("csv7", 100.0, 7);
+  EXPECT_EQ(r.csv_t_s, times_of(every(7, 1000)));
+  EXPECT_EQ(r.logged_ticks, every(10, 1000));
+
+  // Telemetry at every tick does not change the CSV's rows.
+  r = run_one_second("csv4", 0.0, 4);
+  EXPECT_EQ(r.csv_t_s, times_of(every(4, 1000)));
+  EXPECT_EQ(r.logged_ticks, every(1, 1000));
 }
 
 TEST(LcmPublisher, KeepsOrderAcrossItsThread) {

@@ -7,6 +7,8 @@
 namespace duav {
 
 const std::vector<std::string>& csv_columns() {
+  // Kept as a table by hand: clang-format would put one name per line.
+  // clang-format off
   static const std::vector<std::string> columns = {
       "t_s",         "phase",        "z_d_mm",       "zdot_d_mm_s",  "zddot_d_mm_s2",
       "z_cmd_mm",    "zdot_cmd_mm_s", "zddot_cmd_mm_s2",
@@ -15,6 +17,7 @@ const std::vector<std::string>& csv_columns() {
       "rate_limited", "sigma",       "k",            "delta",        "kp",
       "ki",          "kd",           "integral",     "tau_v_mm_s2",  "mu_k_1",
       "mu_k_2",      "mu_k_3",       "mu_delta_1",   "mu_delta_2",   "mu_delta_3"};
+  // clang-format on
   return columns;
 }
 
@@ -36,7 +39,9 @@ void put(std::string& line, double v) {
 }  // namespace
 
 void CsvSink::on_tick(const TickRecord& r) {
-  if (rows_seen_++ % decimation_ != 0) return;
+  // By the tick's own index: the rows are every Nth control tick whichever ticks the loop hands
+  // on (telemetry.rate_hz does not thin the CSV).
+  if (r.tick % decimation_ != 0) return;
   std::string line;
   line.reserve(512);
   char head[40];
@@ -45,11 +50,11 @@ void CsvSink::on_tick(const TickRecord& r) {
   line += ',';
   line += to_string(r.phase);
   const ReferenceSample& ref = r.ref;
-  for (double v : {ref.z_mm, ref.zdot_mm_s, ref.zddot_mm_s2, r.tracked.z_mm, r.tracked.zdot_mm_s,
-                   r.tracked.zddot_mm_s2, r.meas.z_true_mm, r.meas.zdot_true_mm_s, r.meas.z_mm,
-                   r.zdot_estimate_mm_s, r.error_mm, r.control_error_mm,
-                   r.command.tau_u_requested_us, r.command.tau_u_applied_us, r.command.pwm_us,
-                   r.meas.applied_pwm_us}) {
+  for (double v :
+       {ref.z_mm, ref.zdot_mm_s, ref.zddot_mm_s2, r.tracked.z_mm, r.tracked.zdot_mm_s,
+        r.tracked.zddot_mm_s2, r.meas.z_true_mm, r.meas.zdot_true_mm_s, r.meas.z_mm,
+        r.zdot_estimate_mm_s, r.error_mm, r.control_error_mm, r.command.tau_u_requested_us,
+        r.command.tau_u_applied_us, r.command.pwm_us, r.meas.applied_pwm_us}) {
     put(line, v);
   }
   line += r.command.saturated ? ",1" : ",0";

@@ -54,12 +54,13 @@ def test_logger_and_logplayer_see_exactly_what_the_run_logged(
 
     logger = start_logger(ns, lcm_bin, recorded)
     try:
-        # Watched live: real time at 100 Hz. The CSV sees the published ticks (every 10th 1 ms
-        # tick); a row for each lines the three records up row for row.
+        # Watched live: real time at 100 Hz, every 10th 1 ms tick. output.csv_decimation counts
+        # control ticks too, so 10 gives the CSV the same ticks and the three records line up
+        # row for row.
         run = subprocess.run(ns.cmd([
             duav_run, "--config", sim_config, "--output", out, "--duration", DURATION_S,
             "--realtime", "--quiet", "--lcm-url", BUS_URL,
-            "--set", "telemetry.rate_hz=100", "--set", "output.csv_decimation=1",
+            "--set", "telemetry.rate_hz=100", "--set", "output.csv_decimation=10",
             "--set", "noise.std_mm=0.5"]), capture_output=True, text=True, timeout=120)
     finally:
         stop_logger(logger)
