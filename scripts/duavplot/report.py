@@ -40,7 +40,7 @@ DATA = IMG_DIR / "reproduction.json"
 SHOWCASE_FIGURES = {
     "baseline": ("tracking", "corners", "error", "rms_error", "control", "delta2", "k2",
                  "phase_smc", "phase_fsmfc", "membership", "gain_schedule", "command_surface"),
-    "nolag": ("tracking", "corners", "control", "k2", "phase_smc", "phase_fsmfc"),
+    "prefilter": ("tracking", "corners", "control", "k2", "phase_smc", "phase_fsmfc"),
     "direct": ("tracking", "error", "k2"),
 }
 
@@ -163,7 +163,7 @@ def build(duav_run: Optional[pathlib.Path], work: pathlib.Path, img_dir: Optiona
             for fig in figs.values():
                 fig.clf()
     data = {"schema": 1, **raw, "derived": derived}
-    if all(f"{sw}/{v}/{c}" in data["cases"] for sw in ("sample_time", "sample_time_nolag")
+    if all(f"{sw}/{v}/{c}" in data["cases"] for sw in ("sample_time", "sample_time_prefilter")
            for v in study.SAMPLE_TIMES_MS for c in study.CONTROLLERS):
         fig = sample_time_figure(data)
         if img_dir is not None:
@@ -177,8 +177,8 @@ def build(duav_run: Optional[pathlib.Path], work: pathlib.Path, img_dir: Optiona
 def sample_time_figure(data: Dict) -> Figure:
     ms = [float(v) for v in study.SAMPLE_TIMES_MS]
     fig, axes = _new(1, 2, height_in=4.0, width_in=9.5)
-    for ax, sweep, title in ((axes[0], "sample_time", "1/(s+1) as reference prefilter"),
-                             (axes[1], "sample_time_nolag", "no 1/(s+1)")):
+    for ax, sweep, title in ((axes[0], "sample_time", "no 1/(s+1) (committed configs)"),
+                             (axes[1], "sample_time_prefilter", "1/(s+1) as reference prefilter")):
         for c, color in zip(study.CONTROLLERS, ("tab:blue", "tab:orange", "tab:green")):
             y = [data["cases"][f"{sweep}/{v}/{c}"]["rmse_mm"] for v in study.SAMPLE_TIMES_MS]
             ax.plot(ms, y, marker="o", color=color, label=CONTROLLER_NAMES[c])
@@ -286,9 +286,51 @@ class Renderer:
         self.setup()
         self.baseline()
         self.figures()
+        self.prefilter()
         self.sweeps()
         self.conclusion()
         return "\n".join(self.out).rstrip() + "\n"
+
+    # -- facts several sections rely on
+    PLACEMENTS = ("none", "reference", "actuator", "sensor")
+
+    def near(self, value: float, c: str, rel: float = CLOSE_REL) -> bool:
+        paper = study.PAPER_TABLE4[c]
+        return abs(value - paper) / paper <= rel
+
+    def placements_near_table4(self) -> List[str]:
+        """The placements of the 1/(s+1) under which both PID and SMC are close to Table 4."""
+        return [p for p in self.PLACEMENTS
+                if self.near(self.rmse("lag", p, "pid"), "pid")
+                and self.near(self.rmse("lag", p, "smc"), "smc")]
+
+    def is_baseline(self, sweep: str, value: str) -> bool:
+        """The sweep point is the committed configs' own run (same numbers, same solver work)."""
+        return all(self.rec(sweep, value, c)["rmse_mm"] == self.base(c)["rmse_mm"]
+                   and self.rec(sweep, value, c)["counters"] == self.base(c)["counters"]
+                   for c in study.CONTROLLERS)
+
+    def fsmfc_limit_cycle_runs(self) -> List[Tuple[str, Dict]]:
+        """Every distinct F-SMFC run of the study without the prefilter that ran saturated for
+        most of the 280 s (the limit cycle), as (sweep and value, record). Sweep points that
+        repeat the committed config (or each other) are counted once."""
+        out: List[Tuple[str, Dict]] = []
+        def identity(rec: Dict):
+            return rec["rmse_mm"], rec["chattering_us"], json.dumps(rec["counters"], sort_keys=True)
+
+        seen = {identity(self.base("fsmfc"))}
+        for key, rec in sorted(self.d["cases"].items()):
+            sweep, value, c = key.split("/")
+            sets = next(s for s in study.SWEEPS if s.name == sweep).points
+            overrides = dict(sets)[value]
+            if (c == "fsmfc" and study.PREFILTER not in overrides
+                    and not any(o.startswith("plant.lag.placement=") and o != "plant.lag.placement=none"
+                                for o in overrides)
+                    and rec["time_saturated_s"] > 100.0 and rec["rmse_mm"] < 100.0
+                    and identity(rec) not in seen):
+                seen.add(identity(rec))
+                out.append((f"`{sweep}` {value}", rec))
+        return [("the committed config", self.base("fsmfc"))] + out
 
     def header(self) -> None:
         self.p("# Reproducing Table 4 and Figs. 9-16 of Tran et al. (2021)")
@@ -306,69 +348,97 @@ class Renderer:
         self.p("scripts/reproduce.sh --check    # regenerates into a scratch folder and compares")
         self.p("```")
         self.p()
-        self.p("No parameter was tuned toward the paper's numbers. The readings duav uses where "
-               "the paper is silent (docs/model.md, docs/controllers.md) were fixed before these "
-               "runs; the sweeps below show how far each of them moves each number.")
+        near = self.placements_near_table4()
+        self.p(self.claim(
+            near == ["none"] and self.is_baseline("lag", "none"),
+            "No parameter was tuned toward the paper's numbers, but one reading was chosen with "
+            "them in view, and this page says so wherever it matters: where the 1/(s+1) of "
+            "section 4 sits (`plant.lag.placement`). The committed configs have no filter at "
+            "all, because of the four placements only that one puts both the PID and the SMC "
+            "near Table 4 (the verdict and \"Where the 1/(s+1) sits\" below show all four). "
+            "Every other reading duav uses where the paper is silent (docs/model.md, "
+            "docs/controllers.md) was fixed before these runs; the sweeps below show how far "
+            "each of them moves each number."))
         self.p()
 
     def verdicts(self) -> None:
         self.p("## Verdict")
         self.p()
+
+        def cell(record: Dict, c: str) -> str:
+            text = f"{f4(record['rmse_mm'])} ({pct(record['rmse_mm'], study.PAPER_TABLE4[c])})"
+            if record["time_saturated_s"] >= 1.0:
+                text += f", saturated {record['time_saturated_s']:.0f} s"
+            return text
+
         rows = []
         for c in study.CONTROLLERS:
             paper = study.PAPER_TABLE4[c]
-            b = self.base(c)["rmse_mm"]
-            nl = self.base(c, "nolag")["rmse_mm"]
-            rows.append([CONTROLLER_NAMES[c], repr(paper), f"{f4(b)} ({pct(b, paper)})",
-                         self.verdict(b, paper), f"{f4(nl)} ({pct(nl, paper)})",
-                         self.verdict(nl, paper)])
-        self.table(["controller", "Table 4 RMSE [mm]", "duav, configs as committed",
-                    "verdict", "duav, no 1/(s+1)", "verdict"], rows)
+            b, pf = self.base(c), self.base(c, "prefilter")
+            rows.append([CONTROLLER_NAMES[c], repr(paper), cell(b, c),
+                         self.verdict(b["rmse_mm"], paper), cell(pf, c),
+                         self.verdict(pf["rmse_mm"], paper)])
+        self.table(["controller", "Table 4 RMSE [mm]", "duav, configs as committed (no 1/(s+1))",
+                    "verdict", "duav, 1/(s+1) as prefilter on z_d", "verdict"], rows)
         self.p(f"\"Reproduced\" means within {REPRODUCED_REL:.0%} of Table 4 and \"close\" within "
                f"{CLOSE_REL:.0%}; the paper does not give the sample time, the friction or where "
                "its 1/(s+1) sits, and the sweeps show that each of those moves the RMSEs by more "
                "than its printed digits.")
         self.p()
+        t4 = study.PAPER_TABLE4
         pid, smc, fs = (self.base(c)["rmse_mm"] for c in study.CONTROLLERS)
-        pid_n, smc_n, fs_n = (self.base(c, "nolag")["rmse_mm"] for c in study.CONTROLLERS)
+        pid_p, smc_p, fs_p = (self.base(c, "prefilter")["rmse_mm"] for c in study.CONTROLLERS)
         pf = self.sc["prefilter_rmse_mm"]
-        fs_nolag = [self.rmse("sample_time_nolag", v, "fsmfc") for v in study.SAMPLE_TIMES_MS]
+        act, sen = self.rmse("lag", "actuator", "fsmfc"), self.rmse("lag", "sensor", "fsmfc")
         self.p("In short:")
         self.p()
         self.p("- " + self.claim(
-            abs(smc - pf) < 0.01 and abs(fs - pf) < 0.01,
-            f"**With the committed configs no number of Table 4 is reproduced.** The SMC "
-            f"({f4(smc)} mm) and the F-SMFC ({f4(fs)} mm) follow the prefiltered reference "
-            f"so closely that their RMSE against eq. (31) is the RMSE of the 1/(s+1) prefilter "
-            f"itself, {f4(pf)} mm: it measures the filter, not the controllers. The PID "
-            f"({f4(pid)} mm) lags the filtered reference as well and lands "
-            f"{pct(pid, study.PAPER_TABLE4['pid'])} from Table 4."))
+            self.placements_near_table4() == ["none"] and pid < smc
+            and abs(smc_p - pf) < 0.01 and abs(fs_p - pf) < 0.01 and act > 100 and sen > 100,
+            f"**The committed configs read the 1/(s+1) as no filter, and that reading was chosen "
+            f"knowing Table 4.** The paper does not say where its filter sits. Without it the PID "
+            f"({f4(pid)} mm) and the SMC ({f4(smc)} mm) land within {CLOSE_REL:.0%} of Table 4 "
+            f"and in its order (PID better than SMC); under no other placement do both. The "
+            f"alternatives fail on the paper's own evidence too: as a prefilter on z_d the SMC "
+            f"({f4(smc_p)} mm) and the F-SMFC ({f4(fs_p)} mm) follow the filtered reference so "
+            f"closely that both score the RMSE of the filter itself, {f4(pf)} mm, so Table 4 "
+            f"would measure the filter, not the controllers; in the loop (actuator, sensor) the "
+            f"printed F-SMFC diverges ({f4(act)} and {f4(sen)} mm), which contradicts the "
+            f"tracking F-SMFC of Figs. 9-16. Because Table 4 informed the choice, the closeness "
+            f"of PID and SMC to it is partly a consequence of the choice, not an independent "
+            f"confirmation."))
         self.p("- " + self.claim(
-            smc_n > pid_n and abs(smc_n - study.PAPER_TABLE4["smc"]) / study.PAPER_TABLE4["smc"]
-            < CLOSE_REL,
-            f"**Without the filter the SMC comes close** ({f4(smc_n)} mm, "
-            f"{pct(smc_n, study.PAPER_TABLE4['smc'])}): its error is then set by its slow "
-            f"sliding surface (1/k_1 = 7.9 s) after every corner of eq. (31), and it is the "
-            f"worst of the three, as in the paper. The PID gets {f4(pid_n)} mm "
-            f"({pct(pid_n, study.PAPER_TABLE4['pid'])})."))
+            all(self.verdict(self.base(c)["rmse_mm"], t4[c]) == "close, not reproduced"
+                for c in ("pid", "smc")),
+            f"**PID and SMC are close, not reproduced** ({pct(pid, t4['pid'])} and "
+            f"{pct(smc, t4['smc'])}). Neither depends on the sample time; the PID moves with the "
+            f"unknown friction, the SMC's error is set by its slow sliding surface "
+            f"(1/k_1 = 7.9 s) after every corner of eq. (31), which makes it the worst of the "
+            f"three, as in the paper."))
+        fs_st = [self.rmse("sample_time", v, "fsmfc") for v in study.SAMPLE_TIMES_MS]
+        cycle = self.fsmfc_limit_cycle_runs()
+        near_cycle = [f"{k}: {f4(r['rmse_mm'])} mm" for k, r in cycle
+                      if self.near(r["rmse_mm"], "fsmfc")]
+        sat = self.base("fsmfc")["time_saturated_s"]
         self.p("- " + self.claim(
-            max(fs_nolag) - min(fs_nolag) > 3.0 and self.base("fsmfc", "nolag")["time_saturated_s"]
-            > 100.0,
-            f"**The F-SMFC is not reproduced under any reading**: without the filter it runs in "
-            f"a saturated limit cycle ({self.base('fsmfc', 'nolag')['time_saturated_s']:.0f} s "
-            f"of 280 s at the PWM limits) and its RMSE jumps between {f4(min(fs_nolag))} and "
-            f"{f4(max(fs_nolag))} mm as the sample time goes from 0.1 to 10 ms ({f4(fs_n)} mm, "
-            f"{pct(fs_n, study.PAPER_TABLE4['fsmfc'])}, at 1 ms)"
-            + ("; that one of these lands near Table 4 would be chance, not a property of the "
-               "controller" if any(abs(v - study.PAPER_TABLE4["fsmfc"])
-                                   / study.PAPER_TABLE4["fsmfc"] <= CLOSE_REL for v in fs_nolag)
-               else "")
-            + ". The law "
-            f"as printed has an undamped error dynamics e'' + k_2 e = 0 (docs/controllers.md, "
-            f"\"Stability of F-SMFC as printed\"), so any excitation that is not fed forward "
-            f"persists."))
+            max(fs_st) - min(fs_st) > 3.0 and sat > 100.0 and self.verdict(fs, t4["fsmfc"])
+            == "not reproduced" and self.verdict(fs_p, t4["fsmfc"]) == "not reproduced",
+            f"**The F-SMFC is not reproduced under any reading.** Without the filter it runs in "
+            f"a saturated limit cycle ({sat:.0f} s of 280 s at the PWM limits) and its RMSE "
+            f"({f4(fs)} mm at 1 ms) jumps between {f4(min(fs_st))} and {f4(max(fs_st))} mm as "
+            f"the sample time goes from 0.1 to 10 ms, and as far with the integrator, the noise "
+            f"or the friction"
+            + (f"; {len(near_cycle)} of the {len(cycle)} distinct limit-cycle runs of this "
+               f"study land within {CLOSE_REL:.0%} of Table 4 ({'; '.join(near_cycle)}), which "
+               f"is chance, not a property of the controller" if near_cycle else "")
+            + ". The law as printed has undamped error dynamics e'' + k_2 e = 0 "
+            "(docs/controllers.md, \"Stability of F-SMFC as printed\"): every corner of eq. (31) "
+            "changes z_d' in one sample, kicks a mode that nothing damps, and the PWM limits cap "
+            f"it. Behind the prefilter the same law tracks smoothly ({f4(fs_p)} mm), because the "
+            f"filtered reference has no corners left to kick it, but it then scores the filter's "
+            f"RMSE, like the SMC."))
         rank_b = sorted(study.CONTROLLERS, key=lambda c: self.base(c)["rmse_mm"])
-        rank_n = sorted(study.CONTROLLERS, key=lambda c: self.base(c, "nolag")["rmse_mm"])
+        rank_p = sorted(study.CONTROLLERS, key=lambda c: self.base(c, "prefilter")["rmse_mm"])
         paper_rank = sorted(study.CONTROLLERS, key=lambda c: study.PAPER_TABLE4[c])
 
         def ranking(rank: List[str]) -> str:
@@ -377,12 +447,12 @@ class Renderer:
         def verdict(rank: List[str]) -> str:
             return "as in the paper" if rank == paper_rank else "not the paper's order"
 
-        self.p(f"- The paper's ranking is {ranking(paper_rank)}. With the filter duav gets "
-               f"{ranking(rank_b)} ({verdict(rank_b)}; SMC and F-SMFC differ by "
-               f"{abs(smc - fs):.4f} mm, both at the filter's RMSE); without it "
-               f"{ranking(rank_n)} ({verdict(rank_n)}"
+        self.p(f"- The paper's ranking is {ranking(paper_rank)}. With the committed configs duav "
+               f"gets {ranking(rank_b)} ({verdict(rank_b)}"
                + ("; the F-SMFC's place there is that of the limit cycle above" if
-                  rank_n == paper_rank else "") + ").")
+                  rank_b[0] == "fsmfc" else "")
+               + f"); behind the prefilter {ranking(rank_p)} ({verdict(rank_p)}; SMC and F-SMFC "
+               f"differ by {abs(smc_p - fs_p):.4f} mm, both at the filter's RMSE).")
         self.p()
 
     def setup(self) -> None:
@@ -392,11 +462,12 @@ class Renderer:
                "scenario, seed and disturbance), with these readings of what the paper leaves "
                "open:")
         self.p()
+        cvode = self.is_baseline("integrator", "cvode")
         self.table(["reading", "value", "key", "swept below"], [
             ["units", "z in mm, PWM in us (b = 0.024674, c = -0.442705)", "-", "-"],
             ["sample time", "1 ms", "`run.sample_time_s`", "0.1-10 ms"],
-            ["the 1/(s+1) of section 4", "prefilter on z_d", "`plant.lag.placement`",
-             "none, reference, actuator, sensor"],
+            ["the 1/(s+1) of section 4", "none (chosen knowing Table 4: see the verdict)",
+             "`plant.lag.placement`", "none, reference, actuator, sensor"],
             ["Coulomb friction fbar_b", "0.0005 N (0.209 mm/s^2)", "`plant.friction_force_N`",
              "0-0.5 N"],
             ["sensing noise d_s", "none", "`noise.std_mm`", "0-1 mm"],
@@ -408,55 +479,67 @@ class Renderer:
             ["fuzzy input", "abs(e)", "`controller.fsmfc.fuzzy_input`", "e"],
             ["delta_M of eq. (27)", "0.003, 0.0035, 0.004", "`controller.fsmfc.delta2_outputs`",
              "all 0.003, all 0.004"],
-            ["integrator", "as each config says: CVODE (PID, F-SMFC), RK4 (SMC)",
+            ["integrator", self.claim(cvode, "CVODE (every config)"),
              "`integrator.method`", "CVODE, RK4, RK4 x10"],
         ], align=["---", "---", "---", "---"])
-        self.p("Metrics judge the true z against z_d as eq. (31) defines it (not against the "
-               "prefiltered reference), over every 1-ms sample: e = z - z_d, RMSE = "
-               "sqrt(mean e^2) as in Table 4.")
+        self.p("Metrics judge the true z against z_d as eq. (31) defines it (behind the "
+               "prefilter too, not against the filtered reference), over every 1-ms sample: "
+               "e = z - z_d, RMSE = sqrt(mean e^2) as in Table 4.")
         self.p()
 
-    def baseline(self) -> None:
-        self.p("## Table 4 beside duav (configs as committed)")
-        self.p()
+    def metric_rows(self, showcase: str) -> List[List[str]]:
         rows = [["RMSE (Table 4) [mm]"] + [repr(study.PAPER_TABLE4[c]) for c in study.CONTROLLERS]
-                + [f4(self.base(c)["rmse_mm"]) for c in study.CONTROLLERS]]
+                + [f4(self.base(c, showcase)["rmse_mm"]) for c in study.CONTROLLERS]]
         for key, title, digits in (("mae_mm", "MAE [mm]", 4),
                                    ("max_abs_error_mm", "max abs e [mm]", 3),
                                    ("iae_mm_s", "IAE [mm s]", 1),
                                    ("chattering_us", "chattering, total variation [us]", 0),
                                    ("mean_abs_tau_u_us", "mean abs tau_u [us]", 2),
                                    ("time_saturated_s", "time saturated [s]", 3)):
-            rows.append([title] + ["-"] * 3 + [f"{self.base(c)[key]:.{digits}f}"
+            rows.append([title] + ["-"] * 3 + [f"{self.base(c, showcase)[key]:.{digits}f}"
                                                for c in study.CONTROLLERS])
-        rows.append(["RMSE against the tracked (prefiltered) reference [mm], 10-ms log"]
-                    + ["-"] * 3 + [f4(self.log(c)["rmse_vs_tracked_mm"])
-                                   for c in study.CONTROLLERS])
-        self.table(["metric", "paper PID", "paper SMC", "paper F-SMFC", "duav PID", "duav SMC",
-                    "duav F-SMFC"], rows)
-        pf = self.sc["prefilter_rmse_mm"]
-        smc_t, fs_t = self.log("smc")["rmse_vs_tracked_mm"], self.log("fsmfc")["rmse_vs_tracked_mm"]
-        self.p(self.claim(
-            smc_t < 0.05 and fs_t < 0.05,
-            f"The last row is the key to this table. Against the reference they actually track, "
-            f"the SMC and the F-SMFC are off by {smc_t:.4f} and {fs_t:.4f} mm RMS; a vehicle that "
-            f"followed the filtered reference perfectly would score {f4(pf)} mm against eq. (31) "
-            f"(computed exactly, without a plant). Were Table 4 scored against the filtered "
-            f"reference, SMC and F-SMFC would be near 0; scored against eq. (31), they are at "
-            f"the filter's {f4(pf)}. Neither is 14.2 or 11.3."))
-        self.p()
-        self.p("Per segment (RMSE [mm] over each ramp and hold of eq. 31):")
-        self.p()
-        segs = self.base("pid")["segments"]
+        return rows
+
+    METRIC_HEADER = ["metric", "paper PID", "paper SMC", "paper F-SMFC", "duav PID", "duav SMC",
+                     "duav F-SMFC"]
+
+    def segment_table(self, showcase: str) -> List[float]:
+        segs = self.base("pid", showcase)["segments"]
         header = ["segment"] + [CONTROLLER_NAMES[c] for c in study.CONTROLLERS]
         rows = []
         for i, s in enumerate(segs):
             rows.append([f"{s['kind']} {s['start_s']:g}-{s['end_s']:g} s"]
-                        + [f4(self.base(c)["segments"][i]["rmse_mm"]) for c in study.CONTROLLERS])
+                        + [f4(self.base(c, showcase)["segments"][i]["rmse_mm"])
+                           for c in study.CONTROLLERS])
         self.table(header, rows)
-        self.p("The ramps carry the error: the 1/(s+1) lags a ramp of slope v by v x 1 s "
-               "(10 mm on the ascents, 6.7 mm on the descents), and every corner starts a "
-               "transient.")
+        return segs
+
+    def seg(self, c: str, start_s: float, showcase: str = "baseline") -> float:
+        for s in self.base(c, showcase)["segments"]:
+            if s["start_s"] == start_s:
+                return s["rmse_mm"]
+        raise OutOfDate(f"no segment starting at {start_s} s")
+
+    def baseline(self) -> None:
+        self.p("## Table 4 beside duav (configs as committed)")
+        self.p()
+        self.table(self.METRIC_HEADER, self.metric_rows("baseline"))
+        self.p("Per segment (RMSE [mm] over each ramp and hold of eq. 31):")
+        self.p()
+        self.segment_table("baseline")
+        pid_r = [self.seg("pid", t) for t in (0, 60)]
+        pid_h = [self.seg("pid", t) for t in (30, 90)]
+        smc_r, smc_h = self.seg("smc", 0), self.seg("smc", 30)
+        self.p(self.claim(
+            min(pid_r) > max(pid_h) and smc_h > smc_r,
+            f"Without a filter the controllers meet the corners of eq. (31) as they are: z_d' "
+            f"changes by 10 or 20/3 mm/s from one sample to the next. The PID lags every ramp; "
+            f"its worst segments are the two ascents ({f4(pid_r[0])} and {f4(pid_r[1])} mm). The "
+            f"SMC's error outlasts the corners: after each one its state must reach the surface "
+            f"sigma_1 = e' + k_1 e and then slides in with the time constant 1/k_1 = 7.9 s, so "
+            f"the hold after the first ascent carries more error than the ascent itself "
+            f"({f4(smc_h)} against {f4(smc_r)} mm). The F-SMFC's segment RMSEs are the smallest, "
+            f"but they measure its limit cycle (Figures, below), not tracking."))
         self.p()
 
     def figures(self) -> None:
@@ -471,52 +554,67 @@ class Renderer:
         self.p("```")
         self.p()
         self.p("which runs the three committed configs and then `scripts/duav_plot.py` on their "
-               "`run.lcmlog`, writing `out/compare/figures/`; the no-filter and direct-mapping "
-               "figures further down add `--set plant.lag.placement=none` and "
+               "`run.lcmlog`, writing `out/compare/figures/`; the prefilter and direct-mapping "
+               "figures further down add `--set " + study.PREFILTER + "` and "
                "`--set controller.fsmfc.mapping=direct`. Fig. 9, the tracking:")
         self.p()
         self.img("baseline_tracking.png", "altitude tracking, PID, SMC and F-SMFC")
-        dev = self.log("pid")["hold_overshoot_mm"]
-        others = self.log("smc")["hold_overshoot_mm"] + self.log("fsmfc")["hold_overshoot_mm"]
+        pid, smc, fs = (self.log(c)["hold_overshoot_mm"] for c in study.CONTROLLERS)
         self.p(self.claim(
-            len(dev) == 4 and min(dev) > 5.0 and max(others) < 0.5,
-            f"Fig. 10, the corners A-D: the SMC and the F-SMFC lie on the dotted prefiltered "
-            f"reference and arrive at each hold without overshoot (at most {max(others):.2f} mm); "
-            f"the PID lags on the ramps and overshoots the four holds by "
-            f"{', '.join(f'{v:.1f}' for v in dev)} mm."))
+            len(pid) == len(smc) == len(fs) == 4 and min(pid + smc) > 5.0
+            and max(fs) < min(pid + smc),
+            f"Fig. 10, the corners A-D: without a prefilter every controller overshoots the "
+            f"holds of eq. (31): the PID by {', '.join(f'{v:.1f}' for v in pid)} mm, the SMC by "
+            f"{', '.join(f'{v:.1f}' for v in smc)} mm (it arrives late and slides in slowly), "
+            f"the F-SMFC by {', '.join(f'{v:.1f}' for v in fs)} mm. The paper's F-SMFC makes "
+            f"\"the quickest responses\" at the corners (section 4); duav's overshoots least, "
+            f"but it does not settle: it oscillates about every hold, the limit cycle."))
         self.p()
         self.img("baseline_corners.png", "corner details")
         self.p("Figs. 11 and 12, the error against eq. (31) and its running RMS:")
         self.p()
         self.img("baseline_error.png", "tracking error")
         self.img("baseline_rms_error.png", "running RMS error")
+        b = {c: self.base(c) for c in study.CONTROLLERS}
         self.p(self.claim(
-            self.base("smc")["chattering_us"] > 100 * self.base("pid")["chattering_us"],
+            b["smc"]["chattering_us"] > 100 * b["pid"]["chattering_us"]
+            and b["fsmfc"]["mean_abs_tau_u_us"] > 5 * b["pid"]["mean_abs_tau_u_us"],
             f"Fig. 22, the control signal. The SMC's sign(sigma_1) switches the command by "
             f"2 delta_1/b = 57 us from one sample to the next: a total variation of "
-            f"{self.base('smc')['chattering_us']:.3g} us over the run, against "
-            f"{self.base('fsmfc')['chattering_us']:.3g} us for the F-SMFC and "
-            f"{self.base('pid')['chattering_us']:.3g} us for the PID."))
+            f"{b['smc']['chattering_us']:.3g} us over the run, against "
+            f"{b['pid']['chattering_us']:.3g} us for the PID. The F-SMFC's limit cycle swings "
+            f"the command between the PWM limits ({b['fsmfc']['time_saturated_s']:.0f} s "
+            f"saturated, mean abs tau_u {b['fsmfc']['mean_abs_tau_u_us']:.0f} us against the "
+            f"PID's {b['pid']['mean_abs_tau_u_us']:.0f} us)."))
         self.p()
         self.img("baseline_control.png", "control signal")
         lg = self.log("fsmfc")
+        same = (self.rec("fuzzy_input", "e", "fsmfc") == self.rec("fuzzy_input", "|e|", "fsmfc"))
         self.p(self.claim(
-            lg["max_abs_e_ctrl_mm"] < 3.0 and lg["share_beyond_rule1"] == 0.0,
-            f"Figs. 13-14, delta_2 and k_2. The F-SMFC's error against its tracked reference "
-            f"never exceeds {lg['max_abs_e_ctrl_mm']:.3f} mm, inside the left shoulder of the "
-            f"first membership function (peak at 3 mm), so the scheduler never leaves its first "
-            f"rule: k_2 = {lg['k2_min']:g} and delta_2 = {lg['delta2_min']:g} throughout, unlike "
-            f"the paper's Figs. 13-14, where both move."))
+            lg["share_beyond_rule1"] > 0.0 and lg["max_abs_e_ctrl_mm"] > 3.0 and same,
+            f"Figs. 13-14, delta_2 and k_2. The scheduler does move, as in the paper's "
+            f"Figs. 13-14: the limit cycle's error reaches {lg['max_abs_e_ctrl_mm']:.1f} mm, "
+            f"beyond the first membership function's peak at 3 mm, so k_2 runs from "
+            f"{lg['k2_min']:.4g} to {lg['k2_max']:.4g} and delta_2 from {lg['delta2_min']:g} to "
+            f"{lg['delta2_max']:g} (first rule left in {100 * lg['share_beyond_rule1']:.0f} % of "
+            f"the samples). It changes nothing: beyond |e| = 3 mm, where the rules differ, the "
+            f"k_2 e_2 term alone asks for at least 12.65 x 3 / b = 1538 us from hover, far "
+            f"outside the PWM range (-598..+402 us around hover), so the applied command is the "
+            f"same whatever k_2. "
+            f"Reading the fuzzy input as e instead of |e| gives a bit-identical run (below). And "
+            f"k_2 could only change the frequency of the undamped mode, sqrt(k_2) = 3.56-3.63 "
+            f"rad/s, not its damping."))
         self.p()
         self.img("baseline_delta2.png", "delta_2")
         self.img("baseline_k2.png", "k_2")
         es, ef = self.log("smc")["max_abs_e_ctrl_mm"], self.log("fsmfc")["max_abs_e_ctrl_mm"]
         self.p(self.claim(
-            es < 0.1 and ef < 0.1,
-            f"Figs. 15-16, phase portraits of the controller's error (measured z minus the "
-            f"tracked reference) with the sliding line of eq. (5), and for the F-SMFC also in "
-            f"the (int e, e') plane where its surface of eq. (16) is a line. Note the scales: "
-            f"the errors stay below {1000 * es:.0f} um (SMC) and {1000 * ef:.0f} um (F-SMFC)."))
+            es > ef,
+            f"Figs. 15-16, phase portraits of the controller's error (measured z minus z_d) "
+            f"with the sliding line of eq. (5), and for the F-SMFC also in the (int e, e') plane "
+            f"where its surface of eq. (16) is a line. The SMC's error reaches "
+            f"{es:.1f} mm after the corners and slides back along its line; the F-SMFC's "
+            f"({ef:.1f} mm at most) circles instead of converging."))
         self.p()
         self.img("baseline_phase_smc.png", "phase portrait SMC")
         self.img("baseline_phase_fsmfc.png", "phase portrait F-SMFC")
@@ -528,12 +626,91 @@ class Renderer:
         self.img("baseline_gain_schedule.png", "gain schedule")
         self.img("baseline_command_surface.png", "command surface")
 
+    def prefilter(self) -> None:
+        self.p("## The alternative reading: the 1/(s+1) as a prefilter on z_d")
+        self.p()
+        self.p(f"`--set {study.PREFILTER}`: the controllers track z_d through 1/(s+1) (its "
+               "value, slope and acceleration, so z_d'' fed forward is finite at the corners), "
+               "while the metrics still judge z against eq. (31). This is the reading under "
+               "which the printed F-SMFC flies smoothly, and the one the rig configs "
+               "`configs/hw_*.yaml` keep (docs/model.md says why).")
+        self.p()
+        rows = self.metric_rows("prefilter")
+        rows.append(["RMSE against the tracked (prefiltered) reference [mm], 10-ms log"]
+                    + ["-"] * 3 + [f4(self.log(c, "prefilter")["rmse_vs_tracked_mm"])
+                                   for c in study.CONTROLLERS])
+        self.table(self.METRIC_HEADER, rows)
+        pf = self.sc["prefilter_rmse_mm"]
+        smc_t = self.log("smc", "prefilter")["rmse_vs_tracked_mm"]
+        fs_t = self.log("fsmfc", "prefilter")["rmse_vs_tracked_mm"]
+        pid_p = self.base("pid", "prefilter")["rmse_mm"]
+        self.p(self.claim(
+            smc_t < 0.05 and fs_t < 0.05 and not self.near(pid_p, "pid"),
+            f"The last row is the key to this table. Against the reference they actually track, "
+            f"the SMC and the F-SMFC are off by {smc_t:.4f} and {fs_t:.4f} mm RMS; a vehicle that "
+            f"followed the filtered reference perfectly would score {f4(pf)} mm against eq. (31) "
+            f"(computed exactly, without a plant). Were Table 4 scored against the filtered "
+            f"reference, SMC and F-SMFC would be near 0; scored against eq. (31), they are at "
+            f"the filter's {f4(pf)}. Neither is 14.2 or 11.3, and the PID lands "
+            f"{pct(pid_p, study.PAPER_TABLE4['pid'])} from Table 4: this is why the committed "
+            f"configs do not use this reading."))
+        self.p()
+        self.p("Per segment:")
+        self.p()
+        self.segment_table("prefilter")
+        self.p("The ramps carry the error: the 1/(s+1) lags a ramp of slope v by v x 1 s "
+               "(10 mm on the ascents, 6.7 mm on the descents), and every corner starts a "
+               "transient.")
+        self.p()
+        self.img("prefilter_tracking.png", "prefilter: tracking")
+        dev = self.log("pid", "prefilter")["hold_overshoot_mm"]
+        others = (self.log("smc", "prefilter")["hold_overshoot_mm"]
+                  + self.log("fsmfc", "prefilter")["hold_overshoot_mm"])
+        self.p(self.claim(
+            len(dev) == 4 and min(dev) > 5.0 and max(others) < 0.5,
+            f"At the corners the SMC and the F-SMFC lie on the dotted prefiltered reference and "
+            f"arrive at each hold without overshoot (at most {max(others):.2f} mm); the PID lags "
+            f"on the ramps and overshoots the four holds by "
+            f"{', '.join(f'{v:.1f}' for v in dev)} mm."))
+        self.p()
+        self.img("prefilter_corners.png", "prefilter: corners")
+        ev = self.base("smc", "prefilter")["counters"].get("integrator_root_events", 0)
+        ev_b = self.base("smc")["counters"].get("integrator_root_events", 0)
+        self.p(self.claim(
+            ev > 100 * max(ev_b, 1),
+            f"The control signal: the SMC tracks to micrometres, so its relay switches around "
+            f"the vehicle's friction at almost every sample of the holds, and the vehicle sticks "
+            f"and slips ({ev} friction events in the run, against {ev_b} without the filter); "
+            f"the F-SMFC stays in its linear range "
+            f"({self.base('fsmfc', 'prefilter')['time_saturated_s']:.1f} s saturated)."))
+        self.p()
+        self.img("prefilter_control.png", "prefilter: control signal")
+        lg = self.log("fsmfc", "prefilter")
+        self.p(self.claim(
+            lg["max_abs_e_ctrl_mm"] < 3.0 and lg["share_beyond_rule1"] == 0.0,
+            f"The F-SMFC's error against its tracked reference never exceeds "
+            f"{lg['max_abs_e_ctrl_mm']:.3f} mm, inside the left shoulder of the first membership "
+            f"function, so the scheduler never leaves its first rule: k_2 = {lg['k2_min']:g} and "
+            f"delta_2 = {lg['delta2_min']:g} throughout, unlike the paper's Figs. 13-14, where "
+            f"both move."))
+        self.p()
+        self.img("prefilter_k2.png", "prefilter: k_2")
+        es = self.log("smc", "prefilter")["max_abs_e_ctrl_mm"]
+        ef = lg["max_abs_e_ctrl_mm"]
+        self.p(self.claim(
+            es < 0.1 and ef < 0.1,
+            f"Phase portraits (error against the tracked reference): the errors stay below "
+            f"{1000 * es:.0f} um (SMC) and {1000 * ef:.0f} um (F-SMFC)."))
+        self.p()
+        self.img("prefilter_phase_smc.png", "prefilter: SMC phase portrait")
+        self.img("prefilter_phase_fsmfc.png", "prefilter: F-SMFC phase portrait")
+
     def sweeps(self) -> None:
         self.p("## What moves each number")
         self.p()
         self.p("Each table is one `duav_run` per cell: the committed configs with the `--set` "
                "overrides the row names. A note in brackets says when a run is not a tracking "
-               "run any more.")
+               "run any more, or ran saturated for a second or more.")
         self.p()
         self.sample_time()
         self.lag()
@@ -545,38 +722,40 @@ class Renderer:
     def sample_time(self) -> None:
         self.p("### Sample time (0.1-10 ms)")
         self.p()
-        self.p("With the 1/(s+1) as reference prefilter:")
+        self.p("Without the 1/(s+1) (the committed configs):")
         self.p()
         self.sweep_table("sample_time", "sample time [ms]")
-        self.p("Without it:")
+        self.p("With the 1/(s+1) as reference prefilter:")
         self.p()
-        self.sweep_table("sample_time_nolag", "sample time [ms]")
+        self.sweep_table("sample_time_prefilter", "sample time [ms]")
         self.img("sweep_sample_time.png", "RMSE against sample time")
 
         def spread(sweep, c, values=study.SAMPLE_TIMES_MS):
             v = [self.rmse(sweep, x, c) for x in values]
             return max(v) - min(v)
 
-        fs10 = self.rec("sample_time", "10", "fsmfc")
+        fs10 = self.rec("sample_time_prefilter", "10", "fsmfc")
+        fs_sat = [self.rec("sample_time", v, "fsmfc")["time_saturated_s"]
+                  for v in study.SAMPLE_TIMES_MS]
         self.p(self.claim(
-            spread("sample_time", "pid") < 0.1 and spread("sample_time", "smc") < 0.1
-            and spread("sample_time_nolag", "pid") < 0.1
-            and spread("sample_time_nolag", "smc") < 0.1,
+            all(spread(sw, c) < 0.1 for sw in ("sample_time", "sample_time_prefilter")
+                for c in ("pid", "smc")),
             f"PID and SMC do not depend on the sample time (spread below 0.1 mm over two "
-            f"decades): their closed loops are slow (PID poles at 23-26 s, SMC surface 7.9 s) "
-            f"next to any of these samples. So the sample time cannot explain their distance "
-            f"from Table 4."))
+            f"decades, with or without the filter): their closed loops are slow (PID poles at "
+            f"23-26 s, SMC surface 7.9 s) next to any of these samples. So the sample time cannot "
+            f"explain their distance from Table 4."))
         self.p()
         self.p(self.claim(
-            spread("sample_time", "fsmfc", study.SAMPLE_TIMES_MS[:5]) < 0.01
+            min(fs_sat) > 100.0 and spread("sample_time_prefilter", "fsmfc",
+                                           study.SAMPLE_TIMES_MS[:5]) < 0.01
             and fs10["time_saturated_s"] > 10.0,
-            f"The F-SMFC behind the prefilter is at the filter's RMSE up to 2 ms; at 10 ms it "
-            f"starts to break ({f4(fs10['rmse_mm'])} mm, {fs10['time_saturated_s']:.0f} s "
-            f"saturated): sampled with zero-order hold, its undamped loop grows by "
-            f"|lambda| = sqrt(1 + k_2 T^2 / 2) per sample, e-folding in 32 s at 10 ms against "
-            f"316 s at 1 ms. Without the filter the corners of eq. (31) kick it into a "
-            f"saturated limit cycle at every sample time, and its RMSE is no longer a smooth "
-            f"function of the sample time at all (see the verdict)."))
+            f"Without the filter the corners of eq. (31) kick the F-SMFC into its saturated "
+            f"limit cycle at every sample time ({min(fs_sat):.0f}-{max(fs_sat):.0f} s of 280 s "
+            f"saturated), and its RMSE is no smooth function of the sample time at all. Behind "
+            f"the prefilter it is at the filter's RMSE up to 2 ms; at 10 ms it starts to break "
+            f"({f4(fs10['rmse_mm'])} mm, {fs10['time_saturated_s']:.0f} s saturated): sampled "
+            f"with zero-order hold, its undamped loop grows by |lambda| = sqrt(1 + k_2 T^2 / 2) "
+            f"per sample, e-folding in 32 s at 10 ms against 316 s at 1 ms."))
         self.p()
 
     def lag(self) -> None:
@@ -588,27 +767,31 @@ class Renderer:
         self.p(self.claim(
             act["rmse_mm"] > 100 and sen["rmse_mm"] > 100,
             f"Inside the loop (on the actuator or on the sensor) the filter destabilises the "
-            f"F-SMFC ({f4(act['rmse_mm'])} and {f4(sen['rmse_mm'])} mm against eq. (31), saturated "
-            f"{act['time_saturated_s']:.0f} and {sen['time_saturated_s']:.0f} s): "
+            f"F-SMFC ({f4(act['rmse_mm'])} and {f4(sen['rmse_mm'])} mm against eq. (31), "
+            f"saturated {act['time_saturated_s']:.0f} and {sen['time_saturated_s']:.0f} s): "
             f"s^2 (s + 1) + k_2 has the right-half-plane roots 0.858 +- 1.981j, an e-folding "
             f"time of 1.2 s (docs/controllers.md). The paper's Figs. 9-16 show a tracking "
-            f"F-SMFC, so its filter cannot have been in the loop with this law; that is why duav "
-            f"places it on the reference."))
+            f"F-SMFC, so its filter cannot have been in the loop with this law, whatever eq. "
+            f"(30)'s initial tau_u suggests."))
         self.p()
-        pid = {p: self.rmse("lag", p, "pid") for p in ("none", "reference", "actuator", "sensor")}
-        smc = {p: self.rmse("lag", p, "smc") for p in ("none", "reference", "actuator", "sensor")}
-        smc_dev = max(abs(smc[p] - study.PAPER_TABLE4["smc"]) / study.PAPER_TABLE4["smc"]
-                      for p in ("none", "actuator", "sensor"))
+        pid = {p: self.rmse("lag", p, "pid") for p in self.PLACEMENTS}
+        smc = {p: self.rmse("lag", p, "smc") for p in self.PLACEMENTS}
+        t4 = study.PAPER_TABLE4
+        near = self.placements_near_table4()
         self.p(self.claim(
-            pid["none"] < study.PAPER_TABLE4["pid"] < pid["reference"] < pid["actuator"]
-            and smc_dev < 0.35,
-            f"For the PID, Table 4's {study.PAPER_TABLE4['pid']!r} mm lies between no filter "
-            f"({f4(pid['none'])}) and the prefilter ({f4(pid['reference'])}); in the loop the "
-            f"filter costs more ({f4(pid['actuator'])} on the actuator, {f4(pid['sensor'])} on "
-            f"the sensor). The SMC goes from {f4(smc['reference'])} (prefilter) to "
-            f"{f4(smc['none'])} (none), {f4(smc['sensor'])} (sensor) and {f4(smc['actuator'])} "
-            f"(actuator): every placement but the prefilter puts it within "
-            f"{100 * smc_dev:.0f} % of Table 4's 14.21."))
+            near == ["none"] and pid["none"] < t4["pid"] < pid["reference"] and pid["none"]
+            < smc["none"] and smc["reference"] < pid["reference"],
+            f"**This table, Table 4 included, is the evidence for the committed reading.** For "
+            f"the PID, Table 4's {t4['pid']!r} mm lies between no filter ({f4(pid['none'])}) and "
+            f"the prefilter ({f4(pid['reference'])}); in the loop the filter costs more "
+            f"({f4(pid['actuator'])} on the actuator, {f4(pid['sensor'])} on the sensor). The "
+            f"SMC scores {f4(smc['none'])} without the filter, {f4(smc['reference'])} behind the "
+            f"prefilter (the filter's RMSE), {f4(smc['actuator'])} and {f4(smc['sensor'])} in the "
+            f"loop. Only `none` puts both within {CLOSE_REL:.0%} of Table 4 and orders them as "
+            f"the paper does (PID better than SMC; the prefilter reverses them). Had the paper "
+            f"printed no Table 4, `reference`, under which all three of its laws track smoothly, "
+            f"would have been as defensible a reading; the choice of `none` rests on the paper's "
+            f"results as much as on its text, and the F-SMFC pays for it with its limit cycle."))
         self.p()
 
     def noise(self) -> None:
@@ -622,19 +805,30 @@ class Renderer:
                "(`estimator.filter_time_constant_s=0.02`):")
         self.p()
         self.sweep_table("noise_filtered", "std [mm]")
+        values = [v for v, _ in next(s for s in study.SWEEPS if s.name == "noise").points]
         p01 = self.rec("noise", "0.1", "pid")
         s01 = self.rec("noise", "0.1", "smc")
-        f1 = self.rec("noise", "1", "fsmfc")
+        fs = [self.rmse("noise", v, "fsmfc") for v in values]
         self.p(self.claim(
-            p01["time_saturated_s"] > 50 and s01["rmse_mm"] > 100 and f1["rmse_mm"] < 6.5,
+            p01["time_saturated_s"] > 50 and s01["rmse_mm"] > 100 and max(fs) < 30.0,
             f"A backward difference at 1 ms turns 0.1 mm of noise into sqrt(2) x 0.1 / 0.001 = "
             f"141 mm/s of velocity noise. The PID multiplies it by K_D = 4.858 (690 us) and "
             f"saturates ({p01['time_saturated_s']:.0f} s); the SMC, whose k_1 e'/b term and "
             f"sign(sigma_1) see it too, is clipped asymmetrically by the PWM limits "
-            f"(-580..+420 us around hover) and loses its mean thrust. The F-SMFC hardly notices "
-            f"({f4(f1['rmse_mm'])} mm at 1 mm of noise): its law uses the velocity only inside "
-            f"the negligible delta_2 term. Noise is therefore no route to Table 4: it moves the "
-            f"PID and the SMC away from it and leaves the F-SMFC where it was."))
+            f"(-580..+420 us around tau_ESC0) and loses its mean thrust. The F-SMFC keeps following "
+            f"the trapezoid at every level (at most {max(fs):.1f} mm RMS), in the same saturated "
+            f"limit cycle, whose RMSE the noise moves up and down "
+            f"({', '.join(f4(v) for v in fs)} mm) as erratically as the sample time does: it is "
+            f"a relay already, and uses the velocity only inside its delta_2 term. Noise is "
+            f"therefore no route to Table 4: it moves the PID and the SMC away from it."))
+        self.p()
+        pf1 = self.rec("noise_filtered", "1", "pid")
+        sf1 = self.rec("noise_filtered", "1", "smc")
+        self.p(self.claim(
+            self.near(pf1["rmse_mm"], "pid") and not self.near(sf1["rmse_mm"], "smc"),
+            f"The velocity filter keeps the PID near its noise-free value up to 1 mm of noise "
+            f"({f4(pf1['rmse_mm'])} mm); the SMC, whose sign(sigma_1) switches on the filtered "
+            f"velocity too, still degrades ({f4(sf1['rmse_mm'])} mm at 1 mm)."))
         self.p()
 
     def friction(self) -> None:
@@ -645,30 +839,33 @@ class Renderer:
                "F-SMFC compensate it as eq. (9) and (18) do; the PID has no model).")
         self.p()
         self.sweep_table("friction", "fbar_b [N]")
-        self.p("Without the 1/(s+1):")
+        self.p("With the 1/(s+1) as reference prefilter:")
         self.p()
-        self.sweep_table("friction_nolag", "fbar_b [N]")
+        self.sweep_table("friction_prefilter", "fbar_b [N]")
         lift = self.sc["liftoff_friction_N"]
         p0, p5 = self.rmse("friction", "0", "pid"), self.rmse("friction", "0.0005", "pid")
         p50 = self.rmse("friction", "0.005", "pid")
-        smc_spread = abs(self.rmse("friction", "0.005", "smc") - self.rmse("friction", "0", "smc"))
+        s0, s50 = self.rmse("friction", "0", "smc"), self.rmse("friction", "0.005", "smc")
+        sp50 = self.rmse("friction_prefilter", "0.005", "smc")
+        sp0 = self.rmse("friction_prefilter", "0", "smc")
+        fs = [self.rmse("friction", v, "fsmfc") for v in ("0", "0.0005", "0.005")]
         self.p(self.claim(
-            p0 < p5 < p50 and smc_spread < 0.1
-            and self.rmse("friction", "0.05", "pid") > 300,
+            p0 < p5 < p50 and self.rmse("friction", "0.05", "pid") > 300
+            and all(self.rmse("friction", "0.05", c) > 300 for c in study.CONTROLLERS),
             f"Friction is the one open parameter the PID is sensitive to: {f4(p0)} mm without, "
             f"{f4(p5)} at 0.0005 N, {f4(p50)} at 0.005 N (stick-slip at every reversal of z'). "
-            f"The model-based SMC and F-SMFC cancel it (change below 0.1 mm). Above "
-            f"{lift:.4f} N no controller flies: static friction then exceeds the "
+            f"Above {lift:.4f} N no controller flies: static friction then exceeds the "
             f"b (2000 - 1580) + c = 9.92 mm/s^2 that full PWM gives, and the vehicle stays on "
             f"the ground (RMSE = RMS of z_d = {f4(self.sc['rms_z_d_mm'])} mm)."))
         self.p()
-        n0, n5 = self.rec("friction_nolag", "0", "smc"), self.rec("friction_nolag", "0.005", "smc")
         self.p(self.claim(
-            n5["rmse_mm"] > 100 and n0["rmse_mm"] < 20,
+            s50 > 100 and s0 < 20 and abs(sp50 - sp0) < 0.1,
             f"Without the filter the SMC is not robust to friction: at 0.005 N it loses the "
-            f"reference ({f4(n5['rmse_mm'])} mm, against {f4(n0['rmse_mm'])} without friction), "
-            f"although it compensates the nominal value; behind the prefilter the same friction "
-            f"costs it nothing."))
+            f"reference ({f4(s50)} mm, against {f4(s0)} without friction), although its model "
+            f"compensates the same value; behind the prefilter the same friction costs it "
+            f"{abs(sp50 - sp0):.4f} mm. The F-SMFC's RMSE moves erratically "
+            f"({', '.join(f4(v) for v in fs)} mm for 0, 0.0005 and 0.005 N), as everything "
+            f"moves its limit cycle."))
         self.p()
 
     def readings(self) -> None:
@@ -677,7 +874,7 @@ class Renderer:
         self.p()
         rows = []
         for sweep, title in (("eq9", "eq. (9): 1/b multiplies"),
-                             ("eq9_nolag", "eq. (9), no 1/(s+1)"),
+                             ("eq9_prefilter", "eq. (9), behind the prefilter"),
                              ("eq24", "eq. (24): tau_v to tau_u"),
                              ("fuzzy_input", "fuzzy input"),
                              ("delta_m", "delta_M"),
@@ -693,98 +890,96 @@ class Renderer:
         self.table(["reading", "value", "PID", "SMC", "F-SMFC"], rows,
                    align=["---", "---", "---:", "---:", "---:"])
         ro = self.rec("eq9", "reference only", "smc")
+        rp = self.rec("eq9_prefilter", "reference only", "smc")
         self.p(self.claim(
-            ro["rmse_mm"] > 300,
+            ro["rmse_mm"] > 300 and rp["rmse_mm"] > 300,
             f"**Eq. (9) read literally** (1/b on z_d'' only) adds accelerations to "
             f"microseconds: the hover term becomes -c = 0.44 us instead of -c/b = 17.94 us and "
-            f"the SMC cannot lift the vehicle ({f4(ro['rmse_mm'])} mm). The whole-law reading "
-            f"is the only one that flies."))
+            f"the SMC cannot lift the vehicle ({f4(ro['rmse_mm'])} mm, {f4(rp['rmse_mm'])} behind "
+            f"the prefilter). The whole-law reading is the only one that flies."))
         self.p()
         d = self.rec("eq24", "direct", "fsmfc")
         lg = self.log("fsmfc", "direct")
+        paper = study.PAPER_TABLE4["fsmfc"]
         self.p(self.claim(
-            study.PAPER_TABLE4["fsmfc"] < d["rmse_mm"] < 1.2 * study.PAPER_TABLE4["fsmfc"]
-            and lg["share_beyond_rule1"] > 0.0 and self.log("fsmfc")["share_beyond_rule1"] == 0,
+            paper < d["rmse_mm"] < 1.2 * paper and lg["share_beyond_rule1"] > 0.5
+            and d["time_saturated_s"] < 1.0 and min(lg["hold_overshoot_mm"]) > 5.0,
             f"**Eq. (24) read literally** (tau_v sent to the ESC as microseconds) gives "
-            f"{f4(d['rmse_mm'])} mm, {pct(d['rmse_mm'], study.PAPER_TABLE4['fsmfc'])} from "
-            f"Table 4's 11.27, and the scheduler moves (k_2 from {lg['k2_min']:.4g} to "
-            f"{lg['k2_max']:.4g}, first rule left in {100 * lg['share_beyond_rule1']:.0f} % of "
-            f"the samples), as in the paper's Figs. 13-14 and unlike behind the inverse "
-            f"dynamics of the committed config. But the loop is then e'' + b k_2 e = c + d: "
-            f"undamped at "
+            f"{f4(d['rmse_mm'])} mm, {pct(d['rmse_mm'], paper)} from Table 4's 11.27 "
+            f"({self.verdict(d['rmse_mm'], paper)}), without saturating, and its scheduler "
+            f"moves over its whole range (k_2 from {lg['k2_min']:.4g} to {lg['k2_max']:.4g}, "
+            f"first rule left in {100 * lg['share_beyond_rule1']:.0f} % of the samples), as in "
+            f"the paper's Figs. 13-14. But the loop is then e'' + b k_2 e = c + d: undamped at "
             f"sqrt(b k_2) = 0.56 rad/s (period 11 s) with an uncompensated offset "
-            f"c/(b k_2) = -1.4 mm, so the vehicle oscillates around the reference (figures "
-            f"below). duav does not adopt it; the closeness to Table 4 is reported, not used."))
+            f"c/(b k_2) = -1.4 mm, so the vehicle oscillates around the reference and "
+            f"overshoots the holds by {', '.join(f'{v:.1f}' for v in lg['hold_overshoot_mm'])} mm "
+            f"(figures below). duav does not adopt it: eq. (18) and (23) derive the inverse "
+            f"dynamics (docs/controllers.md), and the closeness to Table 4 is reported, not "
+            f"used."))
         self.p()
         self.img("direct_tracking.png", "F-SMFC with the direct mapping: tracking")
         self.img("direct_error.png", "F-SMFC with the direct mapping: error")
         self.img("direct_k2.png", "F-SMFC with the direct mapping: k_2")
-        fi = [self.rmse("fuzzy_input", v, "fsmfc") for v in ("|e|", "e")]
-        dm = [self.rmse("delta_m", v, "fsmfc") for v, _ in
-              next(s for s in study.SWEEPS if s.name == "delta_m").points]
+        fi = [self.rec("fuzzy_input", v, "fsmfc") for v in ("|e|", "e")]
+        dm = {v: self.rec("delta_m", v, "fsmfc") for v, _ in
+              next(s for s in study.SWEEPS if s.name == "delta_m").points}
+        dm_same = dm["0.003, 0.003, 0.003"] == dm["0.003, 0.0035, 0.004"]
+        dm_all4 = dm["0.004, 0.004, 0.004"]["rmse_mm"]
         self.p(self.claim(
-            max(fi) - min(fi) < 1e-3 and max(dm) - min(dm) < 1e-3,
-            "**The fuzzy input and delta_M** do not matter here: with the committed readings the "
-            "scheduler never leaves its first rule (above), where |e| and e give the same "
-            "degrees, and the delta_2 term is about delta_2 sigma_2^2 / xi_2, below 1e-5 of "
-            "k_2 e_2. delta_M, which the paper omits, is therefore not a reason for any "
-            "difference from Table 4."))
+            fi[0] == fi[1] and dm_same and dm_all4 != dm["0.003, 0.0035, 0.004"]["rmse_mm"]
+            and self.log("fsmfc", "prefilter")["share_beyond_rule1"] == 0.0,
+            f"**The fuzzy input and delta_M.** Reading the input as e instead of |e|, or "
+            f"setting delta_M to 0.003 throughout, gives bit-identical runs: the readings differ "
+            f"only beyond |e| = 3 mm, where the command is saturated whatever the rules say "
+            f"(Figs. 13-14 above). Only a different first consequent changes anything: all "
+            f"0.004 gives {f4(dm_all4)} mm, because the limit cycle turns any change into "
+            f"another trajectory. Behind the prefilter "
+            f"the scheduler never leaves its first rule. delta_M, which the paper omits, is "
+            f"therefore not a reason for any difference from Table 4."))
         self.p()
-        dist = [abs(self.rmse("disturbance", "none", c) - self.rmse("disturbance", "0.5 sin t", c))
-                for c in study.CONTROLLERS]
-        vel = [abs(self.rmse("velocity", "true state", c)
-                   - self.rmse("velocity", "backward difference", c)) for c in study.CONTROLLERS]
+        dist = {c: abs(self.rmse("disturbance", "none", c) - self.rmse("disturbance", "0.5 sin t", c))
+                for c in study.CONTROLLERS}
+        vel = {c: abs(self.rmse("velocity", "true state", c)
+                      - self.rmse("velocity", "backward difference", c))
+               for c in study.CONTROLLERS}
         self.p(self.claim(
-            max(dist) < 0.2 and max(vel) < 0.05,
-            f"The disturbance of eq. (29) moves no RMSE by more than {max(dist):.2f} mm, and "
-            f"measuring the velocity exactly instead of differencing z by no more than "
-            f"{max(vel):.3f} mm."))
+            max(dist["pid"], dist["smc"]) < 0.25 and max(vel["pid"], vel["smc"]) < 0.05,
+            f"For the PID and the SMC, the disturbance of eq. (29) moves no RMSE by more than "
+            f"{max(dist['pid'], dist['smc']):.2f} mm, and measuring the velocity exactly instead "
+            f"of differencing z by no more than {max(vel['pid'], vel['smc']):.3f} mm. The "
+            f"F-SMFC's limit cycle moves by {dist['fsmfc']:.2f} and {vel['fsmfc']:.2f} mm."))
         self.p()
-        self.p("Without the filter (the reading under which the SMC comes closest), the "
-               "figures show the F-SMFC's limit cycle:")
-        self.p()
-        self.img("nolag_tracking.png", "no filter: tracking")
-        self.img("nolag_corners.png", "no filter: corners")
-        self.img("nolag_control.png", "no filter: control signal")
-        ln = self.log("fsmfc", "nolag")
-        self.p(f"In the limit cycle the F-SMFC's error reaches {ln['max_abs_e_ctrl_mm']:.1f} mm "
-               f"and its scheduler does move (k_2 from {ln['k2_min']:.4g} to "
-               f"{ln['k2_max']:.4g}, first rule left in {100 * ln['share_beyond_rule1']:.0f} % "
-               f"of the samples), but k_2 only changes the frequency of the undamped mode, "
-               f"sqrt(k_2) = 3.56-3.63 rad/s, not its damping:")
-        self.p()
-        self.img("nolag_k2.png", "no filter: k_2")
-        self.img("nolag_phase_fsmfc.png", "no filter: F-SMFC phase portrait")
-        self.img("nolag_phase_smc.png", "no filter: SMC phase portrait")
 
     def integrator(self) -> None:
         self.p("### Integrator")
         self.p()
         self.sweep_table("integrator", "integrator")
-        ev = self.rec("integrator", "cvode", "smc")["counters"].get("integrator_root_events", 0)
-        self.p(f"The SMC's config integrates with RK4 because its relay (+-28.6 us every sample) "
-               f"against friction makes the vehicle stick and slip through the holds: CVODE "
-               f"locates {ev} friction events in one 280-s run of it.")
+        self.p("With the 1/(s+1) as reference prefilter:")
         self.p()
-        self.p("Without the 1/(s+1):")
-        self.p()
-        self.sweep_table("integrator_nolag", "integrator")
+        self.sweep_table("integrator_prefilter", "integrator")
         methods = ("cvode", "rk4", "rk4, 10 substeps")
 
         def span(values):
             return max(values) - min(values)
 
-        spread = {c: span([self.rmse("integrator", v, c) for v in methods])
-                  for c in study.CONTROLLERS}
-        fn = [self.rmse("integrator_nolag", v, "fsmfc") for v in methods]
+        spread_p = {c: span([self.rmse("integrator_prefilter", v, c) for v in methods])
+                    for c in study.CONTROLLERS}
+        spread_b = {c: span([self.rmse("integrator", v, c) for v in methods])
+                    for c in ("pid", "smc")}
+        fn = [self.rmse("integrator", v, "fsmfc") for v in methods]
+        ev = self.rec("integrator_prefilter", "cvode", "smc")["counters"].get(
+            "integrator_root_events", 0)
         self.p(self.claim(
-            max(spread.values()) < 0.05,
-            "With the prefilter the integrators agree to "
-            + ", ".join(f"{spread[c]:.1e} mm ({CONTROLLER_NAMES[c]})" for c in study.CONTROLLERS)
-            + ": no number above depends on how the plant is integrated."))
+            max(spread_p.values()) < 0.05 and max(spread_b.values()) < 0.05,
+            "Every config integrates with CVODE. The integrators agree to "
+            + ", ".join(f"{spread_b[c]:.1e} mm ({CONTROLLER_NAMES[c]})" for c in ("pid", "smc"))
+            + " without the filter and to "
+            + ", ".join(f"{spread_p[c]:.1e} mm ({CONTROLLER_NAMES[c]})" for c in study.CONTROLLERS)
+            + f" behind it, where CVODE locates {ev} friction events in the SMC's run: no "
+              f"number above depends on how the plant is integrated, except the next."))
         self.p()
         self.p(self.claim(
-            max(fn) - min(fn) > 10 * max(max(spread.values()), 1e-6),
+            span(fn) > 10 * max(max(spread_p.values()), 1e-6),
             f"Without the filter the F-SMFC's limit cycle is sensitive to everything, the "
             f"integrator included ({', '.join(f4(v) for v in fn)} mm for CVODE, RK4 and RK4 "
             f"with 10 substeps): another sign that no digit of its RMSE there means anything."))
@@ -797,32 +992,34 @@ class Renderer:
         for c in study.CONTROLLERS:
             paper = study.PAPER_TABLE4[c]
             b = self.base(c)["rmse_mm"]
-            nl = self.base(c, "nolag")["rmse_mm"]
-            name = CONTROLLER_NAMES[c]
+            p = self.base(c, "prefilter")["rmse_mm"]
+            v = self.verdict(b, paper)
             if c == "pid":
                 slope = self.rmse("friction", "0.0005", "pid") - self.rmse("friction", "0", "pid")
-                text = (f"**PID, Table 4 {paper!r} mm: not reproduced.** duav gets {f4(b)} with "
-                        f"the prefilter and {f4(nl)} without; the paper's value lies between. "
-                        f"Its RMSE depends on the filter placement and on friction (the unknown "
-                        f"fbar_b moves it by {slope:.2f} mm from 0 to 0.0005 N), not on "
-                        f"the sample time, the noise-free velocity or the disturbance. A "
-                        f"friction or filter setting between duav's could hit 12.72; duav does "
-                        f"not search for one, because nothing in the paper fixes it.")
+                p50 = self.rmse("friction", "0.005", "pid")
+                text = (f"**PID, Table 4 {paper!r} mm: {v}** ({f4(b)}, {pct(b, paper)}). Behind "
+                        f"the prefilter it would be {f4(p)}; the paper's value lies between. "
+                        f"Its RMSE depends on friction (the unknown fbar_b moves it by "
+                        f"{slope:.2f} mm from 0 to 0.0005 N, to {f4(p50)} at 0.005 N) and on "
+                        f"the filter, not on the "
+                        f"sample time, the noise-free velocity or the disturbance. A friction "
+                        f"value could bring it to 12.72; duav does not search for one, because "
+                        f"nothing in the paper fixes it (the filter placement was chosen with "
+                        f"Table 4 in view, the friction was not).")
             elif c == "smc":
-                text = (f"**SMC, Table 4 {paper!r} mm: not reproduced with the committed "
-                        f"configs ({f4(b)}), close without the filter ({f4(nl)}, "
-                        f"{pct(nl, paper)}).** Behind the prefilter the SMC tracks the "
-                        f"filtered reference to micrometres and its RMSE is the filter's "
-                        f"{f4(pf)} mm. Without the filter its RMSE comes from the slow "
-                        f"reaching and sliding after each corner of eq. (31) (the no-filter "
-                        f"figures above). Eq. (9) read literally does not fly at all.")
+                text = (f"**SMC, Table 4 {paper!r} mm: {v}** ({f4(b)}, {pct(b, paper)}). Its "
+                        f"RMSE comes from the slow reaching and sliding after each corner of "
+                        f"eq. (31) (figures above). Behind the prefilter it would track the "
+                        f"filtered reference to micrometres and score the filter's {f4(pf)} mm. "
+                        f"Eq. (9) read literally does not fly at all.")
             else:
-                text = (f"**F-SMFC, Table 4 {paper!r} mm: not reproduced.** Behind the "
-                        f"prefilter it equals the SMC ({f4(b)}, the filter's RMSE), which "
-                        f"contradicts the paper's claim that it beats the SMC. Without the filter "
-                        f"it runs in a saturated limit cycle whose RMSE ({f4(nl)} at 1 ms) is "
-                        f"not a stable function of the sample time or the integrator. Inside the "
-                        f"loop the filter makes it diverge. The literal eq. (24) gives "
+                text = (f"**F-SMFC, Table 4 {paper!r} mm: {v}.** Without the filter it runs "
+                        f"in a saturated limit cycle whose RMSE ({f4(b)} at 1 ms) is not a "
+                        f"stable function of the sample time, the integrator, the noise or the "
+                        f"friction. Behind the prefilter it tracks smoothly and scores the "
+                        f"filter's RMSE ({f4(p)}), like the SMC, which contradicts the paper's "
+                        f"claim that it beats the SMC. Inside the loop the filter makes it "
+                        f"diverge. The literal eq. (24) gives "
                         f"{f4(self.rmse('eq24', 'direct', 'fsmfc'))}, by an undamped "
                         f"oscillation. The cause is the law itself: the surface "
                         f"sigma_2 = e' + k_2 int e gives e'' + k_2 e = 0 on the surface, which "

@@ -27,8 +27,8 @@ CONFIGS = {c: f"configs/sim_{c}.yaml" for c in CONTROLLERS}
 PAPER_TABLE4 = {"pid": 12.72049, "smc": 14.21293, "fsmfc": 11.268998}
 
 # Every run of the study: no bus (nothing listens). Everything else as the configs say unless a
-# sweep changes it, the integrator included (CVODE for PID and F-SMFC, RK4 for the SMC); the
-# integrator sweeps show what the choice moves.
+# sweep changes it: no 1/(s+1) (plant.lag.placement: none, the reading of the committed configs)
+# and CVODE; the *_prefilter sweeps and showcase add the alternative reading, PREFILTER.
 STUDY_SETS: Tuple[str, ...] = ("telemetry.publish=false",)
 # The sweeps need summary.json only.
 SWEEP_SETS: Tuple[str, ...] = STUDY_SETS + ("output.csv=false",)
@@ -63,11 +63,14 @@ SAMPLE_TIMES_MS = ("0.1", "0.2", "0.5", "1", "2", "5", "10")
 INTEGRATORS = (("cvode", ("integrator.method=cvode",)), ("rk4", ("integrator.method=rk4",)),
                ("rk4, 10 substeps", ("integrator.method=rk4", "integrator.rk4_substeps=10")))
 
+# The documented alternative reading of section 4's 1/(s+1): a prefilter on z_d.
+PREFILTER = "plant.lag.placement=reference"
+
 SWEEPS: Tuple[Sweep, ...] = (
-    Sweep("sample_time", "sample time, 1/(s+1) as reference prefilter (baseline reading)",
+    Sweep("sample_time", "sample time, no 1/(s+1) (the committed reading)",
           tuple((ms, (f"run.sample_time_s={float(ms) / 1000:g}",)) for ms in SAMPLE_TIMES_MS)),
-    Sweep("sample_time_nolag", "sample time, no 1/(s+1) at all",
-          tuple((ms, (f"run.sample_time_s={float(ms) / 1000:g}", "plant.lag.placement=none"))
+    Sweep("sample_time_prefilter", "sample time, 1/(s+1) as reference prefilter",
+          tuple((ms, (f"run.sample_time_s={float(ms) / 1000:g}", PREFILTER))
                 for ms in SAMPLE_TIMES_MS)),
     Sweep("lag", "placement of the 1/(s+1) of section 4 (1 ms)",
           tuple((p, (f"plant.lag.placement={p}",))
@@ -81,8 +84,8 @@ SWEEPS: Tuple[Sweep, ...] = (
     Sweep("friction", "Coulomb friction fbar_b of eq. (2) [N] (plant and controller model alike)",
           tuple((f, (f"plant.friction_force_N={f}",))
                 for f in ("0", "0.0005", "0.005", "0.05", "0.5"))),
-    Sweep("friction_nolag", "Coulomb friction fbar_b [N], without the 1/(s+1)",
-          tuple((f, (f"plant.friction_force_N={f}", "plant.lag.placement=none"))
+    Sweep("friction_prefilter", "Coulomb friction fbar_b [N], 1/(s+1) as reference prefilter",
+          tuple((f, (f"plant.friction_force_N={f}", PREFILTER))
                 for f in ("0", "0.0005", "0.005"))),
     Sweep("disturbance", "d_sys of eq. (29)",
           (("0.5 sin t", ()), ("none", ("disturbance=[]",)))),
@@ -92,10 +95,9 @@ SWEEPS: Tuple[Sweep, ...] = (
           (("whole law", ("controller.smc.inverse_b_scope=whole_law",)),
            ("reference only", ("controller.smc.inverse_b_scope=reference_only",))),
           controllers=("smc",)),
-    Sweep("eq9_nolag", "eq. (9) readings without the prefilter (SMC)",
-          (("whole law", ("controller.smc.inverse_b_scope=whole_law", "plant.lag.placement=none")),
-           ("reference only", ("controller.smc.inverse_b_scope=reference_only",
-                               "plant.lag.placement=none"))),
+    Sweep("eq9_prefilter", "eq. (9) readings behind the prefilter (SMC)",
+          (("whole law", ("controller.smc.inverse_b_scope=whole_law", PREFILTER)),
+           ("reference only", ("controller.smc.inverse_b_scope=reference_only", PREFILTER))),
           controllers=("smc",)),
     Sweep("eq24", "how tau_v of eq. (24) becomes tau_u (F-SMFC)",
           (("inverse dynamics", ("controller.fsmfc.mapping=inverse_dynamics",)),
@@ -111,8 +113,8 @@ SWEEPS: Tuple[Sweep, ...] = (
            ("0.004, 0.004, 0.004", ("controller.fsmfc.delta2_outputs=[0.004,0.004,0.004]",))),
           controllers=("fsmfc",)),
     Sweep("integrator", "integrator at 1 ms", INTEGRATORS),
-    Sweep("integrator_nolag", "integrator at 1 ms, without the 1/(s+1)",
-          tuple((v, sets + ("plant.lag.placement=none",)) for v, sets in INTEGRATORS)),
+    Sweep("integrator_prefilter", "integrator at 1 ms, 1/(s+1) as reference prefilter",
+          tuple((v, sets + (PREFILTER,)) for v, sets in INTEGRATORS)),
 )
 
 
@@ -177,9 +179,8 @@ class Showcase:
 
 
 SHOWCASES: Tuple[Showcase, ...] = (
-    Showcase("baseline", "the configs as committed (1/(s+1) as reference prefilter)", CONTROLLERS,
-             ()),
-    Showcase("nolag", "without the 1/(s+1)", CONTROLLERS, ("plant.lag.placement=none",)),
+    Showcase("baseline", "the configs as committed (no 1/(s+1))", CONTROLLERS, ()),
+    Showcase("prefilter", "the 1/(s+1) as reference prefilter", CONTROLLERS, (PREFILTER,)),
     Showcase("direct", "F-SMFC with tau_u = tau_v (eq. 24 read literally)", ("fsmfc",),
              ("controller.fsmfc.mapping=direct",)),
 )

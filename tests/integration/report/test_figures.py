@@ -60,9 +60,10 @@ def test_runs_are_read_from_the_lcm_log_with_their_config(runs):
 
 def test_every_figure_has_its_axes_and_lines(figs):
     assert set(figs) == ALL_STEMS
-    # Reference (eq. 31), the prefiltered reference, one line per run.
-    assert lines(figs["tracking"]) == [5]
-    assert lines(figs["corners"]) == [5, 5]
+    # Reference (eq. 31) and one line per run: the committed configs have no prefilter
+    # (plant.lag.placement: none), so there is no tracked reference to draw (see below).
+    assert lines(figs["tracking"]) == [4]
+    assert lines(figs["corners"]) == [4, 4]
     assert lines(figs["error"]) == [3]
     assert lines(figs["rms_error"]) == [3]
     assert lines(figs["control"]) == [3, 3]
@@ -74,6 +75,27 @@ def test_every_figure_has_its_axes_and_lines(figs):
     assert lines(figs["gain_schedule"]) == [1, 1]
     assert lines(figs["command_surface"]) == [0]
     assert len(figs["command_surface"].axes[0].collections) == 1  # the surface
+
+
+def test_a_prefiltered_run_adds_the_tracked_reference(duav_run, tmp_path):
+    # The alternative reading of the 1/(s+1), a prefilter on z_d, said explicitly: the figures
+    # then draw what the controllers tracked, dotted, beside eq. (31).
+    out = tmp_path / "cmp"
+    r = run([duav_run, "--compare", *CONFIGS, "--output", out, "--duration", "40", "--no-plots",
+             *sets("plant.lag.placement=reference")])
+    assert r.returncode == 0, r.stderr
+    runs = [load_run(out / f"sim_{c}") for c in ("pid", "smc", "fsmfc")]
+    figs = make_figures(runs, PlotOptions(windows=dict(WINDOWS)))
+    assert lines(figs["tracking"]) == [5]
+    assert lines(figs["corners"]) == [5, 5]
+    (ax,) = figs["tracking"].axes
+    by_label = {line.get_label(): line for line in ax.get_lines()}
+    tracked = by_label["z_d through 1/(s+1) (tracked)"].get_ydata()
+    assert np.array_equal(tracked, runs[0]["z_cmd_mm"])
+    # The filtered ramp 10 t through 1/(s+1) from rest: 10 (t - 1 + e^-t), 10 mm behind.
+    t = runs[0]["t_s"]
+    ramp = t < 30
+    np.testing.assert_allclose(tracked[ramp], 10 * (t[ramp] - 1 + np.exp(-t[ramp])), atol=1e-6)
 
 
 def test_every_axes_is_labelled_with_units_and_every_line_has_data(figs):

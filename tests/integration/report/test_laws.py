@@ -90,11 +90,15 @@ def test_signed_input_schedules_negative_errors_on_the_low_shoulder(step_runs):
 
 @pytest.fixture(scope="module")
 def every_tick(duav_run, tmp_path_factory):
+    """SMC and F-SMFC for 35 s, every tick logged, behind the prefilter (the alternative
+    reading of the 1/(s+1), said explicitly: the committed configs have none), so that the
+    tracked reference differs from z_d."""
     base = tmp_path_factory.mktemp("ticks")
     out = {}
     for c, cfg in zip(("smc", "fsmfc"), CONFIGS[1:]):
         r = run([duav_run, "--config", cfg, "--output", base / c, "--duration", "35", "--quiet",
-                 *sets("telemetry.rate_hz=0", "output.csv_decimation=1")])
+                 *sets("telemetry.rate_hz=0", "output.csv_decimation=1",
+                       "plant.lag.placement=reference")])
         assert r.returncode == 0, r.stderr
         out[c] = load_run(base / c, prefer="csv")
     return out
@@ -117,6 +121,7 @@ def test_running_rms_ends_at_the_summary_rmse(every_tick):
 
 def test_prefilter_matches_the_logged_tracked_reference(every_tick):
     r = every_tick["fsmfc"]
+    assert np.abs(r["z_cmd_mm"] - r["z_d_mm"]).max() > 9.0  # the filter is on: 10 mm behind
     np.testing.assert_allclose(laws.prefilter_response(r["t_s"], r["z_d_mm"], 1.0),
                                r["z_cmd_mm"], rtol=0, atol=1e-9)
 

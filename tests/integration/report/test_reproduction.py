@@ -44,11 +44,21 @@ def test_table4_is_beside_duavs_numbers():
     assert set(DATA["cases"]) == {c.key for c in study.all_cases()}
 
 
-def test_a_sentence_the_data_no_longer_support_stops_the_rendering():
+@pytest.mark.parametrize("showcase, controller, value", [
+    # Were the SMC behind the prefilter at Table 4's value, the report's case against that
+    # reading (the SMC then scores the filter's RMSE) would be wrong.
+    ("prefilter", "smc", study.PAPER_TABLE4["smc"]),
+    # Were the committed SMC far from Table 4, "close, not reproduced" and the reason given for
+    # the committed reading would be wrong.
+    ("baseline", "smc", 2 * study.PAPER_TABLE4["smc"]),
+    # Were the committed F-SMFC a smooth tracking loop, the limit-cycle explanation would be.
+    ("baseline", "fsmfc", study.PAPER_TABLE4["fsmfc"]),
+])
+def test_a_sentence_the_data_no_longer_support_stops_the_rendering(showcase, controller, value):
     changed = copy.deepcopy(DATA)
-    # Were the SMC behind the prefilter at Table 4's value, the report's explanation (it scores
-    # the filter's RMSE) would be wrong; the renderer must refuse rather than print it.
-    changed["showcases"]["baseline"]["smc"]["rmse_mm"] = study.PAPER_TABLE4["smc"]
+    changed["showcases"][showcase][controller]["rmse_mm"] = value
+    if controller == "fsmfc":
+        changed["showcases"][showcase][controller]["time_saturated_s"] = 0.0
     with pytest.raises(report.OutOfDate):
         report.render(changed)
 
