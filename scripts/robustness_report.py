@@ -62,6 +62,14 @@ def config_value(name, dotted, default):
     return node
 
 
+def claim(condition, sentence):
+    """A qualitative sentence of the report, printed only while the runs support it."""
+    if not condition:
+        sys.exit("robustness_report: the runs no longer support: " + sentence[:300]
+                 + "\n  revise the text in scripts/robustness_report.py")
+    return sentence
+
+
 def fmt(x, digits=2):
     return f"{x:.{digits}f}"
 
@@ -162,6 +170,17 @@ def findings(data, nominal, nominal_sat):
                          f"({(v.max() / nominal[arm] - 1) * 100:+.0f} % worst)")
         return f"- **{dict(SCENARIOS_BY_KEY)[key]}**: RMSE ranges " + "; ".join(parts) + "."
 
+    sat = nominal_sat["sim_fsmfc"]
+    out.append(claim(
+        sat > 100.0 and nominal_sat["sim_pid"] < 1.0 and nominal_sat["sim_smc"] < 1.0,
+        f"- **F-SMFC on the nominal plant is already a limit cycle.** With the configs' reading "
+        f"of the 1/(s+1) (none, docs/model.md) every corner of eq. (31) kicks the printed law's "
+        f"undamped error dynamics (docs/controllers.md, \"Stability of F-SMFC as printed\"), "
+        f"and at this study's 10 ms it spends {sat:.0f} of 280 s at the PWM limits (PID and SMC: "
+        f"{nominal_sat['sim_pid']:.0f} and {nominal_sat['sim_smc']:.0f} s). Its nominal "
+        f"{fmt(nominal['sim_fsmfc'])} mm is one point of a response that jumps by several mm "
+        f"with any change (docs/reproduction.md), so its \"worst vs nominal\" below measures "
+        f"that spread as much as robustness."))
     out.append(spread("b"))
     # Direction of the b sensitivity for F-SMFC.
     rows = data["b"][0]
@@ -175,9 +194,7 @@ def findings(data, nominal, nominal_sat):
         f"eq. (24) by r and leaves (1 - r) c as an unmodelled constant acceleration. Its median RMSE "
         f"is {fmt(np.median(low))} mm for r < 0.9 and {fmt(np.median(high))} mm for r > 1.1, against "
         f"{fmt(nominal['sim_fsmfc'])} mm nominal, but the spread is erratic rather than monotonic in "
-        f"r: even on the nominal plant F-SMFC spends {nominal_sat['sim_fsmfc']:.0f} of 280 s at the PWM "
-        f"limits, in the relay-type limit cycle that docs/controllers.md (\"Stability of F-SMFC as "
-        f"printed\") derives, and where that cycle settles depends on the loop gain.")
+        f"r: where the limit cycle settles depends on the loop gain, as on every other change.")
     out.append(spread("c"))
     # Friction and the SMC threshold.
     delta1, f_nominal, threshold_N, mass = smc_friction_threshold()
@@ -200,12 +217,16 @@ def findings(data, nominal, nominal_sat):
         f"its median RMSE is {fmt(np.median(below))} mm for the {below.size} draws below that and "
         f"{fmt(np.median(above))} mm (max {fmt(above.max())} mm) for the {above.size} above, where "
         f"the sliding condition of eq. (12) fails and the vehicle falls behind. F-SMFC stays at "
-        f"median {fmt(np.median(fsmfc))} mm (max {fmt(fsmfc.max())} mm): its integral sliding surface "
-        f"(eq. 16) and the large k_2 e term absorb a constant force. Its bad draws are at the other "
-        f"end: with less friction than the nominal {friction_N * 1000:.2f} mN it compensates, its "
-        f"median RMSE is {fmt(np.median(fs_low))} mm (max {fmt(fs_low.max())} mm, {fs_low.size} "
-        f"draws), against {fmt(np.median(fs_high))} mm above it. PID's integrator absorbs a constant "
-        f"force too, more slowly (median {fmt(np.median(pid))} mm).")
+        f"median {fmt(np.median(fsmfc))} mm (max {fmt(fsmfc.max())} mm), but not by rejecting "
+        f"the force: the friction it does not compensate, (f̄_b - f̄_b,nominal)/m sign(z'), is the "
+        f"only damping its undamped loop gets. " + claim(
+            np.median(fs_low) > 2 * np.median(fs_high),
+            f"Above the nominal {friction_N * 1000:.2f} mN it compensates, that excess damps the "
+            f"limit cycle (median {fmt(np.median(fs_high))} mm); below it the over-compensation "
+            f"pushes with the motion and feeds the cycle (median {fmt(np.median(fs_low))} mm, "
+            f"max {fmt(fs_low.max())} mm, {fs_low.size} draws).")
+        + f" PID's integrator absorbs a constant force, more slowly (median "
+        f"{fmt(np.median(pid))} mm).")
     # Noise.
     k2 = config_value("sim_fsmfc.yaml", "controller.fsmfc.k2_bounds", [12.5, 13.2])
     b = 0.024674
@@ -229,10 +250,10 @@ def findings(data, nominal, nominal_sat):
         f"({fmt(reference_rms())} mm). PID's derivative term sees the same noise, but its integrator "
         f"restores the mean command. Filtering the velocity at 0.1 s removes most of this (the "
         f"filter also changes the noise-free loops, so their RMSE is not directly the nominal one). "
-        f"F-SMFC's weak point is different: its position gain k_2/b = {k2[0] / b:.0f}-"
-        f"{k2[1] / b:.0f} µs per mm of error (eq. 24 through 1/b) turns 1 mm of noise into hundreds "
-        f"of µs, so it rides the PWM limits most of the time whatever the velocity filter; it still "
-        f"tracks, with heavier tails.")
+        f"F-SMFC's position gain k_2/b = {k2[0] / b:.0f}-{k2[1] / b:.0f} µs per mm of error "
+        f"(eq. 24 through 1/b) turns 1 mm of noise into hundreds of µs, but it rides the PWM "
+        f"limits without noise already; it keeps tracking in its limit cycle, the noise seed "
+        f"moving its RMSE about as much as any other change does.")
     rows = data["combined"][0]
     parts = [f"{name} median {fmt(np.median(values(rows, arm)))} mm, p95 "
              f"{fmt(np.percentile(values(rows, arm), 95))} mm" for arm, name in CONTROLLERS]
@@ -253,7 +274,7 @@ def verdict(data, nominal):
         f"1. *\"Not affected by the physical parameters\"* (section 3.3, of eq. 24). Criterion: "
         f"F-SMFC's worst RMSE under ±20 % b and ±20 % c within 5 % of its nominal. Measured: "
         f"{worst['b']:+.0f} % (b), {worst['c']:+.0f} % (c). **{'Holds' if unaffected else 'Does not hold'}"
-        f"**{'' if unaffected else ': eq. (24) contains no b or c, but turning its tau_v into a command needs the nominal b and c (eq. 1 inverted), and a wrong b changes the loop gain'}.")
+        f"**{'' if unaffected else ': eq. (24) contains no b or c, but turning its tau_v into a command needs the nominal b and c (eq. 1 inverted), a wrong b changes the loop gain, and in the limit cycle any change, c included, moves the RMSE by several mm'}.")
     # (2) Abstract: F-SMFC "can cope with the unknown physical parameter of the system" -- read
     # comparatively: the best (lowest) p95 RMSE of the three controllers in each scenario.
     best_in, not_best = [], []
@@ -274,7 +295,7 @@ def verdict(data, nominal):
         + f" **{'Holds' if holds else 'Holds only in part'}.** Read absolutely instead (F-SMFC's "
         f"95th-percentile RMSE within twice its nominal {fmt(nominal['sim_fsmfc'])} mm), it holds in "
         f"{len(within)} of {len(SCENARIOS)} scenarios"
-        + (f" (not in: " + ", ".join(l for _, l, _ in SCENARIOS if l not in within) + ")"
+        + (f" (not in: " + "; ".join(l for _, l, _ in SCENARIOS if l not in within) + ")"
            if len(within) < len(SCENARIOS) else "") + ".")
     return "\n".join(lines)
 
@@ -305,6 +326,11 @@ def main():
     settings = dict(o.split("=", 1) for o in nominal_sweep["overrides"])
     period_ms = 1000 * float(settings["run.sample_time_s"])
     substep_ms = period_ms / int(settings.get("integrator.rk4_substeps", 1))
+    placements = {config_value(arm + ".yaml", "plant.lag.placement", "none")
+                  for arm, _ in CONTROLLERS}
+    if len(placements) != 1:
+        sys.exit(f"robustness_report: the configs read the 1/(s+1) differently: {placements}")
+    (placement,) = placements
     shipped = ", ".join(
         f"{name} at {1000 * float(config_value(arm + '.yaml', 'run.sample_time_s', 0.001)):g} ms "
         f"with {config_value(arm + '.yaml', 'integrator.method', 'cvode').upper()}"
@@ -334,6 +360,8 @@ from the runs.
   **RK4 integrator** on {substep_ms:g} ms substeps (friction and contact events resolved per
   substep), which keeps the study to minutes. The shipped configs run {shipped}; the nominal
   RMSE here therefore differs from theirs (`configs/sweeps/sample_time.yaml` sweeps the period).
+- The 1/(s+1) of section 4 as the configs read it: `plant.lag.placement: {placement}`
+  (docs/model.md says why, and that Table 4 informed the choice).
 - **Only the plant is perturbed.** Each controller keeps its nominal model (b, c, f̄_b/m of its
   config): the sweeps pin `controller.model.*` (`controller_model: nominal`), which otherwise
   follows the plant.
@@ -363,12 +391,15 @@ unperturbed, noise-free plant at the same 10 ms; "worst vs nominal" is max / nom
 
 ## Does the paper's robustness claim hold under duav's model?
 
+Tested on the committed reading (`plant.lag.placement: {placement}`), under which the nominal
+F-SMFC at 10 ms is the saturated limit cycle above:
+
 {verdict(data, nominal)}
 
 Caveats: these are properties of duav's model (docs/controllers.md): the readings of eq. (9) and
-eq. (24) it implements, its friction and contact model, and the 10 ms period of this study. The
-paper gives no friction value, no noise level and no sample time, so the ranges above are choices
-(stated in each sweep file), not the paper's. The raw runs of the last regeneration are in
+eq. (24) it implements, where it puts the 1/(s+1), its friction and contact model, and the 10 ms
+period of this study. The paper gives no friction value, no noise level and no sample time, so
+the ranges above are choices (stated in each sweep file), not the paper's. The raw runs of the last regeneration are in
 `out/robustness/<scenario>/runs.csv` (`duav_run --sweep` output, one row per run).
 """
     doc.write_text(text)
