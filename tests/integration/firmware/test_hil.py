@@ -9,18 +9,8 @@ from __future__ import annotations
 import signal
 import time
 
-import pytest
-
-from conftest import first, run_duav
-
-# A shortened eq. (31), as the rig tests fly it: up at 10 mm/s, hold, down at -20/3 mm/s.
-SHORT_TRAPEZOID = [
-    "reference.type=waypoints",
-    "reference.points=[[0, 0], [8, 80], [14, 80], [26, 0]]",
-    "run.duration_s=28",
-]
-BRIEF = ["reference.type=waypoints", "reference.points=[[0, 0], [6, 60], [12, 60]]",
-         "run.duration_s=12"]
+from conftest import Run, run_duav
+from rigtest import BRIEF, SHORT_TRAPEZOID, assert_clean_link, assert_rmse_close, first
 
 # How far the HIL flight's RMSE may be from the simulated one. The host sees z through the
 # firmware's 10-bit ADC (0.78 mm a code), one link round trip late (~2 ms at 1 Mbaud, firmware
@@ -40,23 +30,11 @@ def test_flight_matches_simulation(duav_run, hil, tmp_path):
     board = hil()
     hw = run_duav(duav_run, tmp_path / "hw", "--hw", board.device, sets=SHORT_TRAPEZOID)
     trace = board.stop()
-    assert hw.returncode == 0, hw.stderr
     sim = run_duav(duav_run, tmp_path / "sim", sets=SHORT_TRAPEZOID)
-    assert sim.returncode == 0, sim.stderr
-
-    s_hw, s_sim = hw.summary, sim.summary
-    assert s_hw["outcome"] == "completed"
-    rmse_hw, rmse_sim = s_hw["metrics"]["rmse_mm"], s_sim["metrics"]["rmse_mm"]
+    rmse_hw, rmse_sim = assert_rmse_close(hw, sim, RMSE_REL_TOL, RMSE_ABS_TOL_MM)
     print(f"RMSE: firmware in simavr {rmse_hw:.3f} mm, simulation {rmse_sim:.3f} mm")
-    assert rmse_sim > 1.0  # a real tracking error to compare against, not a trivial zero
-    assert abs(rmse_hw - rmse_sim) <= RMSE_REL_TOL * rmse_sim + RMSE_ABS_TOL_MM, (rmse_hw, rmse_sim)
-
-    c = hw.counters
-    assert c["link_rejected_frames"] == 0  # every byte the firmware sent arrived intact
-    assert c["rig_device_rx_error_ticks"] == 0  # ... and every byte the host sent
-    assert c["rig_watchdog_trips"] == 0
-    assert c["rig_failsafe_ticks"] == 0
-    assert c["link_acked_commands"] >= 0.9 * s_hw["ticks"]
+    assert_clean_link(hw)  # every byte the firmware sent arrived intact
+    assert hw.counters["rig_device_rx_error_ticks"] == 0  # ... and every byte the host sent
 
     h = board.summary
     # The firmware never put a pulse outside the ESC's range on the pin, and the ESC armed once
@@ -85,7 +63,6 @@ def test_host_pause_trips_the_firmware_watchdog(duav_run, hil, tmp_path):
     # The host learns it from the telemetry's failsafe flag and ends the run.
     assert proc.returncode == 1, stderr
     assert "device reports failsafe" in stderr
-    from conftest import Run
     c = Run(proc.returncode, "", stderr, tmp_path / "hw").counters
     assert c["rig_watchdog_trips"] >= 1 and c["rig_failsafe_ticks"] >= 1
 

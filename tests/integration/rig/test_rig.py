@@ -8,34 +8,14 @@ import time
 
 import pytest
 
-from conftest import CONFIGS, run_duav
-
-# A shortened eq. (31): up at 10 mm/s, hold, down at -20/3 mm/s (the slopes of eq. 31).
-SHORT_TRAPEZOID = [
-    "reference.type=waypoints",
-    "reference.points=[[0, 0], [8, 80], [14, 80], [26, 0]]",
-    "run.duration_s=28",
-]
-# Faults need a few seconds of flight only.
-BRIEF = ["reference.type=waypoints", "reference.points=[[0, 0], [6, 60], [12, 60]]",
-         "run.duration_s=12"]
+from conftest import CONFIGS, Run, run_duav
+from rigtest import BRIEF, SHORT_TRAPEZOID, assert_clean_link, assert_rmse_close, check_lcm_log, first
 
 # The RMSE of the emulated flight may differ from the simulation by this much: the rig quantises
 # z to 0.78 mm (ADC, docs/rig.md), sees it one wire round trip late and estimates z' from the
 # quantised samples; scheduling on a loaded machine adds stale ticks.
 RMSE_REL_TOL = 0.25
 RMSE_ABS_TOL_MM = 1.5
-
-
-def first(trace, predicate):
-    return next((row for row in trace if predicate(row)), None)
-
-
-def check_lcm_log(out):
-    import duav_lcm  # scripts/duav_lcm.py
-    log = duav_lcm.read_log(out / "run.lcmlog")
-    assert len(log["DUAV_STATE"].messages) > 10
-    return log
 
 
 def check_failed_run(r, message):
@@ -66,26 +46,15 @@ def test_flight_matches_simulation(duav_run, emulator, tmp_path):
     trace = emu.stop()
     assert hw.returncode == 0, hw.stderr
     sim = run_duav(duav_run, tmp_path / "sim", sets=SHORT_TRAPEZOID)
-    assert sim.returncode == 0, sim.stderr
-
-    s_hw, s_sim = hw.summary, sim.summary
-    assert s_hw["outcome"] == "completed"
     # The comparison assumes the loop kept real time. A machine that held it off the CPU for
     # more than 5 periods at p99 (a loaded VM: hypervisor steal) flies a different, delayed loop;
     # that is reported, not judged.
     late_p99_us = hw.counters["rig_tick_late_p99_us"]
     if late_p99_us > 5 * 10000:
         pytest.skip(f"no real time on this machine: tick lateness p99 {late_p99_us} us "
-                    f"({hw.counters['rig_missed_ticks']} of {s_hw['ticks']} ticks missed)")
-    rmse_hw, rmse_sim = s_hw["metrics"]["rmse_mm"], s_sim["metrics"]["rmse_mm"]
-    assert rmse_sim > 1.0  # a real tracking error to compare against, not a trivial zero
-    assert abs(rmse_hw - rmse_sim) <= RMSE_REL_TOL * rmse_sim + RMSE_ABS_TOL_MM, (rmse_hw, rmse_sim)
-
-    c = hw.counters
-    assert c["link_rejected_frames"] == 0
-    assert c["rig_watchdog_trips"] == 0
-    assert c["rig_failsafe_ticks"] == 0
-    assert c["link_acked_commands"] >= 0.9 * s_hw["ticks"]
+                    f"({hw.counters['rig_missed_ticks']} of {hw.summary['ticks']} ticks missed)")
+    assert_rmse_close(hw, sim, RMSE_REL_TOL, RMSE_ABS_TOL_MM)
+    assert_clean_link(hw)
     # The vehicle flew: the emulator's true altitude reached the hold at 80 mm.
     assert max(r["z_true_mm"] for r in trace) > 60.0
     # ... and was brought down and disarmed at the end (device state 0, ESC at minimum).
@@ -235,7 +204,6 @@ def test_sigint_lands_and_disarms(duav_run, emulator, tmp_path):
     _, stderr = proc.communicate(timeout=60)
     trace = emu.stop()
     assert proc.returncode == 1
-    from conftest import Run
     r = Run(proc.returncode, "", stderr, tmp_path / "hw")
     assert "stop requested" in r.summary["outcome"]
     rows = r.rows()

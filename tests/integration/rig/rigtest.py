@@ -1,0 +1,151 @@
+"""What the rig tests (duav_run --hw against duav_emulator, this folder) and the hardware-in-the-loop
+tests (against the firmware in duav_hil, tests/integration/firmware) share: the programs, the
+real-time priority, the device process behind a pseudo-terminal, a duav_run --hw run and its
+outputs, and the scenarios both fly."""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import pathlib
+import subprocess
+import sys
+from typing import Callable, Dict, Iterable, List, Optional
+
+import pytest
+
+SOURCE_DIR = pathlib.Path(__file__).resolve().parents[3]
+CONFIGS = SOURCE_DIR / "configs"
+sys.path.insert(0, str(SOURCE_DIR / "scripts"))  # duav_lcm
+
+# A shortened eq. (31): up at 10 mm/s, hold, down at -20/3 mm/s (the slopes of eq. 31).
+SHORT_TRAPEZOID = [
+    "reference.type=waypoints",
+    "reference.points=[[0, 0], [8, 80], [14, 80], [26, 0]]",
+    "run.duration_s=28",
+]
+# Faults and pauses need a few seconds of flight only.
+BRIEF = ["reference.type=waypoints", "reference.points=[[0, 0], [6, 60], [12, 60]]",
+         "run.duration_s=12"]
+
+
+def program(env_name: str, fallback: str) -> pathlib.Path:
+    path = pathlib.Path(os.environ.get(env_name) or SOURCE_DIR / "build" / fallback)
+    if not path.exists():
+        pytest.fail(f"{path} does not exist: build the project first or set {env_name}")
+    return path
+
+
+def realtime_allowed() -> bool:
+    """SCHED_FIFO for the device process and the host where the machine permits it: on a machine
+    shared with compilers an ordinary process can be held off the CPU for a quarter of a second,
+    which a 100 Hz loop cannot tell from a lost link. Without the permission the tests still
+    run."""
+    try:
+        return subprocess.run(["chrt", "-f", "1", "true"], capture_output=True).returncode == 0
+    except FileNotFoundError:
+        return False
+
+
+RT_PRIORITY = 20 if realtime_allowed() else 0
+
+
+@pytest.fixture(scope="session")
+def duav_run() -> pathlib.Path:
+    return program("DUAV_RUN", "apps/duav_run")
+
+
+def set_args(sets: Iterable[str]) -> List[str]:
+    args: List[str] = []
+    for s in sets:
+        args += ["--set", s]
+    return args
+
+
+def spawn_device(args: List[str], name: str) -> tuple[subprocess.Popen, str]:
+    """Starts a device behind a pseudo-terminal (duav_emulator, duav_hil) and returns it with
+    the terminal's path, which it prints on its first stdout line once the terminal exists."""
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    device = proc.stdout.readline().strip()
+    if not device:
+        pytest.fail(f"{name} printed no device: " + proc.stderr.read())
+    return proc, device
+
+
+def kill_leftovers(procs: Iterable[subprocess.Popen]) -> None:
+    for proc in procs:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def read_trace(path: pathlib.Path) -> List[Dict[str, float]]:
+    with open(path) as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+@dataclasses.dataclass
+class Run:
+    returncode: int
+    stdout: str
+    stderr: str
+    out: pathlib.Path
+
+    @property
+    def summary(self) -> dict:
+        return json.loads((self.out / "summary.json").read_text())
+
+    @property
+    def counters(self) -> Dict[str, int]:
+        return self.summary["counters"]
+
+    def rows(self) -> List[Dict[str, str]]:
+        with open(self.out / "timeseries.csv") as f:
+            return list(csv.DictReader(f))
+
+
+def run_duav(duav_run: pathlib.Path, out: pathlib.Path, *args: str, base_sets: List[str],
+             config: pathlib.Path, sets: Optional[List[str]] = None, timeout: float = 180,
+             popen: bool = False):
+    """duav_run --quiet with the suite's base settings, then `sets`; returns a Run, or the
+    process itself with popen=True (to signal it mid-run)."""
+    cmd = [str(duav_run), "--config", str(config), "--output", str(out), "--quiet"]
+    cmd += set_args(base_sets + (sets or [])) + list(args)
+    if popen:
+        return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    return Run(r.returncode, r.stdout, r.stderr, out)
+
+
+def first(rows: Iterable[dict], predicate: Callable[[dict], bool]) -> Optional[dict]:
+    return next((row for row in rows if predicate(row)), None)
+
+
+def assert_rmse_close(hw: Run, sim: Run, rel_tol: float, abs_tol_mm: float) -> tuple[float, float]:
+    """A completed flight against the same scenario simulated: RMSE within rel_tol of the
+    simulated one plus abs_tol_mm. Returns both RMSEs."""
+    assert hw.returncode == 0, hw.stderr
+    assert sim.returncode == 0, sim.stderr
+    assert hw.summary["outcome"] == "completed"
+    rmse_hw, rmse_sim = hw.summary["metrics"]["rmse_mm"], sim.summary["metrics"]["rmse_mm"]
+    assert rmse_sim > 1.0  # a real tracking error to compare against, not a trivial zero
+    assert abs(rmse_hw - rmse_sim) <= rel_tol * rmse_sim + abs_tol_mm, (rmse_hw, rmse_sim)
+    return rmse_hw, rmse_sim
+
+
+def assert_clean_link(hw: Run) -> None:
+    """Every frame arrived, no failsafe, and (nearly) every command was answered."""
+    c = hw.counters
+    assert c["link_rejected_frames"] == 0
+    assert c["rig_watchdog_trips"] == 0
+    assert c["rig_failsafe_ticks"] == 0
+    assert c["link_acked_commands"] >= 0.9 * hw.summary["ticks"]
+
+
+def check_lcm_log(out: pathlib.Path):
+    """run.lcmlog decodes (scripts/duav_lcm.py) and holds the flight's state messages."""
+    import duav_lcm
+    log = duav_lcm.read_log(out / "run.lcmlog")
+    assert len(log["DUAV_STATE"].messages) > 10
+    return log
