@@ -9,8 +9,6 @@
 // Exit codes: 0 stopped (signal, --duration, or after the disconnect fault), 2 bad input,
 // 1 runtime failure.
 
-#include <sched.h>
-#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <unistd.h>
 
@@ -96,11 +94,10 @@ int run(const po::variables_map& vm) {
 
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   if (const int prio = vm["realtime-priority"].as<int>(); prio > 0) {
-    sched_param sp{};
-    sp.sched_priority = prio;
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0 || sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::cerr << "duav_emulator: cannot run at SCHED_FIFO priority " << prio << ": "
-                << std::strerror(errno) << "\n";
+    try {
+      duav::enter_realtime(prio);
+    } catch (const duav::Error& e) {
+      std::cerr << "duav_emulator: " << e.what() << "\n";
       return 1;
     }
   }

@@ -9,8 +9,6 @@
 //
 // Exit codes: 0 after SIGINT/SIGTERM or --duration, 1 when the simulation fails, 2 bad input.
 
-#include <sched.h>
-#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <time.h>
 
@@ -23,7 +21,6 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -178,11 +175,10 @@ int main(int argc, char** argv) {
   if (realtime_priority > 0) {
     // On a machine shared with compilers, a normally scheduled process can be held off the CPU
     // for longer than the firmware's watchdog; the host's real-time loop has the same problem.
-    sched_param sp{};
-    sp.sched_priority = realtime_priority;
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0 || sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::cerr << "duav_hil: cannot run at SCHED_FIFO priority " << realtime_priority << ": "
-                << std::strerror(errno) << "\n";
+    try {
+      duav::enter_realtime(realtime_priority);
+    } catch (const duav::Error& e) {
+      std::cerr << "duav_hil: " << e.what() << "\n";
       return 1;
     }
   }

@@ -304,6 +304,15 @@ class RigProcess final : public Process {
 };
 
 // ---------------------------------------------------------------------------------------------
+// Real time (src/serial/realtime.cpp).
+
+/// Runs the calling thread at SCHED_FIFO `priority` (1-99) with all memory locked: page faults
+/// and preemption by ordinary processes are what make a real-time tick late. The control loop,
+/// duav_emulator and duav_hil use it. Throws Error with the reason when the machine does not
+/// permit it (CAP_SYS_NICE and CAP_IPC_LOCK, or rtprio and memlock limits).
+void enter_realtime(int priority);
+
+// ---------------------------------------------------------------------------------------------
 // Configuration (src/serial/rig_config.cpp).
 
 /// What duav_run's --hw, --baud and --dry-run say.

@@ -1,12 +1,9 @@
 // The rig as a duav::Process: handshake, arming, one SET_PWM per tick on absolute deadlines,
 // telemetry -> Measurement through the calibration, and the descent in safe_stop()
 // (docs/rig.md, "Arming and landing").
-#include <sched.h>
-#include <sys/mman.h>
 #include <sys/prctl.h>
 
 #include <cerrno>
-#include <cstring>
 
 #include <algorithm>
 #include <cmath>
@@ -209,12 +206,10 @@ Measurement RigProcess::start() {
   // Timer slack defaults to 50 us, which would show up as tick jitter of the same size.
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   if (params_.realtime_priority > 0) {
-    // Page faults and preemption by ordinary processes are what make a tick late.
-    sched_param sp{};
-    sp.sched_priority = params_.realtime_priority;
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0 || sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      throw Error("cannot run the control loop at SCHED_FIFO priority " +
-                  std::to_string(params_.realtime_priority) + ": " + std::strerror(errno) +
+    try {
+      enter_realtime(params_.realtime_priority);
+    } catch (const Error& e) {
+      throw Error(std::string("control loop: ") + e.what() +
                   " (grant rtprio and an unlimited memlock in /etc/security/limits.conf, or "
                   "set hardware.realtime_priority: 0)");
     }
