@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The telemetry benchmark on a real, private LCM bus: a network namespace with multicast over lo
 # (no packet can leave it), an lcm-sink subscribed to everything as a live consumer would be,
-# and bench_telemetry publishing the paper scenario every tick. Needs root (ip netns).
+# and bench_telemetry publishing the paper scenario every tick. Needs root (ip netns). Wall times
+# depend on what else the machine runs; the CPU-time columns much less (docs/performance.md).
 #
 #   bench/bench_telemetry.sh [BUILD_DIR] [bench_telemetry options, e.g. --repeats 5]
 set -euo pipefail
@@ -35,5 +36,10 @@ ip netns exec "$ns" "$sink_bin" --lcm-url="$url" >/dev/null &
 listener_pid=$!
 sleep 0.5
 cd "$repo"
+listener_cpu() { awk '{ printf "%.2f", ($14 + $15) / '"$(getconf CLK_TCK)"' }' "/proc/$listener_pid/stat"; }
+cpu_before=$(listener_cpu)
 ip netns exec "$ns" "$bench" --config "$repo/configs/sim_fsmfc.yaml" --lcm-url "$url" \
   --log-dir "$work" "$@"
+# The listener is another process on the same (2-core) machine: what it spends receiving is
+# CPU that the run's threads cannot use, and part of what the bus costs the wall time.
+echo "listening lcm-sink: $(awk -v a="$cpu_before" -v b="$(listener_cpu)" 'BEGIN { printf "%.2f", b - a }') s of CPU over all runs"
