@@ -6,7 +6,10 @@
 //   on_phase     -> status_t on <prefix>DUAV_STATUS
 //   on_run_end   -> summary_t on <prefix>DUAV_SUMMARY
 // utime of every message is the experiment time in microseconds, round(t_s * 1e6), or the wall
-// clock when RunInfo::utime_is_wall_clock (the rig). See docs/telemetry.md.
+// clock when RunInfo::utime_is_wall_clock (the rig). on_tick keeps the ticks whose index is a
+// multiple of telemetry_decimation(params.rate_hz, RunInfo::sample_time_s), whichever ticks it is
+// handed. Each sink encodes and sends on a thread of its own: on_tick only copies the record into
+// a lock-free ring. See docs/telemetry.md, "How publishing is built".
 
 #include <memory>
 #include <ostream>

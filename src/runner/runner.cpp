@@ -16,9 +16,8 @@ namespace duav {
 
 std::unique_ptr<Process> make_simulated_process(const ExperimentConfig& config) {
   auto plant = make_plant(config.plant, Disturbance(config.disturbance), config.integrator);
-  return std::make_unique<SimulatedProcess>(std::move(plant), config.initial,
-                                            config.run.sample_time_s, config.noise,
-                                            config.run.seed);
+  return std::make_unique<SimulatedProcess>(
+      std::move(plant), config.initial, config.run.sample_time_s, config.noise, config.run.seed);
 }
 
 ExperimentOptions make_experiment_options(const ExperimentConfig& config,
