@@ -99,7 +99,7 @@ TEST(ClosedLoop, FsmfcFliesThePaperScenarioInABoundedLimitCycle) {
   // The printed law has undamped error dynamics e'' + k_2 e = 0 (docs/controllers.md, "Stability
   // of F-SMFC as printed"); without a prefilter the corners of eq. (31) excite that mode and the
   // PWM limits cap it: a relay limit cycle, saturated most of the run, that still follows the
-  // trapezoid within millimetres. Its RMSE jumps by several mm with the sample time, the
+  // trapezoid within about a centimetre. Its RMSE jumps by several mm with the sample time, the
   // integrator or the friction, so it is only bounded here; docs/reproduction.md ("Which numbers
   // are reproduced") shows why it says nothing about Table 4's 11.27.
   const Flight f = fly("sim_fsmfc.yaml");
