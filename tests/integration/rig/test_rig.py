@@ -8,6 +8,7 @@ import time
 
 import pytest
 
+import rigtest
 from conftest import CONFIGS, Run, run_duav
 from rigtest import BRIEF, SHORT_TRAPEZOID, assert_clean_link, assert_rmse_close, check_lcm_log, first
 
@@ -230,6 +231,26 @@ def test_dry_run_never_arms(duav_run, emulator, tmp_path):
     assert r.returncode == 0, r.stderr
     assert all(row["device_state"] == 0 and row["device_pwm_us"] == 1000 for row in trace)
     assert r.summary["outcome"] == "completed"
+
+
+def test_identification_experiment_flies_briefly(duav_run, emulator, tmp_path):
+    # configs/experiments/identify_hw.yaml as a user first tries it (its header: against the
+    # emulator), cut to 30 s: the stabiliser's lift to 400 mm (20 s), then 5 s of its PRBS. The
+    # whole 180 s of real time belongs on the rig, not in the suite; a fit from 5 s of
+    # excitation may fail, and must then fail cleanly, the data kept.
+    spec = CONFIGS / "experiments" / "identify_hw.yaml"
+    emu = emulator()
+    r = run_duav(duav_run, tmp_path / "id", f"--identify={spec}", "--hw", emu.device,
+                 "--duration", "30")
+    trace = emu.stop()
+    assert "aborted" not in r.stderr, r.stderr
+    assert r.returncode == 0 or "the data are in" in r.stderr, r.stderr
+    rows = rigtest.read_trace(tmp_path / "id" / "identification.csv")
+    assert len(rows) == 3000  # every tick of 30 s at 100 Hz, for the fit
+    lifted = first(rows, lambda row: row["t_s"] >= 25.0)
+    assert 350.0 < lifted["z_mm"] < 450.0  # at the stabiliser's 400 mm when the PRBS starts
+    # The experiment loop landed and disarmed the vehicle at the end, as after any run.
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
 
 
 @pytest.mark.parametrize("name", ["hw_pid", "hw_smc", "hw_fsmfc"])
