@@ -7,13 +7,31 @@ import subprocess
 import pytest
 
 SOURCE_DIR = pathlib.Path(__file__).resolve().parents[3]
-SIM_CONFIGS = sorted((SOURCE_DIR / "configs").glob("sim_*.yaml"))
+CONFIGS = SOURCE_DIR / "configs"
+SIM_CONFIGS = sorted(CONFIGS.glob("sim_*.yaml"))
+SWEEPS = sorted((CONFIGS / "sweeps").glob("*.yaml"))
+# Where the configs this file does not run are run (each briefly, through real processes).
+ELSEWHERE = {
+    "hw_*.yaml": "tests/integration/rig/test_rig.py (every hw_* config flies the emulated rig)",
+    "experiments/identify_sim.yaml": "tests/integration/analysis/test_identify_tune_cli.py",
+    "experiments/tune_zn_sim.yaml": "tests/integration/analysis/test_identify_tune_cli.py",
+    "experiments/identify_hw.yaml": "tests/integration/rig/test_rig.py (against duav_emulator)",
+}
 
 
 def test_every_config_is_covered():
-    # sim_* run here; hw_* fly the emulated rig in the rig tests (tests/rig.cmake).
-    for cfg in (SOURCE_DIR / "configs").glob("*.yaml"):
-        assert cfg.name.startswith(("sim_", "hw_")), f"{cfg.name}: no test runs it"
+    """A new config needs a test that runs it: here (sim_*, sweeps/*) or one listed in ELSEWHERE,
+    whose test must name the file."""
+    for cfg in sorted(CONFIGS.rglob("*.yaml")):
+        rel = cfg.relative_to(CONFIGS).as_posix()
+        if cfg in SIM_CONFIGS or cfg in SWEEPS:
+            continue
+        owner = next((where for pattern, where in ELSEWHERE.items()
+                      if cfg.relative_to(CONFIGS).match(pattern)), None)
+        assert owner is not None, f"configs/{rel}: no test runs it"
+        test_file = SOURCE_DIR / owner.split(" ")[0]
+        assert cfg.name in test_file.read_text() or "hw_" in cfg.name, (
+            f"configs/{rel}: {test_file} does not mention it")
 
 
 @pytest.mark.parametrize("cfg", SIM_CONFIGS, ids=lambda p: p.name)
@@ -47,3 +65,23 @@ def test_summary_echoes_config_and_seed(duav_run, tmp_path):
     for key in ("rmse_mm", "mae_mm", "max_abs_error_mm", "iae_mm_s", "itae_mm_s2",
                 "control_effort_us2_s", "chattering_us", "time_saturated_s"):
         assert key in summary["metrics"]
+
+
+@pytest.mark.parametrize("sweep", SWEEPS, ids=lambda p: p.name)
+def test_sweep_config_runs_briefly(duav_run, tmp_path, sweep):
+    # The first three runs of the plan, 2 s each: the file parses, its keys exist, and the
+    # outputs a full sweep writes are there, one row per run.
+    out = tmp_path / "out"
+    r = subprocess.run([str(duav_run), "--sweep", str(sweep), "--max-runs", "3", "--duration", "2",
+                        "--threads", "2", "--output", str(out), "--quiet"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    with open(out / "runs.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 3
+    for row in rows:
+        assert row["outcome"] == "completed", row
+        assert float(row["duration_s"]) == pytest.approx(2.0, abs=1e-6)
+        assert float(row["rmse_mm"]) > 0.0
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats
