@@ -2,8 +2,9 @@
 timeseries.csv, with its effective config and summary.json.
 
 Columns carry the names of timeseries.csv (src/core/output/csv_sink.cpp csv_columns()), whichever
-file they came from, so the figures do not care. The LCM log is preferred: the CSV's rows are a
-decimation of the logged ticks (output.csv_decimation on top of telemetry.rate_hz).
+file they came from, so the figures do not care. The LCM log is preferred: it holds every
+published tick (telemetry.rate_hz), while the CSV's rows are every output.csv_decimation-th
+control tick, independently of it.
 """
 
 from __future__ import annotations

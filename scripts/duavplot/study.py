@@ -32,8 +32,9 @@ PAPER_TABLE4 = {"pid": 12.72049, "smc": 14.21293, "fsmfc": 11.268998}
 STUDY_SETS: Tuple[str, ...] = ("telemetry.publish=false",)
 # The sweeps need summary.json only.
 SWEEP_SETS: Tuple[str, ...] = STUDY_SETS + ("output.csv=false",)
-# The showcases keep every logged tick (10 ms) in the CSV too.
-SHOWCASE_SETS: Tuple[str, ...] = STUDY_SETS + ("output.csv_decimation=1",)
+# The showcases keep their CSV as the configs write it: one row per 10 control ticks, the same
+# 10-ms ticks as the log (telemetry.rate_hz 100).
+SHOWCASE_SETS: Tuple[str, ...] = STUDY_SETS
 
 METRICS = ("rmse_mm", "mae_mm", "max_abs_error_mm", "iae_mm_s", "itae_mm_s2",
            "control_effort_us2_s", "mean_abs_tau_u_us", "chattering_us", "time_saturated_s")

@@ -50,9 +50,9 @@ def run(cmd: List[str], timeout: float = 300) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="session")
 def short_compare(duav_run, tmp_path_factory) -> pathlib.Path:
     """duav_run --compare on the three paper configs, 40 s of eq. (31) (first ramp, first corner,
-    start of the first hold), every logged tick in the CSV as in the log (10 ms)."""
+    start of the first hold). The configs' CSV (one row per 10 control ticks) and log (100 Hz)
+    both hold every 10-ms tick."""
     out = tmp_path_factory.mktemp("compare") / "cmp"
-    r = run([duav_run, "--compare", *CONFIGS, "--output", out, "--duration", "40",
-             *sets("output.csv_decimation=1")])
+    r = run([duav_run, "--compare", *CONFIGS, "--output", out, "--duration", "40", *sets()])
     assert r.returncode == 0, r.stderr
     return out

@@ -68,7 +68,7 @@ def test_markdown_table_shows_the_same_numbers(short_compare):
 def test_the_runs_are_those_duav_run_makes_alone(duav_run, short_compare, tmp_path):
     """Compare mode adds nothing of its own: a lone run with the same settings scores the same."""
     r = run([duav_run, "--config", CONFIGS[2], "--output", tmp_path / "alone", "--duration", "40",
-             "--quiet", *sets("output.csv_decimation=1")])
+             "--quiet", *sets()])
     assert r.returncode == 0, r.stderr
     alone = json.loads((tmp_path / "alone" / "summary.json").read_text())
     assert alone["metrics"] == summaries(short_compare)[2]["metrics"]
