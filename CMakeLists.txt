@@ -20,7 +20,11 @@ if(DUAV_WERROR)
   add_compile_options(-Werror)
 endif()
 if(DUAV_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # vptr is off: LCM 1.5.3's C++ header (lcm-cpp-impl.hpp, the member-function subscription
+  # callback) trips it in a ten-line program that only subscribes and handles one message, and
+  # the instrumented callback then misroutes the call. Every other UBSan check stays fatal.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
