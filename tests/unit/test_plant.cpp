@@ -185,8 +185,8 @@ TEST_P(BothIntegrators, ActuatorLagGivesTheFirstOrderStepResponse) {
 }
 
 TEST_P(BothIntegrators, ReferenceAndNonePlacementsLeaveThePlantWithoutLag) {
-  // kReference puts the filter on z_d in the experiment loop (the project default); the plant
-  // then applies the command at once, exactly as with kNone.
+  // kReference puts the filter on z_d in the experiment loop (the documented alternative to the
+  // default kNone); the plant then applies the command at once, exactly as with kNone.
   for (LagPlacement lag : {LagPlacement::kReference, LagPlacement::kNone}) {
     auto plant = make(free_params(lag));
     plant->reset(state_at(0.0, 0.0, kTau0));
