@@ -1,6 +1,7 @@
 #pragma once
-// Shared by the identification and tuning modes (mode_identify.cpp, mode_tune_zn.cpp): the
-// process to fly (simulation, or the rig with --hw), and the figure script.
+// Shared by the identification and tuning modes (mode_identify.cpp, mode_tune_zn.cpp): their
+// experiment config, the process to fly (simulation, or the rig with --hw), the recorded run, and
+// the figure script.
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -8,13 +9,18 @@
 #include <boost/program_options.hpp>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "duav/config.hpp"
+#include "duav/experiment.hpp"
+#include "duav/identification.hpp"
 #include "duav/process.hpp"
 #include "duav/rig.hpp"
 #include "duav/runner.hpp"
+#include "duav/version.hpp"
+#include "mode.hpp"
 
 // Set by apps/analysis.cmake: the scripts folder of this source tree and its Python.
 #ifndef DUAV_ANALYSIS_SCRIPTS
@@ -25,6 +31,51 @@
 #endif
 
 namespace duav::cli::analysis {
+
+/// The experiment config of an analysis mode: --config, else the experiment file's config:,
+/// with the file's set: overrides first and the command line's after (the command line wins).
+/// Empty, after saying why, when neither names a config; `flag` and `example` go into that
+/// message (e.g. "--identify", "configs/experiments/identify_sim.yaml").
+inline std::optional<ExperimentConfig> load_experiment_config(
+    const CommonOptions& common, const boost::program_options::variables_map& vm,
+    const std::string& spec_config_path, std::vector<std::string> overrides,
+    const std::string& flag, const std::string& example) {
+  const std::string config_path = common.config.empty() ? spec_config_path : common.config;
+  if (config_path.empty()) {
+    std::cerr << "duav_run: " << flag << " needs an experiment config: give --config FILE, or a "
+              << "file with config: (" << flag << "=" << example << ")\n";
+    return std::nullopt;
+  }
+  const auto cli_overrides = overrides_from(common, vm);
+  overrides.insert(overrides.end(), cli_overrides.begin(), cli_overrides.end());
+  return load_config(config_path, overrides);
+}
+
+/// Flies `controller` along `reference` for duration_s, every tick into `recorder` (the fits
+/// need the command as it was held between ticks, not between logged rows), stoppable by
+/// SIGINT/SIGTERM like any run.
+inline ExperimentResult run_recorded(const ExperimentConfig& config, Process& process,
+                                     Controller& controller, const Reference& reference,
+                                     double duration_s, const std::string& run_id,
+                                     const std::string& controller_name,
+                                     IdentificationRecorder& recorder) {
+  RunSettings settings;
+  settings.duration_s = duration_s;
+  ExperimentOptions options = make_experiment_options(config, settings);
+  options.sink_decimation = 1;
+  Experiment experiment(process, controller, reference, CommandChain(config.actuator),
+                        VelocityEstimator(config.estimator), options);
+  experiment.add_sink(&recorder);
+  RunInfo info;
+  info.run_id = run_id;
+  info.controller = controller_name;
+  info.seed = config.run.seed;
+  info.version = kVersion;
+  info.sample_time_s = process.sample_time_s();
+  info.utime_is_wall_clock = process.is_realtime();
+  install_signal_handlers();
+  return experiment.run(info, &stop_flag());
+}
 
 /// The rig when the rig mode's --hw is given (with its --baud and --dry-run), else the simulated
 /// plant of the config. `is_rig` tells which.

@@ -57,16 +57,11 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   IdentificationSpec spec = file.empty()
                                 ? parse_identification_spec("{}", "built-in experiment", ".")
                                 : load_identification_spec(file);
-  const std::string config_path = common.config.empty() ? spec.config_path : common.config;
-  if (config_path.empty()) {
-    std::cerr << "duav_run: --identify needs an experiment config: give --config FILE, or a "
-                 "file with config: (--identify=configs/experiments/identify_sim.yaml)\n";
-    return kExitBadInput;
-  }
-  std::vector<std::string> overrides = spec.overrides;
-  const auto cli_overrides = overrides_from(common, vm);
-  overrides.insert(overrides.end(), cli_overrides.begin(), cli_overrides.end());
-  const ExperimentConfig config = load_config(config_path, overrides);
+  const std::optional<ExperimentConfig> loaded =
+      analysis::load_experiment_config(common, vm, spec.config_path, spec.overrides, "--identify",
+                                       "configs/experiments/identify_sim.yaml");
+  if (!loaded) return kExitBadInput;
+  const ExperimentConfig& config = *loaded;
   complete_from_config(spec, config);
   if (vm.count("duration")) {
     const double d = vm["duration"].as<double>();
@@ -84,23 +79,7 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   auto process = analysis::make_process(config, vm, &is_rig);
   auto controller = make_excitation_controller(spec.experiment);
   const WaypointReference reference(identification_waypoints(spec.experiment, config.initial.z_mm));
-  RunSettings settings;
-  settings.duration_s = spec.experiment.duration_s;
-  ExperimentOptions options = make_experiment_options(config, settings);
-  // The fit needs every tick: the command is held between ticks, not between logged rows.
-  options.sink_decimation = 1;
-  Experiment experiment(*process, *controller, reference, CommandChain(config.actuator),
-                        VelocityEstimator(config.estimator), options);
   IdentificationRecorder recorder;
-  experiment.add_sink(&recorder);
-  RunInfo info;
-  info.run_id = "identify-" + config.run.name;
-  info.controller = controller->name();
-  info.seed = config.run.seed;
-  info.version = kVersion;
-  info.sample_time_s = process->sample_time_s();
-  info.utime_is_wall_clock = process->is_realtime();
-  install_signal_handlers();
   if (!common.quiet) {
     std::cerr << "identify: " << (is_rig ? "rig" : "simulation") << ", "
               << spec.experiment.duration_s << " s at " << process->sample_time_s() * 1000.0
@@ -108,7 +87,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
               << spec.experiment.excitation.steps.size()
               << " steps from t = " << spec.experiment.excitation.start_s << " s\n";
   }
-  const ExperimentResult run_result = experiment.run(info, &stop_flag());
+  const ExperimentResult run_result =
+      analysis::run_recorded(config, *process, *controller, reference, spec.experiment.duration_s,
+                             "identify-" + config.run.name, controller->name(), recorder);
   if (run_result.aborted) {
     write_identification_data(out_dir, recorder.data());
     std::cerr << "duav_run: identification experiment aborted: " << run_result.summary.outcome
@@ -127,8 +108,8 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   std::optional<TruePlant> truth;
   if (!is_rig) truth = true_plant_of(config, spec.fit.disturbance_frequencies_rad_s);
   const std::string provenance = std::string(is_rig ? "rig" : "simulation") + " experiment, " +
-                                 config_path + (file.empty() ? "" : " with " + file) + ", duav " +
-                                 kVersion;
+                                 config.source_file + (file.empty() ? "" : " with " + file) +
+                                 ", duav " + kVersion;
   write_identification_outputs(out_dir, recorder.data(), fit, config.plant.mass_kg, provenance,
                                truth, run_result.summary.counters);
   const bool figure = analysis::run_figure_script(

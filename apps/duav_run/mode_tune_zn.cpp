@@ -53,16 +53,11 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   // Without a file: the built-in test, the defaults of the step_test: keys.
   StepTestSpec spec = file.empty() ? parse_step_test_spec("{}", "built-in step test", ".")
                                    : load_step_test_spec(file);
-  const std::string config_path = common.config.empty() ? spec.config_path : common.config;
-  if (config_path.empty()) {
-    std::cerr << "duav_run: --tune-zn needs an experiment config: give --config FILE, or a "
-                 "file with config: (--tune-zn=configs/experiments/tune_zn_sim.yaml)\n";
-    return kExitBadInput;
-  }
-  std::vector<std::string> overrides = spec.overrides;
-  const auto cli_overrides = overrides_from(common, vm);
-  overrides.insert(overrides.end(), cli_overrides.begin(), cli_overrides.end());
-  const ExperimentConfig config = load_config(config_path, overrides);
+  const std::optional<ExperimentConfig> loaded =
+      analysis::load_experiment_config(common, vm, spec.config_path, spec.overrides, "--tune-zn",
+                                       "configs/experiments/tune_zn_sim.yaml");
+  if (!loaded) return kExitBadInput;
+  const ExperimentConfig& config = *loaded;
   complete_from_config(spec, config);
   if (vm.count("duration")) {
     std::cerr << "duav_run: --duration does not apply to --tune-zn (step_test.duration_s)\n";
@@ -78,27 +73,14 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   ramp.duration_s = spec.test.duration_s;
   ramp.stabiliser = spec.test.stabiliser;
   const WaypointReference reference(identification_waypoints(ramp, config.initial.z_mm));
-  RunSettings settings;
-  settings.duration_s = spec.test.duration_s;
-  ExperimentOptions options = make_experiment_options(config, settings);
-  options.sink_decimation = 1;
-  Experiment experiment(*process, *controller, reference, CommandChain(config.actuator),
-                        VelocityEstimator(config.estimator), options);
   IdentificationRecorder recorder;
-  experiment.add_sink(&recorder);
-  RunInfo info;
-  info.run_id = "tune_zn-" + config.run.name;
-  info.controller = "step_test";
-  info.seed = config.run.seed;
-  info.version = kVersion;
-  info.sample_time_s = process->sample_time_s();
-  info.utime_is_wall_clock = process->is_realtime();
-  install_signal_handlers();
   if (!common.quiet) {
     std::cerr << "tune-zn: " << (is_rig ? "rig" : "simulation") << ", step of " << spec.test.step_us
               << " us at t = " << spec.test.step_time_s << " s, " << spec.test.duration_s << " s\n";
   }
-  const ExperimentResult run_result = experiment.run(info, &stop_flag());
+  const ExperimentResult run_result =
+      analysis::run_recorded(config, *process, *controller, reference, spec.test.duration_s,
+                             "tune_zn-" + config.run.name, "step_test", recorder);
   if (run_result.aborted) {
     write_identification_data(out_dir, recorder.data(), "step_test.csv");
     std::cerr << "duav_run: step test aborted: " << run_result.summary.outcome
