@@ -53,6 +53,45 @@ _DTYPES = {
     "string": np.str_,
 }
 
+# The columns of a run's timeseries.csv and where the same value travels in the LCM messages:
+# column -> (channel, field) or (channel, array field, index). Besides these, the CSV has `phase`,
+# state_t.mode as a name.
+CSV_COLUMNS = {
+    "t_s": ("DUAV_STATE", "t_s"),
+    "z_d_mm": ("DUAV_STATE", "z_d_mm"),
+    "zdot_d_mm_s": ("DUAV_STATE", "zdot_d_mm_s"),
+    "zddot_d_mm_s2": ("DUAV_STATE", "zddot_d_mm_s2"),
+    "z_cmd_mm": ("DUAV_STATE", "z_cmd_mm"),
+    "zdot_cmd_mm_s": ("DUAV_STATE", "zdot_cmd_mm_s"),
+    "zddot_cmd_mm_s2": ("DUAV_STATE", "zddot_cmd_mm_s2"),
+    "z_mm": ("DUAV_STATE", "z_mm"),
+    "zdot_mm_s": ("DUAV_STATE", "zdot_mm_s"),
+    "z_meas_mm": ("DUAV_STATE", "z_measured_mm"),
+    "zdot_est_mm_s": ("DUAV_STATE", "zdot_estimate_mm_s"),
+    "e_mm": ("DUAV_STATE", "error_mm"),
+    "e_ctrl_mm": ("DUAV_STATE", "control_error_mm"),
+    "tau_u_req_us": ("DUAV_COMMAND", "tau_u_requested_us"),
+    "tau_u_us": ("DUAV_COMMAND", "tau_u_applied_us"),
+    "tau_esc_us": ("DUAV_COMMAND", "tau_esc_us"),
+    "applied_pwm_us": ("DUAV_COMMAND", "applied_pwm_us"),
+    "saturated": ("DUAV_COMMAND", "saturated"),
+    "rate_limited": ("DUAV_COMMAND", "rate_limited"),
+    "sigma": ("DUAV_GAINS", "sigma"),
+    "k": ("DUAV_GAINS", "k"),
+    "delta": ("DUAV_GAINS", "delta"),
+    "kp": ("DUAV_GAINS", "kp"),
+    "ki": ("DUAV_GAINS", "ki"),
+    "kd": ("DUAV_GAINS", "kd"),
+    "integral": ("DUAV_GAINS", "integral"),
+    "tau_v_mm_s2": ("DUAV_GAINS", "tau_v_mm_s2"),
+    "mu_k_1": ("DUAV_GAINS", "mu_k", 0),
+    "mu_k_2": ("DUAV_GAINS", "mu_k", 1),
+    "mu_k_3": ("DUAV_GAINS", "mu_k", 2),
+    "mu_delta_1": ("DUAV_GAINS", "mu_delta", 0),
+    "mu_delta_2": ("DUAV_GAINS", "mu_delta", 1),
+    "mu_delta_3": ("DUAV_GAINS", "mu_delta", 2),
+}
+
 
 def _generated(path: pathlib.Path) -> bool:
     """True when every module that duav/__init__.py imports has been generated."""

@@ -23,36 +23,6 @@ SCRIPTS_DIR = pathlib.Path(__file__).resolve().parents[1]
 
 CONTROLLER_NAMES = {"pid": "PID", "smc": "SMC", "fsmfc": "F-SMFC"}
 
-# timeseries.csv column <- (LCM channel, field) of lcmtypes/*.lcm.
-_LCM_FIELDS = {
-    "t_s": ("DUAV_STATE", "t_s"),
-    "z_d_mm": ("DUAV_STATE", "z_d_mm"),
-    "zdot_d_mm_s": ("DUAV_STATE", "zdot_d_mm_s"),
-    "zddot_d_mm_s2": ("DUAV_STATE", "zddot_d_mm_s2"),
-    "z_cmd_mm": ("DUAV_STATE", "z_cmd_mm"),
-    "zdot_cmd_mm_s": ("DUAV_STATE", "zdot_cmd_mm_s"),
-    "zddot_cmd_mm_s2": ("DUAV_STATE", "zddot_cmd_mm_s2"),
-    "z_mm": ("DUAV_STATE", "z_mm"),
-    "zdot_mm_s": ("DUAV_STATE", "zdot_mm_s"),
-    "z_meas_mm": ("DUAV_STATE", "z_measured_mm"),
-    "zdot_est_mm_s": ("DUAV_STATE", "zdot_estimate_mm_s"),
-    "e_mm": ("DUAV_STATE", "error_mm"),
-    "e_ctrl_mm": ("DUAV_STATE", "control_error_mm"),
-    "tau_u_req_us": ("DUAV_COMMAND", "tau_u_requested_us"),
-    "tau_u_us": ("DUAV_COMMAND", "tau_u_applied_us"),
-    "tau_esc_us": ("DUAV_COMMAND", "tau_esc_us"),
-    "applied_pwm_us": ("DUAV_COMMAND", "applied_pwm_us"),
-    "saturated": ("DUAV_COMMAND", "saturated"),
-    "rate_limited": ("DUAV_COMMAND", "rate_limited"),
-    "sigma": ("DUAV_GAINS", "sigma"),
-    "k": ("DUAV_GAINS", "k"),
-    "delta": ("DUAV_GAINS", "delta"),
-    "kp": ("DUAV_GAINS", "kp"),
-    "ki": ("DUAV_GAINS", "ki"),
-    "kd": ("DUAV_GAINS", "kd"),
-    "integral": ("DUAV_GAINS", "integral"),
-    "tau_v_mm_s2": ("DUAV_GAINS", "tau_v_mm_s2"),
-}
 _PHASES = {0: "idle", 1: "armed", 2: "running", 3: "landing", 4: "failsafe", 5: "done"}
 
 
@@ -101,15 +71,18 @@ def _duav_lcm():
 
 def read_lcmlog(path: pathlib.Path) -> tuple[Dict[str, np.ndarray], Dict[str, Any]]:
     """A run.lcmlog as timeseries.csv columns, plus what DUAV_RUN_INFO says about the run."""
-    log = _duav_lcm().read_log(path)
+    duav_lcm = _duav_lcm()
+    log = duav_lcm.read_log(path)
     state = log["DUAV_STATE"]
     ticks = state.tick
     data: Dict[str, np.ndarray] = {}
-    for column, (channel, name) in _LCM_FIELDS.items():
+    for column, (channel, name, *element) in duav_lcm.CSV_COLUMNS.items():
         if channel not in log:
             continue
         source = log[channel]
         values = np.asarray(source[name], dtype=float)
+        if element:
+            values = values[:, element[0]]
         if channel != "DUAV_STATE":
             # Align on the tick index: every channel is published on the same ticks, but a
             # recording made by lcm-logger may have dropped some.
@@ -119,13 +92,6 @@ def read_lcmlog(path: pathlib.Path) -> tuple[Dict[str, np.ndarray], Dict[str, An
             aligned[source.tick[index] != ticks] = np.nan
             values = aligned
         data[column] = values
-    if "DUAV_GAINS" in log:
-        gains = log["DUAV_GAINS"]
-        index = np.clip(np.searchsorted(gains.tick, ticks), 0, len(gains) - 1)
-        for name in ("mu_k", "mu_delta"):
-            values = np.asarray(gains[name], dtype=float)[index]
-            for j in range(values.shape[1]):
-                data[f"{name}_{j + 1}"] = values[:, j]
     data["phase"] = np.array([_PHASES.get(int(m), str(m)) for m in state.mode])
     info: Dict[str, Any] = {}
     if "DUAV_RUN_INFO" in log and len(log["DUAV_RUN_INFO"]):

@@ -16,42 +16,6 @@ import duav_lcm
 DUAV_CHANNELS = ("DUAV_RUN_INFO", "DUAV_STATE", "DUAV_COMMAND", "DUAV_GAINS", "DUAV_STATUS",
                  "DUAV_SUMMARY")
 
-# timeseries.csv column -> (channel, field[, index]) of the same value in the LCM messages.
-CSV_TO_LCM = {
-    "t_s": ("DUAV_STATE", "t_s"),
-    "z_d_mm": ("DUAV_STATE", "z_d_mm"),
-    "zdot_d_mm_s": ("DUAV_STATE", "zdot_d_mm_s"),
-    "zddot_d_mm_s2": ("DUAV_STATE", "zddot_d_mm_s2"),
-    "z_cmd_mm": ("DUAV_STATE", "z_cmd_mm"),
-    "zdot_cmd_mm_s": ("DUAV_STATE", "zdot_cmd_mm_s"),
-    "zddot_cmd_mm_s2": ("DUAV_STATE", "zddot_cmd_mm_s2"),
-    "z_mm": ("DUAV_STATE", "z_mm"),
-    "zdot_mm_s": ("DUAV_STATE", "zdot_mm_s"),
-    "z_meas_mm": ("DUAV_STATE", "z_measured_mm"),
-    "zdot_est_mm_s": ("DUAV_STATE", "zdot_estimate_mm_s"),
-    "e_mm": ("DUAV_STATE", "error_mm"),
-    "e_ctrl_mm": ("DUAV_STATE", "control_error_mm"),
-    "tau_u_req_us": ("DUAV_COMMAND", "tau_u_requested_us"),
-    "tau_u_us": ("DUAV_COMMAND", "tau_u_applied_us"),
-    "tau_esc_us": ("DUAV_COMMAND", "tau_esc_us"),
-    "applied_pwm_us": ("DUAV_COMMAND", "applied_pwm_us"),
-    "saturated": ("DUAV_COMMAND", "saturated"),
-    "rate_limited": ("DUAV_COMMAND", "rate_limited"),
-    "sigma": ("DUAV_GAINS", "sigma"),
-    "k": ("DUAV_GAINS", "k"),
-    "delta": ("DUAV_GAINS", "delta"),
-    "kp": ("DUAV_GAINS", "kp"),
-    "ki": ("DUAV_GAINS", "ki"),
-    "kd": ("DUAV_GAINS", "kd"),
-    "integral": ("DUAV_GAINS", "integral"),
-    "tau_v_mm_s2": ("DUAV_GAINS", "tau_v_mm_s2"),
-    "mu_k_1": ("DUAV_GAINS", "mu_k", 0),
-    "mu_k_2": ("DUAV_GAINS", "mu_k", 1),
-    "mu_k_3": ("DUAV_GAINS", "mu_k", 2),
-    "mu_delta_1": ("DUAV_GAINS", "mu_delta", 0),
-    "mu_delta_2": ("DUAV_GAINS", "mu_delta", 1),
-    "mu_delta_3": ("DUAV_GAINS", "mu_delta", 2),
-}
 
 
 def duav_counts(log: duav_lcm.LcmLog) -> Dict[str, int]:
@@ -82,11 +46,12 @@ def assert_matches_csv(log: duav_lcm.LcmLog, csv_path: pathlib.Path) -> None:
     """Every CSV row is one published tick (the test runs both at every tick), value for value."""
     table = read_csv(csv_path)
     # A CSV column without an LCM counterpart would be data the live tools never see.
-    assert set(table) - {"phase"} == set(CSV_TO_LCM), set(table) ^ set(CSV_TO_LCM)
+    columns = set(duav_lcm.CSV_COLUMNS)
+    assert set(table) - {"phase"} == columns, set(table) ^ columns
     rows = len(table["t_s"])
     for channel in ("DUAV_STATE", "DUAV_COMMAND", "DUAV_GAINS"):
         assert len(log[channel]) == rows, f"{channel}: {len(log[channel])} messages, {rows} rows"
-    for column, (channel, name, *index) in CSV_TO_LCM.items():
+    for column, (channel, name, *index) in duav_lcm.CSV_COLUMNS.items():
         values = log[channel][name]
         if index:
             values = values[:, index[0]]
