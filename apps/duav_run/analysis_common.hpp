@@ -3,9 +3,6 @@
 // experiment config, the process to fly (simulation, or the rig with --hw), the recorded run, and
 // the figure script.
 
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <boost/program_options.hpp>
 #include <iostream>
 #include <memory>
@@ -103,19 +100,9 @@ inline bool run_figure_script(const std::string& script, const std::vector<std::
                  "$DUAV_SCRIPTS)\n";
     return false;
   }
-  std::vector<std::string> argv_s{python, dir + "/" + script};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::cout.flush();
-  const pid_t pid = fork();
-  if (pid == 0) {
-    execvp(argv[0], argv.data());
-    _exit(127);
-  }
-  int status = 0;
-  if (pid < 0 || waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+  std::vector<std::string> argv{python, dir + "/" + script};
+  argv.insert(argv.end(), args.begin(), args.end());
+  if (run_program(argv) != 0) {
     std::cerr << "duav_run: warning: " << script << " failed; the figure is missing (the data "
               << "files are complete)\n";
     return false;

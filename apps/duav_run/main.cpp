@@ -3,8 +3,14 @@
 //
 // Exit codes: 0 success, 1 runtime failure (solver, serial, aborted run), 2 bad input.
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <cerrno>
 #include <csignal>
+#include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -23,7 +29,9 @@ std::atomic<bool>& stop_flag() {
 }
 
 namespace {
-extern "C" void on_signal(int) { stop_flag().store(true); }
+extern "C" void on_signal(int) {
+  stop_flag().store(true);
+}
 
 // Modes with a trigger option come first; the simulation mode runs when none is given.
 const Mode* const kModes[] = {&kIdentifyMode, &kTuneZnMode,  &kSweepMode,
@@ -40,8 +48,29 @@ void install_signal_handlers() {
 
 std::vector<std::string> overrides_from(const CommonOptions& common, const po::variables_map& vm) {
   std::vector<std::string> overrides = common.sets;
-  if (vm.count("seed")) overrides.push_back("run.seed=" + std::to_string(vm["seed"].as<std::uint64_t>()));
+  if (vm.count("seed"))
+    overrides.push_back("run.seed=" + std::to_string(vm["seed"].as<std::uint64_t>()));
   return overrides;
+}
+
+int run_program(const std::vector<std::string>& argv) {
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  std::cout.flush();
+  const pid_t pid = fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    execvp(args[0], args.data());
+    std::fprintf(stderr, "duav_run: cannot start %s: %s\n", args[0], std::strerror(errno));
+    _exit(127);
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return -1;
+  }
+  if (!WIFEXITED(status)) return -1;
+  return WEXITSTATUS(status) == 127 ? -1 : WEXITSTATUS(status);
 }
 
 }  // namespace duav::cli

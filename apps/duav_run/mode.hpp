@@ -40,6 +40,11 @@ void install_signal_handlers();
 std::vector<std::string> overrides_from(const CommonOptions& common,
                                         const boost::program_options::variables_map& vm);
 
+/// Runs argv[0] (looked up in PATH when it has no slash) and returns its exit status, or -1
+/// when it could not be started or did not exit normally. A signal arriving meanwhile (the
+/// run's SIGINT handler) does not cut the wait short.
+int run_program(const std::vector<std::string>& argv);
+
 /// --duration, --realtime and --lcm-url (declared by the simulation mode), checked into
 /// `settings`. Returns kExitOk or kExitBadInput (after printing why).
 int run_settings_from(const boost::program_options::variables_map& vm, RunSettings& settings);
