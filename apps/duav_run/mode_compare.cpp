@@ -22,6 +22,7 @@
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
+#include "duav/output.hpp"
 #include "duav/runner.hpp"
 #include "mode.hpp"
 
@@ -170,13 +171,6 @@ std::string readable(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
   return buf;
-}
-
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string quoted = "\"";
-  for (char c : s) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return quoted + "\"";
 }
 
 void write_file(const fs::path& path, const std::string& text) {

@@ -47,4 +47,8 @@ class SummaryJsonSink final : public TelemetrySink {
 /// summary.json as text (also used by tools that merge summaries).
 std::string summary_to_json(const RunInfo& info, const RunSummary& summary);
 
+/// One CSV field (RFC 4180): as it is, or in double quotes with inner quotes doubled when it
+/// holds a comma, a quote or a newline.
+std::string csv_field(const std::string& s);
+
 }  // namespace duav

@@ -436,3 +436,13 @@ TEST(SweepOutputs, FilesHoldOneRowPerRunAndParseBack) {
 
 }  // namespace
 }  // namespace duav
+
+TEST(CsvField, QuotesOnlyWhatRfc4180Requires) {
+  // The sweep's runs.csv and stats.csv and the comparison's table carry arm names, outcomes and
+  // keys that may hold any of these.
+  EXPECT_EQ(duav::csv_field("sim_pid"), "sim_pid");
+  EXPECT_EQ(duav::csv_field(""), "");
+  EXPECT_EQ(duav::csv_field("a,b"), "\"a,b\"");
+  EXPECT_EQ(duav::csv_field("aborted: \"x\""), "\"aborted: \"\"x\"\"\"");
+  EXPECT_EQ(duav::csv_field("two\nlines"), "\"two\nlines\"");
+}

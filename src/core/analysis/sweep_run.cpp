@@ -18,6 +18,7 @@
 #include "duav/config.hpp"
 #include "duav/error.hpp"
 #include "duav/experiment.hpp"
+#include "duav/output.hpp"
 #include "duav/plant.hpp"
 #include "duav/process.hpp"
 #include "duav/sweep.hpp"
@@ -323,13 +324,6 @@ std::string num(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
-}
-
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
 }
 
 nlohmann::json json_num(double v) {

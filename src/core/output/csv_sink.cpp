@@ -68,6 +68,13 @@ void CsvSink::on_tick(const TickRecord& r) {
   out_ << line;
 }
 
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string quoted = "\"";
+  for (char c : s) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
 void CsvSink::on_run_end(const RunSummary&) {
   out_.flush();
   if (!out_) throw Error("writing " + path_ + " failed");
