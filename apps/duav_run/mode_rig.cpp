@@ -49,8 +49,12 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   auto process = make_rig_process(config, rig);
   if (!common.quiet) {
     std::cerr << "duav_run: rig at " << rig.device << ", " << process->params().baud << " baud"
-              << (rig.dry_run ? ", dry run (ESC held at minimum)" : "") << "; arming takes "
-              << (rig.dry_run ? 0.0 : process->params().esc_arming_time_s) << " s\n";
+              << (rig.dry_run ? ", dry run (ESC held at minimum)" : "");
+    if (process->params().spin_wait_us > 0.0) {
+      std::cerr << ", spinning the last " << process->params().spin_wait_us << " us of each tick";
+    }
+    std::cerr << "; arming takes " << (rig.dry_run ? 0.0 : process->params().esc_arming_time_s)
+              << " s\n";
   }
   install_signal_handlers();
   // The loop safe-stops the rig however the run ends (descent, disarm) before it closes the

@@ -196,6 +196,11 @@ struct RigParams {
   int baud = 1000000;
   bool dry_run = false;  ///< talk to the device but never arm: the ESC stays at minimum
   double sample_time_s = 0.002;
+  /// The last stretch before each tick's deadline is spent spinning on CLOCK_MONOTONIC instead
+  /// of sleeping, because a sleeping thread wakes as late as the kernel's (or the hypervisor's)
+  /// timer allows: up to ~580 us at p99 on a KVM guest. 0 = sleep to the deadline. In [0, period);
+  /// costs spin_wait_us / period of one core (docs/rig.md, "Timing").
+  double spin_wait_us = 0.0;
 
   AdcParams adc;
   LaserParams laser;
@@ -280,6 +285,7 @@ class RigProcess final : public Process {
   std::unique_ptr<RigLink> link_;
   std::optional<DeviceInfo> device_info_;
   std::int64_t period_ns_;
+  std::int64_t spin_ns_;  ///< params_.spin_wait_us
   std::int64_t start_ns_ = 0;
   std::int64_t tick_ = 0;
   std::int64_t returned_serial_ = -1;  ///< telemetry serial handed to the loop last

@@ -63,8 +63,16 @@ RigProcess::RigProcess(RigParams params)
     : params_(std::move(params)),
       calibration_(params_.adc, params_.laser, params_.load_cell),
       period_ns_(std::llround(params_.sample_time_s * 1e9)),
+      spin_ns_(std::llround(params_.spin_wait_us * 1e3)),
       load_kgf_(std::numeric_limits<double>::quiet_NaN()) {
   if (!(params_.sample_time_s > 0.0)) throw SerialError("rig sample time must be positive");
+  // A spin of a whole period would never sleep: the loop would own a core outright.
+  if (!(spin_ns_ >= 0 && spin_ns_ < period_ns_)) {
+    std::ostringstream os;
+    os << "rig spin wait " << params_.spin_wait_us << " us must lie in [0, "
+       << params_.sample_time_s * 1e6 << ") us, the sample period";
+    throw SerialError(os.str());
+  }
   errors_per_tick_.assign(static_cast<std::size_t>(std::max(1, params_.error_storm_window_ticks)),
                           0);
 }
@@ -238,8 +246,17 @@ Measurement RigProcess::start() {
 
 void RigProcess::wait_for_tick(std::int64_t tick) {
   const std::int64_t deadline = start_ns_ + tick * period_ns_;
-  link_->receive_until(deadline - std::min(kPreciseSleep_ns, period_ns_ / 4));
-  sleep_until_ns(deadline);
+  const std::int64_t precise_ns = std::min(kPreciseSleep_ns, period_ns_ / 4);
+  link_->receive_until(deadline - std::max(precise_ns, spin_ns_));
+  sleep_until_ns(deadline - spin_ns_);
+  // hardware.spin_wait_us: a timer wake-up is only as punctual as the kernel's timer interrupt,
+  // which on a virtual machine comes through the hypervisor (up to ~580 us late at p99 on the
+  // 2-vCPU KVM guest of docs/performance.md, "bare sleep lateness", even at SCHED_FIFO). Waking
+  // spin_ns_ early and polling the clock (the vDSO: no system call, no sleep) absorbs that; the
+  // price is spin_ns_ / period of one core, e.g. 300 us at 500 Hz = 15 %. Input arriving meanwhile
+  // is read right after.
+  while (monotonic_ns() < deadline) {
+  }
   const std::int64_t late = monotonic_ns() - deadline;
   lateness_ns_.push_back(late);
   if (late > period_ns_ / 2) ++missed_ticks_;

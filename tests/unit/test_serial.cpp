@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <ctime>
 #include <memory>
 #include <thread>
 
@@ -120,6 +121,7 @@ load_cell: {divider_ratio: 0.5, kgf_per_v: 2.1, zero_v: 0.02, output_max_v: 10}
 esc_arming_time_s: 2.5
 watchdog_timeout_s: 0.2
 realtime_priority: 70
+spin_wait_us: 250
 error_storm: {max_errors: 5, window_ticks: 50}
 handshake: {timeout_s: 0.3, attempts: 9}
 )");
@@ -136,6 +138,7 @@ handshake: {timeout_s: 0.3, attempts: 9}
   EXPECT_DOUBLE_EQ(p.esc_arming_time_s, 2.5);
   EXPECT_DOUBLE_EQ(p.watchdog_timeout_s, 0.2);
   EXPECT_EQ(p.realtime_priority, 70);
+  EXPECT_DOUBLE_EQ(p.spin_wait_us, 250);
   EXPECT_EQ(p.error_storm_max_errors, 5);
   EXPECT_EQ(p.error_storm_window_ticks, 50);
   EXPECT_DOUBLE_EQ(p.handshake_timeout_s, 0.3);
@@ -152,6 +155,14 @@ TEST(RigConfig, ErrorsNameTheKeyAndLine) {
   }
   EXPECT_THROW(parse_hw("watchdog_timeout_s: 5\n"), ConfigError);  // device maximum is 2 s
   EXPECT_THROW(parse_hw("esc_arming_time_s: 11\n"), ConfigError);
+  try {
+    parse_hw("baud: 1000000\nspin_wait_us: -1\n");
+    FAIL() << "negative spin wait accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "hardware.spin_wait_us");
+    EXPECT_EQ(e.line(), 2);
+  }
+  EXPECT_DOUBLE_EQ(parse_hw("baud: 1000000\n").spin_wait_us, 0.0);  // default: sleep only
   // 0.6 x 10 V = 6 V into a 5 V ADC: the top of the range would clip.
   EXPECT_THROW(parse_hw("laser: {divider_ratio: 0.6}\n"), ConfigError);
 }
@@ -176,8 +187,69 @@ TEST(RigConfig, CombinesConfigAndCommandLine) {
   EXPECT_EQ(p.link_timeout_ticks, 20);
   EXPECT_DOUBLE_EQ(p.pwm_min_us, cfg.actuator.pwm_min_us);
   EXPECT_DOUBLE_EQ(p.safe_stop_ramp_us_per_s, cfg.landing.pwm_ramp_us_per_s);
+  EXPECT_DOUBLE_EQ(p.spin_wait_us, 0.0);
   cli.baud = 1000000;
   EXPECT_EQ(parse_rig_params(cfg, cli).baud, 1000000);
+}
+
+TEST(RigConfig, SpinWaitLiesBelowTheSamplePeriod) {
+  RigCommandLine cli;
+  cli.device = "/dev/ttyACM0";
+  const char* yaml = R"(name: t
+run: {duration_s: 280, sample_time_s: 0.002}
+reference: {type: trapezoid_eq31}
+controller: {type: pid}
+safety: {max_altitude_mm: 700, max_stale_ticks: 20}
+hardware:
+  watchdog_timeout_s: 0.1
+  spin_wait_us: 300
+)";
+  EXPECT_DOUBLE_EQ(parse_rig_params(parse_config(yaml, "t.yaml", {}), cli).spin_wait_us, 300.0);
+  // 1999 us of a 2000-us period still sleeps a little; 2000 us would never sleep.
+  EXPECT_DOUBLE_EQ(
+      parse_rig_params(parse_config(yaml, "t.yaml", {"hardware.spin_wait_us=1999"}), cli)
+          .spin_wait_us,
+      1999.0);
+  auto expect_rejected = [&](const std::vector<std::string>& sets) {
+    try {
+      parse_rig_params(parse_config(yaml, "t.yaml", sets), cli);
+      ADD_FAILURE() << "accepted " << sets[0];
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.key(), "hardware.spin_wait_us") << e.what();
+      EXPECT_EQ(e.file(), "t.yaml");
+    }
+  };
+  expect_rejected({"hardware.spin_wait_us=2000"});
+  expect_rejected({"hardware.spin_wait_us=-5"});
+  // At 100 Hz the same 2000 us is a fifth of the period.
+  EXPECT_DOUBLE_EQ(
+      parse_rig_params(
+          parse_config(yaml, "t.yaml", {"run.sample_time_s=0.01", "hardware.spin_wait_us=2000"}),
+          cli)
+          .spin_wait_us,
+      2000.0);
+  // Written in the file, the error names its line.
+  const char* too_long = R"(name: t
+run: {duration_s: 280, sample_time_s: 0.002}
+reference: {type: trapezoid_eq31}
+controller: {type: pid}
+safety: {max_altitude_mm: 700, max_stale_ticks: 20}
+hardware:
+  watchdog_timeout_s: 0.1
+  spin_wait_us: 2500
+)";
+  // parse_config keeps a copy of the section (YAML::Clone) that carries no line marks, so the
+  // section goes in as the file has it, to check the line this error reports.
+  ExperimentConfig cfg = parse_config(too_long, "t.yaml", {});
+  cfg.hardware = std::make_shared<const YAML::Node>(YAML::Load(too_long)["hardware"]);
+  try {
+    parse_rig_params(cfg, cli);
+    ADD_FAILURE() << "accepted a spin of more than a period";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "hardware.spin_wait_us");
+    EXPECT_EQ(e.line(), 8);
+    EXPECT_NE(std::string(e.what()).find("sample period"), std::string::npos) << e.what();
+  }
 }
 
 TEST(RigConfig, RefusesToFlyWithoutLimits) {
@@ -386,6 +458,55 @@ TEST(RigProcess, HandshakeArmsAndFlies) {
   emu.stop();
   EXPECT_GT(emu.rig().last_sample().z_true_mm, 0.5);
   EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
+}
+
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
+TEST(RigProcess, SpinWaitFliesAndSpinsOnTheCpu) {
+  EmulatorParams ep;
+  ep.esc_arming_s = 0.1;
+  EmulatorThread emu(ep);
+  RigParams p = rig_params(emu.device());
+  p.spin_wait_us = 5000.0;  // half of the 10-ms period: large, so that its CPU time stands out
+  RigProcess rig(p);
+  rig.start();
+  constexpr int kTicks = 50;
+  const double cpu0_s = thread_cpu_s();
+  Measurement m;
+  for (int k = 1; k <= kTicks; ++k) {
+    m = rig.step(1900.0);
+    EXPECT_DOUBLE_EQ(m.t_s, k * 0.01);
+  }
+  const double cpu_s = thread_cpu_s() - cpu0_s;
+  // The spin polls the clock for 50 x 5 ms = 0.25 s of wall time, all of it on the CPU at
+  // SCHED_FIFO (0.250 s measured). Sleeping instead (spin_wait_us = 0), these 50 ticks cost
+  // 3.4 ms of CPU. A tenth of the spin, 25 ms, separates the two and still holds when a loaded
+  // machine hands this thread only a tenth of a core.
+  EXPECT_GT(cpu_s, 0.1 * kTicks * 0.005) << "the thread slept through its spin wait";
+  RecordProperty("spin_cpu_us", std::to_string(std::lround(cpu_s * 1e6)));
+  EXPECT_EQ(rig.tick_lateness_ns().size(), static_cast<std::size_t>(kTicks));
+  const Counters c = rig.counters();
+  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1900.0);
+  EXPECT_EQ(counter(c, "link_rejected_frames"), 0);
+  EXPECT_GE(counter(c, "link_acked_commands"), kTicks);
+  rig.safe_stop();
+  EXPECT_EQ(counter(rig.counters(), "rig_disarmed"), 1);
+  emu.stop();
+  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
+}
+
+TEST(RigProcess, RefusesASpinWaitOfAPeriodOrMore) {
+  RigParams p = rig_params("/dev/null");  // refused before any port is opened
+  p.spin_wait_us = 10000.0;               // the whole 10-ms period: it would never sleep
+  EXPECT_THROW(RigProcess{p}, SerialError);
+  p.spin_wait_us = -1.0;
+  EXPECT_THROW(RigProcess{p}, SerialError);
+  p.spin_wait_us = 9999.0;
+  EXPECT_NO_THROW(RigProcess{p});
 }
 
 TEST(RigProcess, SafeStopRampsDownThenDisarms) {
