@@ -100,6 +100,9 @@ hardware:                  # the rig (docs/rig.md); read by duav_run --hw and du
     max_errors: 20
     window_ticks: 100      # 0.2 s
   realtime_priority: 0     # SCHED_FIFO priority of the control loop, 0 = normal; 80 on the rig PC (docs/rig.md, "Timing")
+  spin_wait_us: 300        # spin on the clock for the last 300 us before each tick instead of sleeping: a VM wakes a
+                           # sleeper up to ~0.6 ms late at p99, a spin does not; costs 300/2000 = 15 % of one core at
+                           # 500 Hz; 0 = sleep to the deadline (docs/rig.md, "Timing")
   handshake:
     timeout_s: 0.5         # per HELLO attempt
     attempts: 6            # the Mega resets when the port opens; its bootloader takes ~1 s
