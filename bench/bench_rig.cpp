@@ -3,12 +3,16 @@
 //   - tick jitter: how late each tick woke after its absolute deadline, and the error of each
 //     period against the nominal one (p50, p99, max), missed ticks (late by > half a period);
 //   - command-to-telemetry latency: SET_PWM written -> its TELEMETRY (matched by ack_seq) read;
-//   - the theoretical wire time of that round trip beside it: (11 + 22) bytes x 10 bits / baud.
+//   - the theoretical wire time of that round trip beside it: (11 + 22) bytes x 10 bits / baud;
+//   - the machine's floor: a bare loop at the same rate, priority and spin wait, with no rig.
 // A pty moves bytes instantly; duav_emulator models the wire by releasing each frame only when
 // its last byte would have left a UART at the configured baud (docs/performance.md).
 //
 //   bench_rig --config configs/hw_fsmfc.yaml [--rates 100,250,500] [--bauds 115200,1000000]
-//             [--seconds 10] [--realtime-priority 80] [--emulator PATH | --device /dev/ttyACM0]
+//             [--seconds 10] [--realtime-priority 80] [--spin-wait-us N]
+//             [--emulator PATH | --device /dev/ttyACM0]
+// --spin-wait-us (default: the config's hardware.spin_wait_us) applies to the rig loop and to the
+// bare loop alike, so that each row compares like with like; the header line states it.
 
 #include <sched.h>
 #include <signal.h>
@@ -76,17 +80,20 @@ Emulator start_emulator(const std::string& exe, const std::string& config, int b
 }
 
 /// The machine's own floor: how late a bare clock_nanosleep loop at the same rate and priority
-/// wakes. What the rig loop adds on top of this is the rig code's share.
-std::vector<std::int64_t> baseline_lateness_ns(int rate, double seconds) {
+/// wakes, sleeping to deadline - spin and spinning on the clock from there as RigProcess does
+/// (hardware.spin_wait_us). What the rig loop adds on top of this is the rig code's share.
+std::vector<std::int64_t> baseline_lateness_ns(int rate, double seconds, std::int64_t spin_ns) {
   const std::int64_t period = std::llround(1e9 / rate);
   const std::int64_t ticks = std::llround(seconds * rate);
   std::vector<std::int64_t> late;
   const std::int64_t t0 = duav::monotonic_ns();
   for (std::int64_t k = 1; k <= ticks; ++k) {
     const std::int64_t deadline = t0 + k * period;
-    timespec ts{static_cast<time_t>(deadline / 1000000000),
-                static_cast<long>(deadline % 1000000000)};
+    const std::int64_t wake = deadline - spin_ns;
+    timespec ts{static_cast<time_t>(wake / 1000000000), static_cast<long>(wake % 1000000000)};
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    while (duav::monotonic_ns() < deadline) {
     }
     late.push_back(duav::monotonic_ns() - deadline);
   }
@@ -109,6 +116,7 @@ int main(int argc, char** argv) {
   std::string emulator_exe, device;
   double seconds = 10.0;
   int prio = 0;
+  double spin_wait_us = -1.0;  // < 0: the config's hardware.spin_wait_us
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -126,6 +134,9 @@ int main(int argc, char** argv) {
         seconds = std::stod(value());
       } else if (a == "--realtime-priority") {
         prio = std::stoi(value());
+      } else if (a == "--spin-wait-us") {
+        spin_wait_us = std::stod(value());
+        if (!(spin_wait_us >= 0.0)) throw std::invalid_argument("must be >= 0");
       } else if (a == "--emulator") {
         emulator_exe = value();
       } else if (a == "--device") {
@@ -133,6 +144,7 @@ int main(int argc, char** argv) {
       } else {
         std::cout << "usage: bench_rig [--config FILE] [--rates 100,250,500] "
                      "[--bauds 115200,1000000] [--seconds S] [--realtime-priority N] "
+                     "[--spin-wait-us N (default hardware.spin_wait_us)] "
                      "[--emulator PATH | --device DEV]\n";
         return a == "--help" || a == "-h" ? 0 : 2;
       }
@@ -158,13 +170,27 @@ int main(int argc, char** argv) {
   }
   try {
     const duav::ExperimentConfig config = duav::load_config(config_path, {});
+    if (spin_wait_us < 0.0) {
+      duav::RigParams hw;
+      if (config.hardware) hw = duav::parse_rig_section(*config.hardware, config.source_file, hw);
+      spin_wait_us = hw.spin_wait_us;
+    }
+    std::cout << "bench_rig: " << config_path << ", " << seconds << " s per row, "
+              << (prio > 0 ? "SCHED_FIFO priority " + std::to_string(prio) : "normal scheduling")
+              << ", spin wait " << spin_wait_us << " us (rig loop and bare sleep alike)\n";
     std::cout << "| baud | rate [Hz] | wire time cmd+telemetry [us] | latency p50 / p99 / max [us] "
                  "| tick lateness p50 / p99 / max [us] | period error p99 / max [us] "
                  "| missed ticks | stale ticks | ticks | bare sleep lateness p99 / max [us] |\n"
               << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for (int baud : parse_list(bauds)) {
       for (int rate : parse_list(rates)) {
-        const std::vector<std::int64_t> baseline = baseline_lateness_ns(rate, seconds);
+        if (spin_wait_us * rate >= 1e6) {
+          std::ostringstream os;
+          os << "spin wait " << spin_wait_us << " us is not below the period at " << rate << " Hz";
+          throw duav::Error(os.str());
+        }
+        const std::vector<std::int64_t> baseline =
+            baseline_lateness_ns(rate, seconds, std::llround(spin_wait_us * 1e3));
         Emulator emu;
         duav::RigCommandLine cli;
         if (!device.empty()) {
@@ -179,6 +205,7 @@ int main(int argc, char** argv) {
         duav::RigParams params = duav::parse_rig_params(c, cli);
         params.esc_arming_time_s = 0.0;
         params.realtime_priority = prio;
+        params.spin_wait_us = spin_wait_us;  // RigProcess refuses one of a period or more
         std::vector<std::int64_t> lateness, latency;
         duav::Counters counters;
         std::int64_t ticks = 0;
