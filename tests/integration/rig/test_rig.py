@@ -253,6 +253,22 @@ def test_identification_experiment_flies_briefly(duav_run, emulator, tmp_path):
     assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
 
 
+def test_spin_wait_of_most_of_a_period_flies(duav_run, emulator, tmp_path):
+    # hardware.spin_wait_us (docs/rig.md, "Timing"): the hw_* configs spin 300 us of each tick,
+    # so every flight in this file spins; here the spin takes 8 of the 10 ms, leaving the link
+    # 2 ms of ppoll per tick, and all that arrives while spinning is read after the deadline.
+    emu = emulator()
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
+                 sets=["reference.type=waypoints", "reference.points=[[0, 0], [3, 30]]",
+                       "run.duration_s=3", "hardware.spin_wait_us=8000"])
+    trace = emu.stop()
+    assert r.returncode == 0, r.stderr
+    assert r.summary["outcome"] == "completed"
+    assert_clean_link(r)
+    assert max(row["z_true_mm"] for row in trace) > 10.0  # it climbed towards 30 mm
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+
+
 @pytest.mark.parametrize("name", ["hw_pid", "hw_smc", "hw_fsmfc"])
 def test_every_hw_config_flies_briefly(duav_run, emulator, tmp_path, name):
     cfg = CONFIGS / f"{name}.yaml"
@@ -271,3 +287,8 @@ def test_cli_errors(duav_run, tmp_path):
     assert r.returncode == 2 and "safety.max_stale_ticks" in r.stderr
     r = run_duav(duav_run, tmp_path / "c", "--hw", "/dev/null", "--baud", "12345")
     assert r.returncode == 2 and "unsupported baud rate" in r.stderr
+    # A spin wait of the whole 10-ms period would never sleep; a negative one means nothing.
+    r = run_duav(duav_run, tmp_path / "d", "--hw", "/dev/null", sets=["hardware.spin_wait_us=10000"])
+    assert r.returncode == 2 and "hardware.spin_wait_us" in r.stderr and "sample period" in r.stderr
+    r = run_duav(duav_run, tmp_path / "e", "--hw", "/dev/null", sets=["hardware.spin_wait_us=-1"])
+    assert r.returncode == 2 and "hardware.spin_wait_us" in r.stderr, r.stderr
