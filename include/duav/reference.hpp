@@ -3,6 +3,8 @@
 // piecewise-linear reference the second derivative is taken as 0 (no impulses): the controllers
 // feed z_d'' forward, and an impulse is not something a sampled controller can apply.
 
+#include <atomic>
+#include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
@@ -47,7 +49,30 @@ class WaypointReference final : public Reference {
   const std::vector<Waypoint>& points() const { return points_; }
 
  private:
+  /// Index of the segment the last query fell in. A loop asks for t in increasing order, so
+  /// the next query almost always lands in the same segment or the one after: checked first,
+  /// it saves the binary search. Relaxed atomic, so that queries from several threads stay
+  /// well defined (each thread then only loses the shortcut, never the answer).
+  class SegmentHint {
+   public:
+    SegmentHint() = default;
+    SegmentHint(const SegmentHint& o) : index_(o.get()) {}
+    SegmentHint& operator=(const SegmentHint& o) {
+      set(o.get());
+      return *this;
+    }
+    std::size_t get() const { return index_.load(std::memory_order_relaxed); }
+    void set(std::size_t i) const { index_.store(i, std::memory_order_relaxed); }
+
+   private:
+    mutable std::atomic<std::size_t> index_{0};
+  };
+
+  std::size_t segment_of(double t_s) const;
+
   std::vector<Waypoint> points_;
+  std::vector<double> slopes_mm_s_;  // slope of segment i, from waypoint i to i + 1
+  SegmentHint hint_;
 };
 
 /// The trapezoid of eq. (31): ramps of 10 and -20/3 mm/s between holds at 300, 600, 400, 200 mm,

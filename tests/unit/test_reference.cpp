@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 #include "duav/reference.hpp"
@@ -77,6 +78,43 @@ TEST(TrapezoidEq31, ContinuousAtEveryCornerAndEqualToThePrintedCase) {
     EXPECT_EQ(ref.at(tc).zddot_mm_s2, 0.0);
     EXPECT_NEAR(ref.at(tc).zdot_mm_s, eq31_printed_slope(tc), 1e-12) << tc;
   }
+}
+
+// The segment is remembered between queries (a loop asks in increasing time); queries in any
+// other order, from a copy, or from several threads must give the printed values all the same.
+TEST(TrapezoidEq31, AnyQueryOrderGivesThePrintedValues) {
+  const WaypointReference ref = make_trapezoid_eq31();
+  std::vector<double> times;
+  for (double t = 0.0; t < 280.0; t += 0.37) times.push_back(t);
+  for (double tc : kCorners) times.insert(times.end(), {tc, tc - 1e-9, tc + 1e-9});
+  // Forward, backward, and a fixed shuffle (a linear congruential walk over the indices).
+  std::vector<double> order = times;
+  order.insert(order.end(), times.rbegin(), times.rend());
+  std::size_t k = 17;
+  for (std::size_t i = 0; i < times.size(); ++i) {
+    k = (k * 1103515245u + 12345u) % times.size();
+    order.push_back(times[k]);
+  }
+  const WaypointReference copy = ref;
+  for (double t : order) {
+    EXPECT_NEAR(ref.at(t).z_mm, eq31_printed(t), 1e-10) << "t = " << t;
+    EXPECT_NEAR(ref.at(t).zdot_mm_s, eq31_printed_slope(t), 1e-12) << "t = " << t;
+    EXPECT_NEAR(copy.at(t).z_mm, eq31_printed(t), 1e-10) << "t = " << t;
+  }
+  std::vector<std::thread> threads;
+  std::vector<int> wrong(2, 0);
+  for (int j = 0; j < 2; ++j) {
+    threads.emplace_back([&, j] {
+      for (int rep = 0; rep < 20; ++rep) {
+        for (std::size_t i = 0; i < order.size(); ++i) {
+          const double t = j == 0 ? order[i] : order[order.size() - 1 - i];
+          if (std::abs(ref.at(t).z_mm - eq31_printed(t)) > 1e-10) ++wrong[j];
+        }
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(wrong[0] + wrong[1], 0);
 }
 
 TEST(TrapezoidEq31, StartEndAndOutside) {

@@ -31,6 +31,31 @@ WaypointReference::WaypointReference(std::vector<Waypoint> points) : points_(std
                   std::to_string(i + 1) + ")");
     }
   }
+  slopes_mm_s_.reserve(points_.size() - 1);
+  for (std::size_t i = 0; i + 1 < points_.size(); ++i) {
+    const Waypoint& a = points_[i];
+    const Waypoint& b = points_[i + 1];
+    slopes_mm_s_.push_back((b.z_mm - a.z_mm) / (b.t_s - a.t_s));
+  }
+}
+
+std::size_t WaypointReference::segment_of(double t_s) const {
+  // Segment i covers [t_i, t_{i+1}): right-continuous, so at a corner t_i the slope of the
+  // segment that *starts* at t_i applies, as in eq. (31)'s "if t < t_i" cases. The caller has
+  // already handled t before the first and at or after the last waypoint.
+  const std::size_t i = hint_.get();
+  if (i + 1 < points_.size() && points_[i].t_s <= t_s) {
+    if (t_s < points_[i + 1].t_s) return i;
+    if (i + 2 < points_.size() && t_s < points_[i + 2].t_s) {
+      hint_.set(i + 1);
+      return i + 1;
+    }
+  }
+  const auto next = std::upper_bound(points_.begin(), points_.end(), t_s,
+                                     [](double t, const Waypoint& w) { return t < w.t_s; });
+  const auto found = static_cast<std::size_t>(next - points_.begin()) - 1;
+  hint_.set(found);
+  return found;
 }
 
 ReferenceSample WaypointReference::at(double t_s) const {
@@ -43,15 +68,9 @@ ReferenceSample WaypointReference::at(double t_s) const {
     s.z_mm = points_.back().z_mm;
     return s;
   }
-  // First waypoint strictly after t: the segment is right-continuous, so at a corner t_i the
-  // slope of the segment that *starts* at t_i applies, as in eq. (31)'s "if t < t_i" cases.
-  const auto next = std::upper_bound(points_.begin(), points_.end(), t_s,
-                                     [](double t, const Waypoint& w) { return t < w.t_s; });
-  const Waypoint& a = *(next - 1);
-  const Waypoint& b = *next;
-  const double slope_mm_s = (b.z_mm - a.z_mm) / (b.t_s - a.t_s);
-  s.z_mm = a.z_mm + slope_mm_s * (t_s - a.t_s);
-  s.zdot_mm_s = slope_mm_s;
+  const std::size_t i = segment_of(t_s);
+  s.z_mm = points_[i].z_mm + slopes_mm_s_[i] * (t_s - points_[i].t_s);
+  s.zdot_mm_s = slopes_mm_s_[i];
   // z_d'' is zero inside every segment and taken as zero at the corners (no impulses).
   s.zddot_mm_s2 = 0.0;
   return s;
