@@ -242,13 +242,6 @@ HeldChannel start_channel(const ModelConstants& m, const Regime& r, double t0, d
   return ch;
 }
 
-void arm_events(const ModelConstants& m, Regime& r, double z, double zdot, bool reset) {
-  if (reset) r.armed_velocity = r.armed_ground = r.armed_top = false;
-  if (r.dir * zdot > kVelocityEventTol_mm_s) r.armed_velocity = true;
-  if (z - m.ground > kContactEventTol_mm) r.armed_ground = true;
-  if (m.top - z > kContactEventTol_mm) r.armed_top = true;
-}
-
 PlantState default_state(const ModelConstants& m) {
   PlantState s;
   s.z_mm = std::min(std::max(s.z_mm, m.ground), m.top);

@@ -130,8 +130,15 @@ constexpr double kVelocityEventTol_mm_s = 1e-6;
 constexpr double kContactEventTol_mm = 1e-6;
 
 /// Arms every event function whose boundary the state (z, zdot) has left by the margin; with
-/// reset = true it first disarms all of them (a regime that has just been entered).
-void arm_events(const ModelConstants& m, Regime& r, double z, double zdot, bool reset);
+/// reset = true it first disarms all of them (a regime that has just been entered). Inline:
+/// the fixed-step plant calls it after every step of a free flight without friction, where the
+/// velocity event (dir = 0) never arms.
+inline void arm_events(const ModelConstants& m, Regime& r, double z, double zdot, bool reset) {
+  if (reset) r.armed_velocity = r.armed_ground = r.armed_top = false;
+  if (r.dir * zdot > kVelocityEventTol_mm_s) r.armed_velocity = true;
+  if (z - m.ground > kContactEventTol_mm) r.armed_ground = true;
+  if (m.top - z > kContactEventTol_mm) r.armed_top = true;
+}
 
 /// Root functions of a regime: values at (z, zdot, a_net). Unused slots are 1 (never a root).
 /// Slot 0: z' against dir (free, with friction) or the first release condition; slot 1: ground

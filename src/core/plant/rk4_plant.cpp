@@ -52,6 +52,8 @@ class SinePhasors {
     half_turn_.resize(terms_.size());
   }
 
+  std::size_t size() const { return terms_.size(); }
+
   /// Exact values at t (a reset or a re-anchor).
   void anchor(double t) {
     for (std::size_t i = 0; i < terms_.size(); ++i) {
@@ -65,28 +67,40 @@ class SinePhasors {
   /// accept(). The rotation through omega h/2 is reused while h stays within kSameStep of the
   /// step it was made for (the loop's steps differ in their last bits, k dt - (k-1) dt), and the
   /// difference is rotated in to first order.
+  /// `end` must hold size() phasors (the plant sizes its buffers once).
   void ahead(double h, double* mid, double* at_end, std::vector<Phasor>* end) {
-    *mid = *at_end = 0.0;
-    if (terms_.empty()) return;
+    const std::size_t n = terms_.size();
+    if (n == 0) {
+      *mid = *at_end = 0.0;
+      return;
+    }
     constexpr double kSameStep = 1e-6;
     if (!(std::fabs(h - cached_h_) <= kSameStep * cached_h_)) {
-      for (std::size_t i = 0; i < terms_.size(); ++i) {
+      for (std::size_t i = 0; i < n; ++i) {
         const double a = 0.5 * terms_[i].omega * h;
         half_turn_[i] = {std::sin(a), std::cos(a)};
       }
       cached_h_ = h;
     }
     const double dh = h - cached_h_;
-    end->resize(terms_.size());
-    for (std::size_t i = 0; i < terms_.size(); ++i) {
-      const Phasor& r = half_turn_[i];
-      const double w = terms_[i].omega;
-      const Phasor m = phase_[i].rotated(r);
+    // Sums in locals and raw pointers: stores through *mid or into a vector would make the
+    // compiler reload every operand after each term (it cannot rule out aliasing).
+    const DisturbanceSplit::Sine* term = terms_.data();
+    const Phasor* now = phase_.data();
+    const Phasor* turn = half_turn_.data();
+    Phasor* out = end->data();
+    double sum_mid = 0.0, sum_end = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Phasor& r = turn[i];
+      const double w = term[i].omega;
+      const Phasor m = now[i].rotated(r);
       const Phasor e = m.rotated(r).nudged(w * dh);
-      *mid += terms_[i].amplitude * m.nudged(0.5 * w * dh).s;
-      *at_end += terms_[i].amplitude * e.s;
-      (*end)[i] = e;
+      sum_mid += term[i].amplitude * m.nudged(0.5 * w * dh).s;
+      sum_end += term[i].amplitude * e.s;
+      out[i] = e;
     }
+    *mid = sum_mid;
+    *at_end = sum_end;
   }
 
   /// Moves the phasors to the end t of an accepted step (`end` is left unspecified).
@@ -113,6 +127,8 @@ class Rk4Plant final : public Plant {
                       std::numeric_limits<double>::infinity()),
         substeps_(substeps),
         inv_lag_T_(1.0 / m_.lag_T) {
+    end_.resize(phasors_.size());
+    scratch_.resize(phasors_.size());
     reset(default_state(m_));
   }
 
@@ -147,7 +163,7 @@ class Rk4Plant final : public Plant {
     while (t < t_end_s) {
       const double t1 = has_switches_ ? std::min(t_end_s, d_.next_switch_after(t)) : t_end_s;
       begin_piece(t);
-      const double h = (t1 - t) / substeps_;
+      const double h = substeps_ == 1 ? t1 - t : (t1 - t) / substeps_;
       for (int j = 0; j < substeps_; ++j) {
         substep(t + j * h, j + 1 == substeps_ ? t1 : t + (j + 1) * h);
       }
@@ -189,7 +205,11 @@ class Rk4Plant final : public Plant {
       d.v = 0.0;
     } else {
       d.z = x.v;
-      d.v = (L == PlantLag::kActuator ? lag_coeff_ * x.lag : 0.0) + accel_ + ds;
+      if constexpr (L == PlantLag::kActuator) {
+        d.v = lag_coeff_ * x.lag + accel_ + ds;
+      } else {
+        d.v = accel_ + ds;
+      }
     }
     if constexpr (L == PlantLag::kActuator) {
       d.lag = (u_ - x.lag) * inv_lag_T_;
@@ -209,9 +229,12 @@ class Rk4Plant final : public Plant {
     const X k3 = deriv<L, Held>({x.z + hh * k2.z, x.v + hh * k2.v, x.lag + hh * k2.lag}, dsm);
     const X k4 = deriv<L, Held>({x.z + h * k3.z, x.v + h * k3.v, x.lag + h * k3.lag}, *ds1);
     const double s = h / 6.0;
+    // Without a lag its state stays where it is (d lag = 0): not computing x.lag + s * 0 saves
+    // a fifth of the step's arithmetic on the sweep path.
+    const double lag =
+        L == PlantLag::kNone ? x.lag : x.lag + s * (k1.lag + 2.0 * k2.lag + 2.0 * k3.lag + k4.lag);
     return {x.z + s * (k1.z + 2.0 * k2.z + 2.0 * k3.z + k4.z),
-            x.v + s * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
-            x.lag + s * (k1.lag + 2.0 * k2.lag + 2.0 * k3.lag + k4.lag)};
+            x.v + s * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v), lag};
   }
 
   // One classical RK4 step of length h from the accepted state (t_now, x_) in the current
@@ -266,19 +289,37 @@ class Rk4Plant final : public Plant {
     return (g0 <= 0.0 && g1 > 0.0) || (g0 >= 0.0 && g1 < 0.0);
   }
 
+  // One substep [ta, tb]. The common case, a step that cannot have crossed any event function,
+  // stays small enough to inline into advance_to; the rest is substep_with_events, kept out of
+  // line so that the common path does not pay its registers and stack frame.
   void substep(double ta, double tb) {
+    if (!(ta < tb)) return;
+    double ds1 = 0.0;
+    const X x1 = rk4(tb - ta, &ds1, &end_);
+    if (!may_have_crossed(x1, ds1)) {
+      accept(x1, ds1, tb);
+      return;
+    }
+    substep_with_events(ta, tb, x1, ds1);
+  }
+
+  // The substep from ta, whose trial step to tb (x1, ds1) may have crossed an event function:
+  // locate the first crossing, redo the step up to it, switch regime, and go on to tb.
+  [[gnu::noinline]] void substep_with_events(double ta, double tb, X x1, double ds1) {
     double t = ta;
-    for (int n = 0; t < tb; ++n) {
+    for (int n = 0;; ++n) {
       if (n > kMaxEventsPerSubstep) {
         throw Error("RK4 plant: more than " + std::to_string(kMaxEventsPerSubstep) +
                     " events in one substep at t = " + std::to_string(t) + " s");
       }
       const double h = tb - t;
-      double ds1 = 0.0;
-      const X x1 = rk4(h, &ds1, &end_);
-      if (!may_have_crossed(x1, ds1)) {
-        accept(x1, ds1, tb);
-        return;
+      if (n > 0) {
+        ds1 = 0.0;
+        x1 = rk4(h, &ds1, &end_);
+        if (!may_have_crossed(x1, ds1)) {
+          accept(x1, ds1, tb);
+          return;
+        }
       }
       double g0[kNumEventFunctions], g1[kNumEventFunctions];
       int dirs[kNumEventFunctions];
@@ -311,6 +352,7 @@ class Rk4Plant final : public Plant {
       ds_ = dse;
       phasors_.accept(&end_, te);
       t = te;
+      if (!(t < tb)) return;
     }
   }
 
