@@ -152,6 +152,7 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     if (pace) pacer.start();
     emit_phase(RunPhase::kRunning, "running", m.t_s);
     int stale_run = 0;
+    double last_zdot_mm_s = 0.0;  // carried into the landing's records
 
     for (; tick < n_ticks; ++tick) {
       const double t = static_cast<double>(tick) * dt;
@@ -162,6 +163,7 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       const ReferenceSample ref = reference_.at(t);
       const ReferenceSample tracked = tracked_at(tick, ref);
       const double zdot = tick == 0 ? 0.0 : estimator_.update(m, dt);
+      last_zdot_mm_s = zdot;
       ControllerInput in{t, dt, m.z_mm, zdot, tracked};
       const double tau_u = controller_.update(in);
       const CommandOutput cmd = chain_.process(tau_u, dt);
@@ -173,19 +175,22 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       const double error = z_for_metrics - ref.z_mm;
       metrics.add(t, error, cmd.tau_u_applied_us, cmd.saturated, dt);
 
-      rec.tick = tick;
-      rec.t_s = t;
-      rec.wall_time_us = wall_clock_us();
-      rec.ref = ref;
-      rec.tracked = tracked;
-      rec.meas = m;
-      rec.zdot_estimate_mm_s = zdot;
-      rec.error_mm = error;
-      rec.control_error_mm = m.z_mm - tracked.z_mm;
-      rec.command = cmd;
-      rec.gains = controller_.telemetry();
-      rec.phase = RunPhase::kRunning;
-      if (tick % decimation == 0) {
+      const double control_error_mm = m.z_mm - tracked.z_mm;
+      rec.command = cmd;  // the landing starts from the last command, emitted or not
+      // The record only for a tick a sink receives: a sweep runs without sinks, and the wall
+      // clock read alone was a twentieth of its tick.
+      if (!sinks_.empty() && tick % decimation == 0) {
+        rec.tick = tick;
+        rec.t_s = t;
+        rec.wall_time_us = wall_clock_us();
+        rec.ref = ref;
+        rec.tracked = tracked;
+        rec.meas = m;
+        rec.zdot_estimate_mm_s = zdot;
+        rec.error_mm = error;
+        rec.control_error_mm = control_error_mm;
+        rec.gains = controller_.telemetry();
+        rec.phase = RunPhase::kRunning;
         for (auto* s : sinks_) s->on_tick(rec);
       }
 
@@ -200,9 +205,9 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
            << options_.safety.max_altitude_mm;
         abort = {true, os.str(), RunPhase::kLanding};
       } else if (options_.safety.max_tracking_error_mm > 0.0 &&
-                 std::fabs(rec.control_error_mm) > options_.safety.max_tracking_error_mm) {
+                 std::fabs(control_error_mm) > options_.safety.max_tracking_error_mm) {
         std::ostringstream os;
-        os << "tracking error " << rec.control_error_mm << " mm beyond safety.max_tracking_error_mm "
+        os << "tracking error " << control_error_mm << " mm beyond safety.max_tracking_error_mm "
            << options_.safety.max_tracking_error_mm;
         abort = {true, os.str(), RunPhase::kLanding};
       }
@@ -228,6 +233,10 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
                  static_cast<double>(tick) * dt);
       // Controlled descent: ramp the PWM from where it is to the ESC minimum.
       const ActuatorLimits& lim = chain_.limits();
+      // The landing's records carry the last estimate and gains of the run (the controller is
+      // no longer updated), whether or not that last tick was emitted.
+      rec.zdot_estimate_mm_s = last_zdot_mm_s;
+      rec.gains = controller_.telemetry();
       double pwm = chain_.last_pwm_us();
       const std::int64_t max_ticks =
           static_cast<std::int64_t>(std::ceil(options_.landing.max_duration_s / dt));
@@ -243,8 +252,12 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         rec.meas = m;
         rec.error_mm = (std::isfinite(m.z_true_mm) ? m.z_true_mm : m.z_mm) - rec.ref.z_mm;
         rec.control_error_mm = m.z_mm - rec.ref.z_mm;
-        rec.command = CommandOutput{rec.command.tau_u_requested_us, pwm - lim.tau_esc0_us, pwm,
-                                    false, false, CommandStatus::kOk};
+        rec.command = CommandOutput{rec.command.tau_u_requested_us,
+                                    pwm - lim.tau_esc0_us,
+                                    pwm,
+                                    false,
+                                    false,
+                                    CommandStatus::kOk};
         rec.phase = RunPhase::kLanding;
         if (tick % decimation == 0) {
           for (auto* s : sinks_) s->on_tick(rec);
