@@ -13,7 +13,6 @@ namespace duav {
 
 namespace {
 
-
 // ---- --set overrides ---------------------------------------------------------------------
 
 bool is_index(const std::string& part) {
@@ -102,9 +101,8 @@ TriangularMf parse_mf(ConfigSection& s, const std::string& key, const std::vecto
   return TriangularMf{v[0], v[1], v[2]};
 }
 
-SugenoParams parse_schedule(ConfigSection& s, const std::string& mf_key,
-                            const std::string& out_key, const SugenoParams& fallback,
-                            bool shoulders) {
+SugenoParams parse_schedule(ConfigSection& s, const std::string& mf_key, const std::string& out_key,
+                            const SugenoParams& fallback, bool shoulders) {
   SugenoParams p;
   p.shoulders = shoulders;
   const YAML::Node mfs = s.raw(mf_key);
@@ -128,20 +126,20 @@ SugenoParams parse_schedule(ConfigSection& s, const std::string& mf_key,
   p.outputs = s.numbers(out_key, fallback.outputs);
   if (p.inputs.empty()) s.fail(mf_key, "needs at least one membership function");
   if (p.outputs.size() != p.inputs.size()) {
-    s.fail(out_key, "needs one output per membership function (" +
-                        std::to_string(p.inputs.size()) + "), got " +
-                        std::to_string(p.outputs.size()));
+    s.fail(out_key, "needs one output per membership function (" + std::to_string(p.inputs.size()) +
+                        "), got " + std::to_string(p.outputs.size()));
   }
   for (std::size_t i = 1; i < p.inputs.size(); ++i) {
     if (!(p.inputs[i].peak > p.inputs[i - 1].peak && p.inputs[i].left >= p.inputs[i - 1].left &&
           p.inputs[i].right >= p.inputs[i - 1].right)) {
-      s.fail(mf_key, "membership functions must ascend (peaks strictly increasing, feet "
-                     "non-decreasing); function " +
-                         std::to_string(i) + " does not");
+      s.fail(mf_key,
+             "membership functions must ascend (peaks strictly increasing, feet "
+             "non-decreasing); function " +
+                 std::to_string(i) + " does not");
     }
     if (p.inputs[i].left > p.inputs[i - 1].right) {
-      s.fail(mf_key, "membership functions " + std::to_string(i - 1) + " and " +
-                         std::to_string(i) + " leave a gap where no rule fires");
+      s.fail(mf_key, "membership functions " + std::to_string(i - 1) + " and " + std::to_string(i) +
+                         " leave a gap where no rule fires");
     }
   }
   return p;
@@ -160,8 +158,8 @@ ControllerModel parse_model(ConfigSection s, const PlantParams& plant) {
   m.b_mm_s2_per_us = s.number("b_mm_s2_per_us", plant.b_mm_s2_per_us, NumberRange::positive());
   m.c_mm_s2 = s.number("c_mm_s2", plant.c_mm_s2);
   const double mass = s.number("mass_kg", plant.mass_kg, NumberRange::positive());
-  const double friction = s.number("friction_force_N", plant.friction_force_N,
-                                   NumberRange::non_negative());
+  const double friction =
+      s.number("friction_force_N", plant.friction_force_N, NumberRange::non_negative());
   m.friction_accel_mm_s2 = 1000.0 * friction / mass;
   s.finish();
   return m;
@@ -190,9 +188,9 @@ PidParams parse_pid(ConfigSection s, const ControllerModel& model) {
     p.ki_us_per_mm_s = s.number("ki_us_per_mm_s", p.ki_us_per_mm_s, NumberRange::non_negative());
     p.kd_us_s_per_mm = s.number("kd_us_s_per_mm", p.kd_us_s_per_mm, NumberRange::non_negative());
   }
-  p.derivative_filter_time_constant_s = s.number(
-      "derivative_filter_time_constant_s", p.derivative_filter_time_constant_s,
-      NumberRange::non_negative());
+  p.derivative_filter_time_constant_s =
+      s.number("derivative_filter_time_constant_s", p.derivative_filter_time_constant_s,
+               NumberRange::non_negative());
   p.anti_windup = s.choice<AntiWindup>("anti_windup", p.anti_windup,
                                        {{"none", AntiWindup::kNone},
                                         {"conditional", AntiWindup::kConditional},
@@ -209,10 +207,10 @@ SmcParams parse_smc(ConfigSection s, const ControllerModel& model) {
   p.model = model;
   p.k1_per_s = s.number("k1_per_s", p.k1_per_s, NumberRange::positive());
   p.delta1_mm_s2 = s.number("delta1_mm_s2", p.delta1_mm_s2, NumberRange::positive());
-  p.inverse_b_scope = s.choice<InverseGainScope>(
-      "inverse_b_scope", p.inverse_b_scope,
-      {{"whole_law", InverseGainScope::kWholeLaw},
-       {"reference_only", InverseGainScope::kReferenceOnly}});
+  p.inverse_b_scope =
+      s.choice<InverseGainScope>("inverse_b_scope", p.inverse_b_scope,
+                                 {{"whole_law", InverseGainScope::kWholeLaw},
+                                  {"reference_only", InverseGainScope::kReferenceOnly}});
   p.compensate_friction = s.boolean("compensate_friction", p.compensate_friction);
   s.finish();
   return p;
@@ -239,13 +237,13 @@ FsmfcParams parse_fsmfc(ConfigSection s, const ControllerModel& model) {
       s.fail("delta2_outputs", "every delta_M must lie within delta2_bounds (eq. 26)");
     }
   }
-  p.fuzzy_input = s.choice<FuzzyInput>(
-      "fuzzy_input", p.fuzzy_input,
-      {{"abs_error", FuzzyInput::kAbsError}, {"error", FuzzyInput::kError}});
-  p.mapping = s.choice<VirtualInputMapping>(
-      "mapping", p.mapping,
-      {{"inverse_dynamics", VirtualInputMapping::kInverseDynamics},
-       {"direct", VirtualInputMapping::kDirect}});
+  p.fuzzy_input =
+      s.choice<FuzzyInput>("fuzzy_input", p.fuzzy_input,
+                           {{"abs_error", FuzzyInput::kAbsError}, {"error", FuzzyInput::kError}});
+  p.mapping =
+      s.choice<VirtualInputMapping>("mapping", p.mapping,
+                                    {{"inverse_dynamics", VirtualInputMapping::kInverseDynamics},
+                                     {"direct", VirtualInputMapping::kDirect}});
   p.compensate_friction = s.boolean("compensate_friction", p.compensate_friction);
   s.finish();
   return p;
@@ -345,8 +343,7 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     cfg.run.sample_time_s =
         s.number("sample_time_s", cfg.run.sample_time_s, NumberRange{0.0, 1.0, true, false});
     cfg.run.seed = static_cast<std::uint64_t>(s.integer("seed", 1, 0, INT64_MAX));
-    cfg.run.realtime_factor =
-        s.number("realtime_factor", 0.0, NumberRange::non_negative());
+    cfg.run.realtime_factor = s.number("realtime_factor", 0.0, NumberRange::non_negative());
     if (cfg.run.sample_time_s > cfg.run.duration_s) {
       s.fail("sample_time_s", "is longer than run.duration_s");
     }
@@ -384,8 +381,8 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     }
     {
       ConfigSection init = s.section("initial");
-      cfg.initial.z_mm = init.number("z_mm", p.ground_z_mm,
-                                     NumberRange::closed(p.ground_z_mm, p.top_stop_z_mm));
+      cfg.initial.z_mm =
+          init.number("z_mm", p.ground_z_mm, NumberRange::closed(p.ground_z_mm, p.top_stop_z_mm));
       cfg.initial.zdot_mm_s = init.number("zdot_mm_s", 0.0);
       cfg.initial.applied_pwm_us = init.number("pwm_us", p.tau_esc0_us, NumberRange::positive());
       cfg.initial.sensed_z_mm = cfg.initial.z_mm;
@@ -429,9 +426,9 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
   {
     ConfigSection s = top.section("estimator");
     using Src = VelocityEstimatorParams::Source;
-    cfg.estimator.source = s.choice<Src>(
-        "velocity", Src::kDifference,
-        {{"difference", Src::kDifference}, {"true_state", Src::kTrueState}});
+    cfg.estimator.source =
+        s.choice<Src>("velocity", Src::kDifference,
+                      {{"difference", Src::kDifference}, {"true_state", Src::kTrueState}});
     cfg.estimator.filter_time_constant_s =
         s.number("filter_time_constant_s", 0.0, NumberRange::non_negative());
     s.finish();
