@@ -238,10 +238,8 @@ hardware:
   watchdog_timeout_s: 0.1
   spin_wait_us: 2500
 )";
-  // parse_config keeps a copy of the section (YAML::Clone) that carries no line marks, so the
-  // section goes in as the file has it, to check the line this error reports.
-  ExperimentConfig cfg = parse_config(too_long, "t.yaml", {});
-  cfg.hardware = std::make_shared<const YAML::Node>(YAML::Load(too_long)["hardware"]);
+  // Through parse_config itself: the section it keeps carries the file's line marks.
+  const ExperimentConfig cfg = parse_config(too_long, "t.yaml", {});
   try {
     parse_rig_params(cfg, cli);
     ADD_FAILURE() << "accepted a spin of more than a period";
@@ -249,6 +247,29 @@ hardware:
     EXPECT_EQ(e.key(), "hardware.spin_wait_us");
     EXPECT_EQ(e.line(), 8);
     EXPECT_NE(std::string(e.what()).find("sample period"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RigConfig, AnErrorInTheHardwareSectionNamesItsLine) {
+  RigCommandLine cli;
+  cli.device = "/dev/ttyACM0";
+  const char* yaml = R"(name: t
+run: {duration_s: 280, sample_time_s: 0.002}
+reference: {type: trapezoid_eq31}
+controller: {type: pid}
+safety: {max_altitude_mm: 700, max_stale_ticks: 20}
+hardware:
+  watchdog_timeout_s: 0.1
+  laser:
+    mm_per_vv: 80
+)";
+  try {
+    parse_rig_params(parse_config(yaml, "t.yaml", {}), cli);
+    ADD_FAILURE() << "accepted an unknown hardware key";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "hardware.laser.mm_per_vv") << e.what();
+    EXPECT_EQ(e.line(), 9) << e.what();
+    EXPECT_NE(std::string(e.what()).find("t.yaml:9"), std::string::npos) << e.what();
   }
 }
 

@@ -488,7 +488,9 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     YAML::Node hw = top.raw("hardware");
     if (hw.IsDefined() && !hw.IsNull()) {
       if (!hw.IsMap()) top.fail("hardware", "expected a mapping of keys to values");
-      cfg.hardware = std::make_shared<const YAML::Node>(YAML::Clone(hw));
+      // The node itself, not a clone: YAML::Clone drops the marks, and every error in the
+      // hardware section would then name line 1.
+      cfg.hardware = std::make_shared<const YAML::Node>(hw);
     }
   }
   top.finish();
