@@ -15,23 +15,23 @@ namespace duav {
 
 struct ControllerInput {
   double t_s = 0.0;
-  double dt_s = 0.0;        ///< time since the previous update (the sample time)
-  double z_mm = 0.0;        ///< measured altitude
-  double zdot_mm_s = 0.0;   ///< estimated vertical velocity
+  double dt_s = 0.0;       ///< time since the previous update (the sample time)
+  double z_mm = 0.0;       ///< measured altitude
+  double zdot_mm_s = 0.0;  ///< estimated vertical velocity
   ReferenceSample ref;
 };
 
 /// Live internals for telemetry (CSV, gains_t). Fields a controller does not have stay NaN.
 struct ControllerTelemetry {
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  double sigma = kNaN;           ///< sliding variable sigma_1 (eq. 5) or sigma_2 (eq. 16)
+  double sigma = kNaN;                     ///< sliding variable sigma_1 (eq. 5) or sigma_2 (eq. 16)
   double kp = kNaN, ki = kNaN, kd = kNaN;  ///< PID gains
-  double integral = kNaN;        ///< PID integrator state, or int e2 dt of eq. (16)
-  double k = kNaN;               ///< k_1 (SMC) or scheduled k_2 (F-SMFC)
-  double delta = kNaN;           ///< delta_1 (SMC) or scheduled delta_2 (F-SMFC)
+  double integral = kNaN;                  ///< PID integrator state, or int e2 dt of eq. (16)
+  double k = kNaN;                         ///< k_1 (SMC) or scheduled k_2 (F-SMFC)
+  double delta = kNaN;                     ///< delta_1 (SMC) or scheduled delta_2 (F-SMFC)
   std::array<double, 3> mu_k{kNaN, kNaN, kNaN};      ///< F-SMFC membership degrees for k_2
   std::array<double, 3> mu_delta{kNaN, kNaN, kNaN};  ///< F-SMFC membership degrees for delta_2
-  double tau_v = kNaN;           ///< F-SMFC virtual input of eq. (24), mm/s^2
+  double tau_v = kNaN;                               ///< F-SMFC virtual input of eq. (24), mm/s^2
 };
 
 /// The controller's *nominal* model of eq. (1)-(2); it may differ from the simulated plant
@@ -67,9 +67,9 @@ enum class AntiWindup {
 };
 
 struct PidParams {
-  double kp_us_per_mm = 2.809;        ///< Table 3
-  double ki_us_per_mm_s = 0.118;      ///< Table 3
-  double kd_us_s_per_mm = 4.858;      ///< Table 3
+  double kp_us_per_mm = 2.809;    ///< Table 3
+  double ki_us_per_mm_s = 0.118;  ///< Table 3
+  double kd_us_s_per_mm = 4.858;  ///< Table 3
   /// First-order filter on the derivative term, time constant in s; 0 = unfiltered.
   double derivative_filter_time_constant_s = 0.0;
   AntiWindup anti_windup = AntiWindup::kConditional;
@@ -95,8 +95,8 @@ PidGains ziegler_nichols_table1(double delay_L_s, double time_constant_T_s);
 enum class InverseGainScope { kWholeLaw, kReferenceOnly };
 
 struct SmcParams {
-  double k1_per_s = 0.126;        ///< Table 3, eq. (5)
-  double delta1_mm_s2 = 0.705;    ///< Table 3, eq. (9)
+  double k1_per_s = 0.126;      ///< Table 3, eq. (5)
+  double delta1_mm_s2 = 0.705;  ///< Table 3, eq. (9)
   InverseGainScope inverse_b_scope = InverseGainScope::kWholeLaw;
   bool compensate_friction = true;  ///< subtract the nominal f_b(z') as eq. (9) does
   ControllerModel model;
@@ -113,9 +113,9 @@ enum class VirtualInputMapping { kInverseDynamics, kDirect };
 enum class FuzzyInput { kAbsError, kError };
 
 struct FsmfcParams {
-  double xi2_mm_s = 360.0;  ///< eq. (19), Table 3
-  SugenoParams k_schedule;      ///< eq. (28), Fig. 6, Table 3
-  SugenoParams delta_schedule;  ///< eq. (27), Fig. 7, Table 3
+  double xi2_mm_s = 360.0;                        ///< eq. (19), Table 3
+  SugenoParams k_schedule;                        ///< eq. (28), Fig. 6, Table 3
+  SugenoParams delta_schedule;                    ///< eq. (27), Fig. 7, Table 3
   double k2_min = 12.5, k2_max = 13.2;            ///< eq. (25), Table 3
   double delta2_min = 0.003, delta2_max = 0.004;  ///< eq. (26), Table 3
   FuzzyInput fuzzy_input = FuzzyInput::kAbsError;

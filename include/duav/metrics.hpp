@@ -13,14 +13,15 @@ namespace duav {
 struct MetricValues {
   std::int64_t samples = 0;
   double duration_s = 0.0;
-  double rmse_mm = 0.0;        ///< sqrt(mean e^2), Table 4
-  double mae_mm = 0.0;         ///< mean |e|
+  double rmse_mm = 0.0;  ///< sqrt(mean e^2), Table 4
+  double mae_mm = 0.0;   ///< mean |e|
   double max_abs_error_mm = 0.0;
-  double iae_mm_s = 0.0;       ///< sum |e| dt
-  double itae_mm_s2 = 0.0;     ///< sum t |e| dt
+  double iae_mm_s = 0.0;              ///< sum |e| dt
+  double itae_mm_s2 = 0.0;            ///< sum t |e| dt
   double control_effort_us2_s = 0.0;  ///< sum tau_u^2 dt (applied command)
   double mean_abs_tau_u_us = 0.0;
-  double chattering_us = 0.0;  ///< total variation sum |tau_u[k] - tau_u[k-1]| of the applied command
+  double chattering_us =
+      0.0;  ///< total variation sum |tau_u[k] - tau_u[k-1]| of the applied command
   double time_saturated_s = 0.0;
 };
 

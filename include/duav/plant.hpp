@@ -40,8 +40,8 @@ struct PlantParams {
   double mass_kg = 2.39;             ///< section 4
   /// fbar_b of eq. (2), in N. The paper gives no value; see docs/model.md for the default.
   double friction_force_N = 0.0005;
-  double tau_esc0_us = 1580.0;  ///< PWM at which tau_u = 0, eq. (30)
-  double ground_z_mm = 0.0;     ///< the vehicle rests on the ground: z >= ground
+  double tau_esc0_us = 1580.0;    ///< PWM at which tau_u = 0, eq. (30)
+  double ground_z_mm = 0.0;       ///< the vehicle rests on the ground: z >= ground
   double top_stop_z_mm = 1000.0;  ///< the guide bars' top stop: z <= top (laser range 200-1000 mm)
   LagParams lag;
 
@@ -86,10 +86,10 @@ enum class PlantMode : std::uint8_t {
 
 struct PlantState {
   double t_s = 0.0;
-  double z_mm = 0.0;        ///< eq. (30): z(0) = 0
-  double zdot_mm_s = 0.0;   ///< eq. (30): z'(0) = 0
+  double z_mm = 0.0;               ///< eq. (30): z(0) = 0
+  double zdot_mm_s = 0.0;          ///< eq. (30): z'(0) = 0
   double applied_pwm_us = 1580.0;  ///< PWM the thrust follows (lag output for kActuator)
-  double sensed_z_mm = 0.0;  ///< sensor output before noise (lag output for kSensor, else z)
+  double sensed_z_mm = 0.0;        ///< sensor output before noise (lag output for kSensor, else z)
   PlantMode mode = PlantMode::kOnGround;
 };
 
@@ -102,7 +102,7 @@ struct IntegratorParams {
   IntegratorMethod method = IntegratorMethod::kCvode;
   double rtol = 1e-8;
   double atol = 1e-8;
-  int rk4_substeps = 1;  ///< RK4 steps per control sample
+  int rk4_substeps = 1;     ///< RK4 steps per control sample
   double max_step_s = 0.0;  ///< CVODE max step; 0 = no limit
 };
 

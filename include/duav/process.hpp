@@ -23,7 +23,7 @@ enum class SampleStatus : std::uint8_t {
 struct Measurement {
   double t_s = 0.0;
   double z_mm = 0.0;  ///< measured altitude: sensor model, noise and calibration applied
-  double z_true_mm = std::numeric_limits<double>::quiet_NaN();      ///< NaN where unknown (rig)
+  double z_true_mm = std::numeric_limits<double>::quiet_NaN();       ///< NaN where unknown (rig)
   double zdot_true_mm_s = std::numeric_limits<double>::quiet_NaN();  ///< NaN where unknown (rig)
   double applied_pwm_us = 0.0;  ///< PWM the actuator is applying now
   SampleStatus status = SampleStatus::kOk;

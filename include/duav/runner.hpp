@@ -16,10 +16,10 @@
 namespace duav {
 
 struct RunSettings {
-  std::string output_dir;                ///< created if missing
-  std::optional<double> duration_s;      ///< truncates the run (--duration)
+  std::string output_dir;                 ///< created if missing
+  std::optional<double> duration_s;       ///< truncates the run (--duration)
   std::optional<double> realtime_factor;  ///< --realtime; overrides run.realtime_factor
-  std::optional<std::string> lcm_url;    ///< --lcm-url; overrides telemetry.lcm_url
+  std::optional<std::string> lcm_url;     ///< --lcm-url; overrides telemetry.lcm_url
   bool quiet = false;
 };
 

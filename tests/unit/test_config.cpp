@@ -92,8 +92,8 @@ TEST(Config, WrongTypeNamesKeyAndLine) {
 }
 
 TEST(Config, NegativeGainIsOutOfRange) {
-  const ConfigError e = expect_config_error(
-      "controller:\n  type: smc\n  smc:\n    delta1_mm_s2: -0.7\n");
+  const ConfigError e =
+      expect_config_error("controller:\n  type: smc\n  smc:\n    delta1_mm_s2: -0.7\n");
   EXPECT_EQ(e.key(), "controller.smc.delta1_mm_s2");
   EXPECT_EQ(e.line(), 4);
   EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos);
@@ -129,8 +129,7 @@ TEST(Config, FuzzyOutputOutsideEq25Bounds) {
 }
 
 TEST(Config, DurationMustCoverTheReference) {
-  const ConfigError e =
-      expect_config_error("controller: {type: pid}\nrun:\n  duration_s: 100\n");
+  const ConfigError e = expect_config_error("controller: {type: pid}\nrun:\n  duration_s: 100\n");
   EXPECT_EQ(e.key(), "run.duration_s");
   EXPECT_EQ(e.line(), 3);
   EXPECT_NE(std::string(e.what()).find("does not cover the reference"), std::string::npos);
@@ -169,8 +168,7 @@ TEST(Config, BadOverrideIsReportedAsSuch) {
 }
 
 TEST(Config, OverrideOfUnknownKeyIsRejected) {
-  const ConfigError e =
-      expect_config_error("controller: {type: pid}\n", {"controller.pid.kp=3"});
+  const ConfigError e = expect_config_error("controller: {type: pid}\n", {"controller.pid.kp=3"});
   EXPECT_EQ(e.key(), "controller.pid.kp");
   EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos);
 }

@@ -130,8 +130,8 @@ TEST(Experiment, ControllerSeesMeasurementReferenceAndDifferenceVelocity) {
   ScriptedProcess process(0.01);
   ConstantController controller(50.0);
   WaypointReference ref({{0.0, 0.0}, {1.0, 10.0}});  // 10 mm/s ramp
-  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
-                 VelocityEstimator({}), options(0.1));
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 options(0.1));
   exp.run(RunInfo{});
   ASSERT_EQ(controller.inputs.size(), 10u);
   EXPECT_DOUBLE_EQ(controller.inputs[0].z_mm, 0.0);
@@ -150,8 +150,8 @@ TEST(Experiment, MetricsUseEveryTickAndSinksTheDecimatedOnes) {
   WaypointReference ref({{0.0, 0.0}, {1.0, 0.0}});
   ExperimentOptions o = options(1.0);
   o.sink_decimation = 10;
-  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
-                 VelocityEstimator({}), o);
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 o);
   RecordingSink sink;
   exp.add_sink(&sink);
   const ExperimentResult r = exp.run(RunInfo{});
@@ -167,8 +167,8 @@ TEST(Experiment, StopRequestLandsAlongTheRampAndSafeStops) {
   WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
   ExperimentOptions o = options(10.0);
   o.landing.pwm_ramp_us_per_s = 10000.0;  // 100 us per tick
-  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
-                 VelocityEstimator({}), o);
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 o);
   RecordingSink sink;
   exp.add_sink(&sink);
   std::atomic<bool> stop{true};
@@ -191,8 +191,8 @@ TEST(Experiment, TrackingErrorLimitAborts) {
   WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
   ExperimentOptions o = options(10.0);
   o.safety.max_tracking_error_mm = 50.0;
-  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
-                 VelocityEstimator({}), o);
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 o);
   const ExperimentResult r = exp.run(RunInfo{});
   EXPECT_TRUE(r.aborted);
   EXPECT_NE(r.summary.outcome.find("tracking error"), std::string::npos);
@@ -204,8 +204,8 @@ TEST(Experiment, FailsafeFromTheDeviceAborts) {
   process.status = SampleStatus::kFailsafe;
   ConstantController controller(0.0);
   WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
-  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
-                 VelocityEstimator({}), options(10.0));
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 options(10.0));
   RecordingSink sink;
   exp.add_sink(&sink);
   const ExperimentResult r = exp.run(RunInfo{});
@@ -218,8 +218,8 @@ TEST(Experiment, NonFiniteCommandNeverReachesTheActuator) {
   ScriptedProcess process(0.01);
   ConstantController controller(std::nan(""));
   WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
-  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
-                 VelocityEstimator({}), options(10.0));
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 options(10.0));
   const ExperimentResult r = exp.run(RunInfo{});
   EXPECT_TRUE(r.aborted);
   for (double pwm : process.sent) EXPECT_TRUE(std::isfinite(pwm));
@@ -255,8 +255,8 @@ TEST(Experiment, ExceptionSafeStopsFirstThenRethrows) {
   process.throw_at = 5;
   ConstantController controller(10.0);
   WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
-  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
-                 VelocityEstimator({}), options(10.0));
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 options(10.0));
   EndOrderSink sink(process);
   exp.add_sink(&sink);
   EXPECT_THROW(exp.run(RunInfo{}), std::runtime_error);
@@ -279,8 +279,8 @@ TEST(Experiment, ASinkFailingAtTheEndOfAFailedRunHidesNeitherTheErrorNorTheOther
   process.throw_at = 3;
   ConstantController controller(10.0);
   WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
-  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}),
-                 VelocityEstimator({}), options(10.0));
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 options(10.0));
   EndOrderSink failing(process, true);
   EndOrderSink after(process);
   exp.add_sink(&failing);

@@ -58,8 +58,8 @@ CommandOutput CommandChain::process(double tau_u_requested_us, double dt_s) {
   out.pwm_us = pwm_us;
   // Unclipped, the request went through unchanged: report it exactly. (tau0 + tau) - tau0 differs
   // from tau by rounding, which anti-windup would otherwise read as a tiny saturation.
-  out.tau_u_applied_us = out.saturated || out.rate_limited ? pwm_us - limits_.tau_esc0_us
-                                                           : tau_u_requested_us;
+  out.tau_u_applied_us =
+      out.saturated || out.rate_limited ? pwm_us - limits_.tau_esc0_us : tau_u_requested_us;
   out.status = out.rate_limited ? CommandStatus::kRateLimited
                                 : (out.saturated ? CommandStatus::kSaturated : CommandStatus::kOk);
   last_pwm_us_ = pwm_us;

@@ -44,7 +44,9 @@ YAML::Node ConfigSection::child(const std::string& key) {
   return node_.IsMap() ? node_[key] : YAML::Node(YAML::NodeType::Undefined);
 }
 
-YAML::Node ConfigSection::raw(const std::string& key) { return child(key); }
+YAML::Node ConfigSection::raw(const std::string& key) {
+  return child(key);
+}
 
 namespace {
 std::string range_text(const NumberRange& r) {
@@ -80,8 +82,8 @@ double ConfigSection::number(const std::string& key, double fallback, NumberRang
   return value;
 }
 
-std::int64_t ConfigSection::integer(const std::string& key, std::int64_t fallback,
-                                    std::int64_t min, std::int64_t max) {
+std::int64_t ConfigSection::integer(const std::string& key, std::int64_t fallback, std::int64_t min,
+                                    std::int64_t max) {
   const YAML::Node n = child(key);
   std::int64_t value = fallback;
   if (n.IsDefined() && !n.IsNull()) {
@@ -93,8 +95,8 @@ std::int64_t ConfigSection::integer(const std::string& key, std::int64_t fallbac
     }
   }
   if (value < min || value > max) {
-    fail(key, "value " + std::to_string(value) + " is out of range [" + std::to_string(min) +
-                  ", " + std::to_string(max) + "]");
+    fail(key, "value " + std::to_string(value) + " is out of range [" + std::to_string(min) + ", " +
+                  std::to_string(max) + "]");
   }
   return value;
 }
@@ -128,8 +130,8 @@ std::vector<double> ConfigSection::numbers(const std::string& key,
     try {
       v = item.as<double>();
     } catch (const YAML::Exception&) {
-      fail(key, "expected a list of numbers, got '" + (item.IsScalar() ? item.Scalar() : "?") +
-                    "'");
+      fail(key,
+           "expected a list of numbers, got '" + (item.IsScalar() ? item.Scalar() : "?") + "'");
     }
     if (!std::isfinite(v)) fail(key, "list entries must be finite");
     out.push_back(v);

@@ -16,8 +16,12 @@ std::int64_t clock_ns(clockid_t clock) {
 }
 }  // namespace
 
-std::int64_t monotonic_ns() { return clock_ns(CLOCK_MONOTONIC); }
-std::int64_t wall_clock_us() { return clock_ns(CLOCK_REALTIME) / 1000; }
+std::int64_t monotonic_ns() {
+  return clock_ns(CLOCK_MONOTONIC);
+}
+std::int64_t wall_clock_us() {
+  return clock_ns(CLOCK_REALTIME) / 1000;
+}
 
 Pacer::Pacer(double period_s) : period_ns_(std::llround(period_s * 1e9)) {}
 
@@ -41,6 +45,8 @@ double Pacer::wait_for_tick(std::int64_t tick) {
   return 0.0;
 }
 
-double Pacer::elapsed_s() const { return static_cast<double>(monotonic_ns() - start_ns_) * 1e-9; }
+double Pacer::elapsed_s() const {
+  return static_cast<double>(monotonic_ns() - start_ns_) * 1e-9;
+}
 
 }  // namespace duav
