@@ -348,9 +348,10 @@ Regenerate everything on this page (numbers, tables, figures) with one command:
 
     scripts/robustness.sh
 
-It runs the seven sweeps of `configs/sweeps/robustness_*.yaml` ({runs} simulated 280-s runs; a few
-minutes on 2 cores) and then `scripts/robustness_report.py`, which computes every number below
-from the runs.
+It runs the seven sweeps of `configs/sweeps/robustness_*.yaml` ({runs} simulated 280-s runs; a
+minute or a few on 2 cores) and then `scripts/robustness_report.py`, which computes every number
+below from the runs. `scripts/robustness.sh --check` does the same in a scratch folder and fails
+unless this page comes out identical (ctest runs it as `report.robustness`).
 
 ## Set-up
 

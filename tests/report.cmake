@@ -25,3 +25,10 @@ _duav_report_test(figures test_figures.py 300)
 # the fingerprints of the showcase figures.
 _duav_report_test(reproduction test_reproduction.py 900)
 
+# The whole robustness study (3603 runs at 10 ms on RK4, a minute or less on 2 cores) against
+# the committed docs/robustness.md, number for number.
+add_test(NAME report.robustness
+  COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/robustness.sh --check)
+set_tests_properties(report.robustness PROPERTIES
+  ENVIRONMENT "DUAV_BUILD_DIR=${PROJECT_BINARY_DIR};DUAV_PYTHON=${_duav_report_python};MPLBACKEND=Agg;MPLCONFIGDIR=${CMAKE_CURRENT_BINARY_DIR}/mplconfig;LC_ALL=C"
+  LABELS "integration;report" TIMEOUT 900)
