@@ -6,6 +6,8 @@
 //   rk4     make_plant() with fixed-step RK4;
 // and, for the PID loop, on bare loops written out by hand with the same settings:
 //   hand rk4           a plain RK4 loop on (z, z', p);
+//   inline loop        bench/python_rk4_loop.py in C++, one function without duav's classes
+//                      (PID, lag none, 1 substep only), with sin calls or a sine phasor;
 //   bare split         the CVODE problem of the plant (closed-form held forcing, CVODE on the
 //                      sine remainder), one CVode call per sample, no mode logic;
 //   bare split+roots   the same with the plant's three root functions;
@@ -62,7 +64,8 @@ struct Options {
   bool textbook = true;
   bool sweep = false;
   bool events = false;
-  std::string only;  // comma list of row kinds to run (exact, cvode, rk4, hand, bare, textbook)
+  std::string
+      only;  // comma list of row kinds to run (exact, cvode, rk4, hand, inline, bare, textbook)
   bool runs(const std::string& kind) const {
     return only.empty() || ("," + only + ",").find("," + kind + ",") != std::string::npos;
   }
@@ -231,6 +234,74 @@ Result hand_rk4(const Options& o, Controller& ctl, bool actuator_lag) {
         return z;
       },
       [](double z_measured) { return z_measured; }, true);
+}
+
+// The plain-Python loop of bench/python_rk4_loop.py written out in C++ as one function: the
+// paper's plant without lag, eq. (31) searched forward, Table 3's PID with conditional
+// anti-windup, the PWM clamp and one RK4 step per sample, no duav class and no virtual call.
+// It is the yardstick for what the abstractions of the product path cost. The sine of eq. (29)
+// is either called three times a step, as the Python loop does, or carried as a rotating
+// phasor, as the RK4 plant does. Only for the PID of Table 3 on the lag-free plant.
+Result inline_loop(const Options& o, bool phasors) {
+  constexpr double kKp = 2.809, kKi = 0.118, kKd = 4.858, kPwmMin = 1000.0, kPwmMax = 2000.0;
+  static const double kCornerT[] = {0, 30, 60, 90, 130, 160, 190, 220, 250, 280};
+  static const double kCornerZ[] = {0, 300, 300, 600, 600, 400, 400, 200, 200, 0};
+  const double dt = o.sample_time_s;
+  const auto n = static_cast<std::int64_t>(std::llround(o.duration_s / dt));
+  Result r;
+  r.z.reserve(static_cast<std::size_t>(n));
+  double z = 0.0, v = 0.0, last_z = 0.0, integral = 0.0, sum_e2 = 0.0, t_plant = 0.0;
+  int saturation = 0, seg = 0;
+  double ph_s = 0.0, ph_c = 1.0;  // sin and cos of t_plant
+  const double turn_s = std::sin(0.5 * dt), turn_c = std::cos(0.5 * dt);
+  for (std::int64_t k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    while (seg + 1 < 9 && t >= kCornerT[seg + 1]) ++seg;
+    double zd = kCornerZ[seg + 1], zd_dot = 0.0;
+    if (t < kCornerT[seg + 1]) {
+      zd_dot = (kCornerZ[seg + 1] - kCornerZ[seg]) / (kCornerT[seg + 1] - kCornerT[seg]);
+      zd = kCornerZ[seg] + zd_dot * (t - kCornerT[seg]);
+    }
+    const double zdot = k == 0 ? 0.0 : (z - last_z) / dt;
+    last_z = z;
+    const double e = z - zd, edot = zdot - zd_dot, step = e * dt;
+    if (!(saturation * (-kKi * step) > 0.0)) integral += step;
+    double pwm = kTau0 - (kKp * e + kKi * integral + kKd * edot);
+    saturation = pwm > kPwmMax ? 1 : (pwm < kPwmMin ? -1 : 0);
+    pwm = std::min(std::max(pwm, kPwmMin), kPwmMax);
+    if (saturation != 0) ++r.saturated;
+    sum_e2 += e * e;
+    r.z.push_back(z);
+    const double h = static_cast<double>(k + 1) * dt - t_plant;
+    const double a0 = kB * (pwm - kTau0) + kC;
+    double d0, dm, d1;
+    if (phasors) {
+      // The loop's step is dt to rounding, so one rotation through dt/2 serves every step.
+      const double ms = ph_s * turn_c + ph_c * turn_s, mc = ph_c * turn_c - ph_s * turn_s;
+      const double es = ms * turn_c + mc * turn_s, ec = mc * turn_c - ms * turn_s;
+      d0 = 0.5 * ph_s;
+      dm = 0.5 * ms;
+      d1 = 0.5 * es;
+      ph_s = es;
+      ph_c = ec;
+    } else {
+      d0 = 0.5 * std::sin(t_plant);
+      dm = 0.5 * std::sin(t_plant + 0.5 * h);
+      d1 = 0.5 * std::sin(t_plant + h);
+    }
+    // The stages exactly as the Python loop writes them (k1z = v; k3v = k2v, the same time).
+    const double k1z = v, k1v = a0 + d0;
+    const double k2z = v + 0.5 * h * k1v, k2v = a0 + dm;
+    const double k3z = v + 0.5 * h * k2v, k3v = a0 + dm;
+    const double k4z = v + h * k3v, k4v = a0 + d1;
+    z += h / 6.0 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z);
+    v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+    t_plant += h;
+  }
+  r.rmse_mm = std::sqrt(sum_e2 / static_cast<double>(n));
+  r.stats.steps = n;
+  r.stats.rhs_evals = 4 * n;
+  return r;
 }
 
 struct Cvode {
@@ -451,7 +522,8 @@ void usage() {
       "usage: bench_plant [--controllers pid,smc,fsmfc] [--lag actuator|sensor|none]\n"
       "                   [--rtol X] [--atol X] [--repeats N] [--rk4-substeps N]\n"
       "                   [--duration S] [--sample-time S] [--no-baselines] [--no-textbook]\n"
-      "                   [--sweep] [--events] [--only exact,cvode,rk4,hand,bare,textbook]\n");
+      "                   [--sweep] [--events] [--only "
+      "exact,cvode,rk4,hand,inline,bare,textbook]\n");
 }
 
 Options parse(int argc, char** argv) {
@@ -574,6 +646,17 @@ int main(int argc, char** argv) {
         if (o.runs("rk4")) {
           std::printf("#   rk4 plant / hand rk4: cpu %.2fx, wall %.2fx\n", rrk.cpu_s / r.cpu_s,
                       rrk.wall_s / r.wall_s);
+        }
+      }
+      if (o.baselines && c == "pid" && o.lag == "none" && o.rk4_substeps == 1 && o.runs("inline")) {
+        for (bool phasors : {false, true}) {
+          const Result r = timed(
+              o, [&] { return inline_loop(o, phasors); }, o.repeats);
+          row(o, c, phasors ? "inline loop, phasors" : "inline loop, sin", r, &exact);
+          if (o.runs("rk4")) {
+            std::printf("#   rk4 plant / inline loop, %s: cpu %.2fx\n", phasors ? "phasors" : "sin",
+                        rrk.cpu_s / r.cpu_s);
+          }
         }
       }
       if (o.baselines && c.rfind("pid", 0) == 0 && o.lag != "sensor" && o.runs("bare")) {
