@@ -79,9 +79,9 @@ Emulator start_emulator(const std::string& exe, const std::string& config, int b
   return {pid, line};
 }
 
-/// The machine's own floor: how late a bare clock_nanosleep loop at the same rate and priority
-/// wakes, sleeping to deadline - spin and spinning on the clock from there as RigProcess does
-/// (hardware.spin_wait_us). What the rig loop adds on top of this is the rig code's share.
+/// The machine's own floor: how late a bare loop of duav::wait_until_ns at the same rate,
+/// priority and spin wakes, the same wait as RigProcess's (hardware.spin_wait_us). What the rig
+/// loop adds on top of this is the rig code's share.
 std::vector<std::int64_t> baseline_lateness_ns(int rate, double seconds, std::int64_t spin_ns) {
   const std::int64_t period = std::llround(1e9 / rate);
   const std::int64_t ticks = std::llround(seconds * rate);
@@ -89,13 +89,7 @@ std::vector<std::int64_t> baseline_lateness_ns(int rate, double seconds, std::in
   const std::int64_t t0 = duav::monotonic_ns();
   for (std::int64_t k = 1; k <= ticks; ++k) {
     const std::int64_t deadline = t0 + k * period;
-    const std::int64_t wake = deadline - spin_ns;
-    timespec ts{static_cast<time_t>(wake / 1000000000), static_cast<long>(wake % 1000000000)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-    while (duav::monotonic_ns() < deadline) {
-    }
-    late.push_back(duav::monotonic_ns() - deadline);
+    late.push_back(duav::wait_until_ns(deadline, spin_ns) - deadline);
   }
   return late;
 }
@@ -172,6 +166,7 @@ int main(int argc, char** argv) {
     const duav::ExperimentConfig config = duav::load_config(config_path, {});
     if (spin_wait_us < 0.0) {
       duav::RigParams hw;
+      hw.sample_time_s = config.run.sample_time_s;
       if (config.hardware) hw = duav::parse_rig_section(*config.hardware, config.source_file, hw);
       spin_wait_us = hw.spin_wait_us;
     }

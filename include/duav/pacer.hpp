@@ -26,6 +26,11 @@ class Pacer {
 
 /// CLOCK_MONOTONIC in nanoseconds.
 std::int64_t monotonic_ns();
+/// Waits for the CLOCK_MONOTONIC deadline: sleeps (clock_nanosleep, TIMER_ABSTIME) until
+/// deadline - spin_ns, then polls the clock up to the deadline, which absorbs a late timer
+/// wake-up of up to spin_ns at the price of that much busy CPU (hardware.spin_wait_us,
+/// docs/rig.md "Timing"). Returns the clock read that ended the wait, >= the deadline.
+std::int64_t wait_until_ns(std::int64_t deadline_ns, std::int64_t spin_ns = 0);
 /// CLOCK_REALTIME in microseconds since the Unix epoch.
 std::int64_t wall_clock_us();
 

@@ -3,11 +3,8 @@
 // (docs/rig.md, "Arming and landing").
 #include <sys/prctl.h>
 
-#include <cerrno>
-
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -19,8 +16,6 @@
 namespace duav {
 
 namespace {
-
-constexpr std::int64_t kNsPerS = 1'000'000'000;
 
 /// Replies to ARM and DISARM come within a few ms on any baud rate we support.
 constexpr double kCommandReplyTimeout_s = 0.2;
@@ -47,14 +42,6 @@ std::string flags_text(std::uint8_t flags) {
     if (flags & bit) s += (s.empty() ? "" : "|") + std::string(name);
   }
   return s.empty() ? "disarmed" : s;
-}
-
-void sleep_until_ns(std::int64_t deadline_ns) {
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(deadline_ns / kNsPerS);
-  ts.tv_nsec = static_cast<long>(deadline_ns % kNsPerS);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
 }
 
 }  // namespace
@@ -248,16 +235,13 @@ void RigProcess::wait_for_tick(std::int64_t tick) {
   const std::int64_t deadline = start_ns_ + tick * period_ns_;
   const std::int64_t precise_ns = std::min(kPreciseSleep_ns, period_ns_ / 4);
   link_->receive_until(deadline - std::max(precise_ns, spin_ns_));
-  sleep_until_ns(deadline - spin_ns_);
   // hardware.spin_wait_us: a timer wake-up is only as punctual as the kernel's timer interrupt,
   // which on a virtual machine comes through the hypervisor (up to ~580 us late at p99 on the
   // 2-vCPU KVM guest of docs/performance.md, "bare sleep lateness", even at SCHED_FIFO). Waking
   // spin_ns_ early and polling the clock (the vDSO: no system call, no sleep) absorbs that; the
   // price is spin_ns_ / period of one core, e.g. 300 us at 500 Hz = 15 %. Input arriving meanwhile
   // is read right after.
-  while (monotonic_ns() < deadline) {
-  }
-  const std::int64_t late = monotonic_ns() - deadline;
+  const std::int64_t late = wait_until_ns(deadline, spin_ns_) - deadline;
   lateness_ns_.push_back(late);
   if (late > period_ns_ / 2) ++missed_ticks_;
   link_->receive_until(0);  // what arrived during the precise sleep

@@ -6,12 +6,14 @@
 
 #include <atomic>
 #include <cmath>
+#include <ctime>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "duav/experiment.hpp"
+#include "duav/pacer.hpp"
 #include "duav/reference.hpp"
 
 namespace duav {
@@ -344,6 +346,38 @@ TEST(ReferencePrefilterTest, SmoothsTheTrapezoidCorner) {
   EXPECT_NEAR(before, 10.0, 1e-6);
   EXPECT_NEAR(out.zdot_mm_s, 10.0 * std::exp(-0.001), 1e-6);
   EXPECT_NEAR(out.zddot_mm_s2, -10.0 * std::exp(-0.001), 1e-6);
+}
+
+}  // namespace
+}  // namespace duav
+
+namespace duav {
+namespace {
+
+// wait_until_ns (the rig loop's and the pacer's wait): never returns before its deadline, with
+// or without a spin, and returns at once for a deadline already past. The spin shows as CPU
+// time: a 20-ms spin cannot be spent asleep (a quarter of it, to allow for preemption on a busy
+// machine; a pure sleep uses next to none).
+TEST(WaitUntil, NeverEarlyWithOrWithoutSpinAndSpinsOnTheCpu) {
+  for (std::int64_t spin_ns : {std::int64_t{0}, std::int64_t{300'000}}) {
+    for (int i = 0; i < 20; ++i) {
+      const std::int64_t deadline = monotonic_ns() + 1'000'000;
+      const std::int64_t woke = wait_until_ns(deadline, spin_ns);
+      EXPECT_GE(woke, deadline) << "spin " << spin_ns;
+      EXPECT_LE(woke, monotonic_ns());
+    }
+  }
+  const std::int64_t called = monotonic_ns();
+  EXPECT_LT(wait_until_ns(called - 1'000'000'000, 0) - called, 500'000'000);
+
+  auto thread_cpu_ns = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  };
+  const std::int64_t cpu0 = thread_cpu_ns();
+  wait_until_ns(monotonic_ns() + 25'000'000, 20'000'000);
+  EXPECT_GT(thread_cpu_ns() - cpu0, 5'000'000);
 }
 
 }  // namespace

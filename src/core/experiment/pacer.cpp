@@ -23,6 +23,18 @@ std::int64_t wall_clock_us() {
   return clock_ns(CLOCK_REALTIME) / 1000;
 }
 
+std::int64_t wait_until_ns(std::int64_t deadline_ns, std::int64_t spin_ns) {
+  const std::int64_t wake_ns = deadline_ns - spin_ns;
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(wake_ns / kNsPerS);
+  ts.tv_nsec = static_cast<long>(wake_ns % kNsPerS);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+  std::int64_t now = monotonic_ns();
+  while (now < deadline_ns) now = monotonic_ns();
+  return now;
+}
+
 Pacer::Pacer(double period_s) : period_ns_(std::llround(period_s * 1e9)) {}
 
 void Pacer::start() {
@@ -37,11 +49,7 @@ double Pacer::wait_for_tick(std::int64_t tick) {
     if (now - deadline > period_ns_ / 2) ++missed_;
     return static_cast<double>(now - deadline) * 1e-9;
   }
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(deadline / kNsPerS);
-  ts.tv_nsec = static_cast<long>(deadline % kNsPerS);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
+  wait_until_ns(deadline);
   return 0.0;
 }
 
