@@ -334,6 +334,8 @@ struct RigCommandLine {
 RigParams parse_rig_params(const ExperimentConfig& config, const RigCommandLine& cli);
 
 /// The same from a YAML mapping (for the emulator and tests); `source` names it in errors.
+/// `defaults.sample_time_s` is the period the section will be flown at (hardware.spin_wait_us
+/// must lie below it): set it from the config's run.sample_time_s.
 RigParams parse_rig_section(const YAML::Node& hardware, const std::string& source,
                             RigParams defaults);
 

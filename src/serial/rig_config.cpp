@@ -74,9 +74,14 @@ RigParams parse_rig_section(const YAML::Node& hardware, const std::string& sourc
   }
   p.realtime_priority =
       static_cast<int>(hw.integer("realtime_priority", p.realtime_priority, 0, 99));
-  // Below the sample period too, which only parse_rig_params knows (the emulator and the HIL
-  // harness read this section without flying the loop).
   p.spin_wait_us = hw.number("spin_wait_us", p.spin_wait_us, NumberRange::non_negative());
+  // A spin of a whole period would never sleep (docs/rig.md, "Timing").
+  if (p.spin_wait_us >= p.sample_time_s * 1e6) {
+    std::ostringstream os;
+    os << "must be below the sample period (run.sample_time_s = " << p.sample_time_s * 1e6
+       << " us): the loop would spin through every tick and never sleep";
+    hw.fail("spin_wait_us", os.str());
+  }
   {
     ConfigSection s = hw.section("handshake");
     p.handshake_timeout_s =
@@ -98,19 +103,7 @@ RigParams parse_rig_params(const ExperimentConfig& config, const RigCommandLine&
   p.safe_stop_ramp_us_per_s = config.landing.pwm_ramp_us_per_s;
   p.safe_stop_max_duration_s = config.landing.max_duration_s;
   p.link_timeout_ticks = config.safety.max_stale_ticks;
-  if (config.hardware) {
-    p = parse_rig_section(*config.hardware, config.source_file, p);
-    // A spin of a whole period would never sleep (docs/rig.md, "Timing").
-    if (p.spin_wait_us >= p.sample_time_s * 1e6) {
-      std::ostringstream os;
-      os << "must be below the sample period (run.sample_time_s = " << p.sample_time_s * 1e6
-         << " us): the loop would spin through every tick and never sleep";
-      ConfigSection(*config.hardware,
-                    std::make_shared<ConfigOrigin>(ConfigOrigin{config.source_file, {}}),
-                    "hardware")
-          .fail("spin_wait_us", os.str());
-    }
-  }
+  if (config.hardware) p = parse_rig_section(*config.hardware, config.source_file, p);
   if (cli.baud) p.baud = *cli.baud;
   {
     const auto bauds = SerialPort::supported_bauds();
