@@ -167,14 +167,21 @@ TEST(RigConfig, ErrorsNameTheKeyAndLine) {
   EXPECT_THROW(parse_hw("laser: {divider_ratio: 0.6}\n"), ConfigError);
 }
 
-const char* kMinimalExperiment = R"(
-name: t
+// A flyable experiment without its hardware: section, lines 1-5; a test appends the section
+// from line 6 on (rig_experiment), so that the lines its errors name are those of its own text.
+const std::string kRigExperimentHead = R"(name: t
 run: {duration_s: 280, sample_time_s: 0.002}
 reference: {type: trapezoid_eq31}
 controller: {type: pid}
 safety: {max_altitude_mm: 700, max_stale_ticks: 20}
-hardware: {baud: 115200, watchdog_timeout_s: 0.1}
 )";
+
+std::string rig_experiment(const std::string& hardware_section) {
+  return kRigExperimentHead + hardware_section;
+}
+
+const std::string kMinimalExperiment =
+    rig_experiment("hardware: {baud: 115200, watchdog_timeout_s: 0.1}\n");
 
 TEST(RigConfig, CombinesConfigAndCommandLine) {
   const ExperimentConfig cfg = parse_config(kMinimalExperiment, "t.yaml", {});
@@ -195,15 +202,10 @@ TEST(RigConfig, CombinesConfigAndCommandLine) {
 TEST(RigConfig, SpinWaitLiesBelowTheSamplePeriod) {
   RigCommandLine cli;
   cli.device = "/dev/ttyACM0";
-  const char* yaml = R"(name: t
-run: {duration_s: 280, sample_time_s: 0.002}
-reference: {type: trapezoid_eq31}
-controller: {type: pid}
-safety: {max_altitude_mm: 700, max_stale_ticks: 20}
-hardware:
-  watchdog_timeout_s: 0.1
-  spin_wait_us: 300
-)";
+  const std::string yaml = rig_experiment(
+      "hardware:\n"
+      "  watchdog_timeout_s: 0.1\n"
+      "  spin_wait_us: 300\n");
   EXPECT_DOUBLE_EQ(parse_rig_params(parse_config(yaml, "t.yaml", {}), cli).spin_wait_us, 300.0);
   // 1999 us of a 2000-us period still sleeps a little; 2000 us would never sleep.
   EXPECT_DOUBLE_EQ(
@@ -229,15 +231,10 @@ hardware:
           .spin_wait_us,
       2000.0);
   // Written in the file, the error names its line.
-  const char* too_long = R"(name: t
-run: {duration_s: 280, sample_time_s: 0.002}
-reference: {type: trapezoid_eq31}
-controller: {type: pid}
-safety: {max_altitude_mm: 700, max_stale_ticks: 20}
-hardware:
-  watchdog_timeout_s: 0.1
-  spin_wait_us: 2500
-)";
+  const std::string too_long = rig_experiment(
+      "hardware:\n"
+      "  watchdog_timeout_s: 0.1\n"
+      "  spin_wait_us: 2500\n");
   // Through parse_config itself: the section it keeps carries the file's line marks.
   const ExperimentConfig cfg = parse_config(too_long, "t.yaml", {});
   try {
@@ -253,16 +250,11 @@ hardware:
 TEST(RigConfig, AnErrorInTheHardwareSectionNamesItsLine) {
   RigCommandLine cli;
   cli.device = "/dev/ttyACM0";
-  const char* yaml = R"(name: t
-run: {duration_s: 280, sample_time_s: 0.002}
-reference: {type: trapezoid_eq31}
-controller: {type: pid}
-safety: {max_altitude_mm: 700, max_stale_ticks: 20}
-hardware:
-  watchdog_timeout_s: 0.1
-  laser:
-    mm_per_vv: 80
-)";
+  const std::string yaml = rig_experiment(
+      "hardware:\n"
+      "  watchdog_timeout_s: 0.1\n"
+      "  laser:\n"
+      "    mm_per_vv: 80\n");
   try {
     parse_rig_params(parse_config(yaml, "t.yaml", {}), cli);
     ADD_FAILURE() << "accepted an unknown hardware key";
