@@ -243,9 +243,21 @@ Result hand_rk4(const Options& o, Controller& ctl, bool actuator_lag) {
 // is either called three times a step, as the Python loop does, or carried as a rotating
 // phasor, as the RK4 plant does. Only for the PID of Table 3 on the lag-free plant.
 Result inline_loop(const Options& o, bool phasors) {
-  constexpr double kKp = 2.809, kKi = 0.118, kKd = 4.858, kPwmMin = 1000.0, kPwmMax = 2000.0;
-  static const double kCornerT[] = {0, 30, 60, 90, 130, 160, 190, 220, 250, 280};
-  static const double kCornerZ[] = {0, 300, 300, 600, 600, 400, 400, 200, 200, 0};
+  // The same numbers as the product's defaults (Table 3, the PWM range, eq. 31's corners), read
+  // once into locals; nothing of duav is called inside the loop.
+  const PidParams pid;
+  const double kKp = pid.kp_us_per_mm, kKi = pid.ki_us_per_mm_s, kKd = pid.kd_us_s_per_mm;
+  const ActuatorLimits limits;
+  const double kPwmMin = limits.pwm_min_us, kPwmMax = limits.pwm_max_us;
+  const std::vector<Waypoint> corners = make_trapezoid_eq31().points();
+  std::vector<double> corner_t, corner_z;
+  for (const Waypoint& w : corners) {
+    corner_t.push_back(w.t_s);
+    corner_z.push_back(w.z_mm);
+  }
+  const double* kCornerT = corner_t.data();
+  const double* kCornerZ = corner_z.data();
+  const int last_segment = static_cast<int>(corners.size()) - 2;
   const double dt = o.sample_time_s;
   const auto n = static_cast<std::int64_t>(std::llround(o.duration_s / dt));
   Result r;
@@ -256,7 +268,7 @@ Result inline_loop(const Options& o, bool phasors) {
   const double turn_s = std::sin(0.5 * dt), turn_c = std::cos(0.5 * dt);
   for (std::int64_t k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
-    while (seg + 1 < 9 && t >= kCornerT[seg + 1]) ++seg;
+    while (seg < last_segment && t >= kCornerT[seg + 1]) ++seg;
     double zd = kCornerZ[seg + 1], zd_dot = 0.0;
     if (t < kCornerT[seg + 1]) {
       zd_dot = (kCornerZ[seg + 1] - kCornerZ[seg]) / (kCornerT[seg + 1] - kCornerT[seg]);

@@ -20,8 +20,8 @@ struct MetricValues {
   double itae_mm_s2 = 0.0;            ///< sum t |e| dt
   double control_effort_us2_s = 0.0;  ///< sum tau_u^2 dt (applied command)
   double mean_abs_tau_u_us = 0.0;
-  double chattering_us =
-      0.0;  ///< total variation sum |tau_u[k] - tau_u[k-1]| of the applied command
+  /// Total variation sum |tau_u[k] - tau_u[k-1]| of the applied command.
+  double chattering_us = 0.0;
   double time_saturated_s = 0.0;
 };
 

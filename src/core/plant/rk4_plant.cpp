@@ -163,7 +163,7 @@ class Rk4Plant final : public Plant {
     while (t < t_end_s) {
       const double t1 = has_switches_ ? std::min(t_end_s, d_.next_switch_after(t)) : t_end_s;
       begin_piece(t);
-      const double h = substeps_ == 1 ? t1 - t : (t1 - t) / substeps_;
+      const double h = (t1 - t) / substeps_;
       for (int j = 0; j < substeps_; ++j) {
         substep(t + j * h, j + 1 == substeps_ ? t1 : t + (j + 1) * h);
       }
@@ -229,8 +229,8 @@ class Rk4Plant final : public Plant {
     const X k3 = deriv<L, Held>({x.z + hh * k2.z, x.v + hh * k2.v, x.lag + hh * k2.lag}, dsm);
     const X k4 = deriv<L, Held>({x.z + h * k3.z, x.v + h * k3.v, x.lag + h * k3.lag}, *ds1);
     const double s = h / 6.0;
-    // Without a lag its state stays where it is (d lag = 0): not computing x.lag + s * 0 saves
-    // a fifth of the step's arithmetic on the sweep path.
+    // Without a lag its state stays where it is (d lag = 0), exactly: x.lag + s * 0 is not
+    // computed.
     const double lag =
         L == PlantLag::kNone ? x.lag : x.lag + s * (k1.lag + 2.0 * k2.lag + 2.0 * k3.lag + k4.lag);
     return {x.z + s * (k1.z + 2.0 * k2.z + 2.0 * k3.z + k4.z),
