@@ -576,7 +576,10 @@ TEST(PlantCrossCheck, Rk4SineTermsStayExactOverLongIrregularRuns) {
   // (src/core/plant/rk4_plant.cpp). Irregular samples exercise every path: 1 ms steps whose
   // lengths differ in their last bits (as k dt - (k-1) dt do), steps 3e-7 relative off (reused
   // and corrected), and every 997th sample 1.7 ms (a new rotation). Against the same RK4 written
-  // out here with sin evaluated at every stage, over 600 s: only the carried phase differs.
+  // out here with sin evaluated at every stage, over 600 s: only the carried phase differs. The
+  // step is written as the plant rounds it (the command's b u added last to -b tau0 + c, the
+  // stages of a state-independent z'' collapsed), since this closed loop amplifies any other
+  // rounding difference to ~1e-9 mm over 600 s.
   const PlantParams p = free_params();
   const double a1 = 0.5, w1 = 1.0, a2 = 0.2, w2 = 7.3, phi2 = 0.4;
   const Disturbance d({sine(a1, w1), sine(a2, w2, phi2)});
@@ -590,19 +593,20 @@ TEST(PlantCrossCheck, Rk4SineTermsStayExactOverLongIrregularRuns) {
     const double t_end = t + dt;
     rk->advance_to(t_end, pwm);
     const double h = t_end - t;
-    const double a = kB * (pwm - kTau0) + kC;
-    auto accel = [&](double ts) {
-      return a + a1 * std::sin(w1 * ts) + a2 * std::sin(w2 * ts + phi2);
+    const double a = kB * pwm + (-kB * kTau0 + kC);
+    auto sines = [&](double ts) {
+      return 0.0 + a1 * std::sin(w1 * ts) + a2 * std::sin(w2 * ts + phi2);
     };
-    const double k1v = accel(t), k2v = accel(t + 0.5 * h), k4v = accel(t_end);
-    const double k1z = v, k2z = v + 0.5 * h * k1v, k3z = v + 0.5 * h * k2v, k4z = v + h * k2v;
-    z += h / 6.0 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z);
-    v += h / 6.0 * (k1v + 4.0 * k2v + k4v);
+    const double d0 = sines(t), dm = sines(t + 0.5 * h), d1 = sines(t_end);
+    // k1 + 2 k2 + 2 k3 + k4 = 6 v + h (3 a + d0 + 2 dm) for z, 6 a + d0 + 4 dm + d1 for v.
+    const double s = h / 6.0;
+    z = (z + h * v + (h * s) * (d0 + 2.0 * dm)) + (0.5 * h * h) * a;
+    v = (v + s * (d0 + 4.0 * dm + d1)) + h * a;
     t = t_end;
     worst = std::max(worst, std::abs(rk->state().z_mm - z));
   }
-  // Measured: 1.8e-11 mm. Without the first-order correction of the reused rotation the
-  // difference reaches 3.3e-5 mm; without the re-anchoring 3.7e-11 mm (rounding grows slowly).
+  // Measured: 5.0e-12 mm. Without the first-order correction of the reused rotation the
+  // difference reaches 3.3e-5 mm; without the re-anchoring 6.1e-11 mm (rounding grows slowly).
   EXPECT_LT(worst, 1e-10);
 }
 
@@ -619,6 +623,36 @@ TEST(PlantCrossCheck, Rk4AgreesWithCvodeWithFrictionAndStops) {
   EXPECT_GE(cv->stats().root_events, 1);      // at least the lift-off
   EXPECT_EQ(cv->stats().root_events, rk->stats().root_events);
   EXPECT_GT(z_cv.back(), 150.0);  // it flew
+}
+
+TEST(PlantCrossCheck, Rk4FreeFlightPathGivesTheGeneralPathsBits) {
+  // The RK4 plant takes a shorter path for its common step: free flight without lag, at most one
+  // sine term, no step disturbance (rk4_plant.cpp, free_step and free_substeps). A step term
+  // that never switches on forces the general path on the same problem; both must give the same
+  // trajectory to the bit, with the events of the default plant (lift-off from the ground,
+  // friction) resolved on the way, for one and for several substeps.
+  DisturbanceTerm never;
+  never.kind = DisturbanceTerm::Kind::kStep;
+  never.amplitude_mm_s2 = 1.0;
+  never.start_s = 1e6;
+  never.end_s = 2e6;
+  for (const int substeps : {1, 4}) {
+    SCOPED_TRACE("substeps " + std::to_string(substeps));
+    const PlantParams p;
+    auto fast = make_plant(p, Disturbance({sine(0.5, 1.0)}), rk4(substeps));
+    auto general = make_plant(p, Disturbance({sine(0.5, 1.0), never}), rk4(substeps));
+    const auto z_fast = fly(*fast, PlantState{}, 40.0, 1e-3);
+    const auto z_general = fly(*general, PlantState{}, 40.0, 1e-3);
+    ASSERT_EQ(z_fast.size(), z_general.size());
+    for (std::size_t i = 0; i < z_fast.size(); ++i) {
+      ASSERT_EQ(z_fast[i], z_general[i]) << "sample " << i;
+    }
+    EXPECT_GE(fast->stats().root_events, 1);  // the lift-off at least
+    EXPECT_EQ(fast->stats().root_events, general->stats().root_events);
+    EXPECT_EQ(fast->stats().steps, general->stats().steps);
+    EXPECT_EQ(fast->stats().rhs_evals, general->stats().rhs_evals);
+    EXPECT_GT(z_fast.back(), 150.0);  // it flew
+  }
 }
 
 // z_d of eq. (31), written out.

@@ -55,7 +55,7 @@ class SinePhasors {
   std::size_t size() const { return terms_.size(); }
 
   /// Exact values at t (a reset or a re-anchor).
-  void anchor(double t) {
+  [[gnu::noinline]] void anchor(double t) {
     for (std::size_t i = 0; i < terms_.size(); ++i) {
       const double a = terms_[i].omega * t + terms_[i].phase;
       phase_[i] = {std::sin(a), std::cos(a)};
@@ -74,15 +74,7 @@ class SinePhasors {
       *mid = *at_end = 0.0;
       return;
     }
-    constexpr double kSameStep = 1e-6;
-    if (!(std::fabs(h - cached_h_) <= kSameStep * cached_h_)) {
-      for (std::size_t i = 0; i < n; ++i) {
-        const double a = 0.5 * terms_[i].omega * h;
-        half_turn_[i] = {std::sin(a), std::cos(a)};
-      }
-      cached_h_ = h;
-    }
-    const double dh = h - cached_h_;
+    const double dh = turn_for(h);
     // Sums in locals and raw pointers: stores through *mid or into a vector would make the
     // compiler reload every operand after each term (it cannot rule out aliasing).
     const DisturbanceSplit::Sine* term = terms_.data();
@@ -110,9 +102,54 @@ class SinePhasors {
     if (++steps_since_anchor_ >= kReanchorSteps) anchor(t);
   }
 
+  /// ahead() and accept() for at most one sine term (the paper's eq. 29), with the end phasor
+  /// kept here instead of in a buffer: the same arithmetic without the loop, for the plant's
+  /// free-flight step. stage_single_end() copies that phasor into the buffer of ahead(), for a
+  /// step the general path takes over.
+  void ahead_single(double h, double* mid, double* at_end) {
+    if (terms_.empty()) {
+      *mid = *at_end = 0.0;
+      return;
+    }
+    const double dh = turn_for(h);
+    const Phasor& r = half_turn_[0];
+    const DisturbanceSplit::Sine& term = terms_[0];
+    const Phasor m = phase_[0].rotated(r);
+    single_end_ = m.rotated(r).nudged(term.omega * dh);
+    // 0.0 + x as the sums of ahead(): the same bits, -0.0 included.
+    *mid = 0.0 + term.amplitude * m.nudged(0.5 * term.omega * dh).s;
+    *at_end = 0.0 + term.amplitude * single_end_.s;
+  }
+  void accept_single(double t) {
+    if (terms_.empty()) return;
+    phase_[0] = single_end_;
+    if (++steps_since_anchor_ >= kReanchorSteps) anchor(t);
+  }
+  void stage_single_end(std::vector<Phasor>* end) const {
+    if (!terms_.empty()) (*end)[0] = single_end_;
+  }
+
  private:
+  /// Makes half_turn_ the rotation through omega h/2, kept while h stays within kSameStep of the
+  /// step it was made for; returns h minus that step, which the callers rotate in to first order.
+  double turn_for(double h) {
+    constexpr double kSameStep = 1e-6;
+    if (!(std::fabs(h - cached_h_) <= kSameStep * cached_h_)) make_turn(h);
+    return h - cached_h_;
+  }
+  // Out of line with anchor(): rare, and their calls of sin would cost the per-step path its
+  // registers.
+  [[gnu::noinline]] void make_turn(double h) {
+    for (std::size_t i = 0; i < terms_.size(); ++i) {
+      const double a = 0.5 * terms_[i].omega * h;
+      half_turn_[i] = {std::sin(a), std::cos(a)};
+    }
+    cached_h_ = h;
+  }
+
   std::vector<DisturbanceSplit::Sine> terms_;
   std::vector<Phasor> phase_, half_turn_;
+  Phasor single_end_;
   double cached_h_ = 0.0;
   int steps_since_anchor_ = 0;
 };
@@ -126,6 +163,8 @@ class Rk4Plant final : public Plant {
         has_switches_(d_.next_switch_after(-std::numeric_limits<double>::infinity()) !=
                       std::numeric_limits<double>::infinity()),
         substeps_(substeps),
+        free_flight_path_(!has_switches_ && phasors_.size() <= 1 && m_.lag == PlantLag::kNone),
+        free_step_path_(free_flight_path_ && substeps_ == 1),
         inv_lag_T_(1.0 / m_.lag_T) {
     end_.resize(phasors_.size());
     scratch_.resize(phasors_.size());
@@ -149,16 +188,47 @@ class Rk4Plant final : public Plant {
     publish();
   }
 
+  // Kept small: the common step (free_step) is inlined here, everything else is a call, so that
+  // it does not pay the registers and the stack frame of the general path.
   void advance_to(double t_end_s, double commanded_pwm_us) override {
-    if (!std::isfinite(t_end_s) || !std::isfinite(commanded_pwm_us)) {
+    // One test for the usual call, a finite command and a finite end after the plant time (no
+    // NaN passes it); the rest is sorted out off the common path.
+    constexpr double kMax = std::numeric_limits<double>::max();
+    if (__builtin_expect(!(t_end_s > t_ && t_end_s <= kMax && std::fabs(commanded_pwm_us) <= kMax),
+                         0)) {
+      if (t_end_s == t_ && std::isfinite(commanded_pwm_us)) return;
+      reject(t_end_s, commanded_pwm_us);
+    }
+    u_ = commanded_pwm_us;
+    if (free_step_path_ && !regime_.held()) {
+      free_step(t_end_s);
+      return;
+    }
+    advance_general(t_end_s);
+  }
+
+  const PlantState& state() const override { return state_; }
+  IntegratorStats stats() const override { return stats_; }
+
+ private:
+  // A non-finite time or command, or a time before the plant's.
+  [[noreturn, gnu::noinline, gnu::cold]] void reject(double t_end_s, double pwm_us) const {
+    if (!std::isfinite(t_end_s) || !std::isfinite(pwm_us)) {
       throw std::invalid_argument("Plant::advance_to: time and PWM must be finite");
     }
-    if (t_end_s < t_) {
-      throw std::invalid_argument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
-                                  " s is before the plant time " + std::to_string(t_) + " s");
+    throw std::invalid_argument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
+                                " s is before the plant time " + std::to_string(t_) + " s");
+  }
+
+  // The general path: the sample cut into pieces at the switching times of step disturbances,
+  // each piece into rk4_substeps substeps.
+  [[gnu::noinline]] void advance_general(double t_end_s) {
+    if (free_flight_path_ && !regime_.held()) {
+      free_substeps(t_end_s);
+      t_ = t_end_s;
+      publish();
+      return;
     }
-    if (t_end_s == t_) return;
-    u_ = commanded_pwm_us;
     double t = t_;
     while (t < t_end_s) {
       const double t1 = has_switches_ ? std::min(t_end_s, d_.next_switch_after(t)) : t_end_s;
@@ -173,10 +243,6 @@ class Rk4Plant final : public Plant {
     publish();
   }
 
-  const PlantState& state() const override { return state_; }
-  IntegratorStats stats() const override { return stats_; }
-
- private:
   double smooth(double t) const { return d_.has_smooth() ? d_.smooth(t) : 0.0; }
   double thrust_pwm(const X& x) const { return m_.lag == PlantLag::kActuator ? x.lag : u_; }
   double a_net(const X& x, double ds) const {
@@ -184,15 +250,18 @@ class Rk4Plant final : public Plant {
   }
 
   // z'' = b (thrust - tau0) + c - fbar_b/m dir + d_held + d_sine as  lag_coeff * lag + accel_.
+  // held_accel_, -b tau0 + c - fbar_b/m dir + d_held, changes only with the regime and the
+  // piece; without an actuator lag the command's b u is added to it per sample, in one
+  // multiply-add because the closed loop waits on it every tick (b u and b tau0 round to
+  // ~1e-14 mm/s^2, far below RK4's own error).
   void update_forcing() {
     const double f = m_.friction * regime_.dir;
-    if (m_.lag == PlantLag::kActuator) {
-      lag_coeff_ = m_.b;
-      accel_ = -m_.b * m_.tau0 + m_.c - f + d_held_;
-    } else {
-      lag_coeff_ = 0.0;
-      accel_ = m_.b * (u_ - m_.tau0) + m_.c - f + d_held_;
-    }
+    held_accel_ = -m_.b * m_.tau0 + m_.c - f + d_held_;
+    lag_coeff_ = m_.lag == PlantLag::kActuator ? m_.b : 0.0;
+    command_forcing();
+  }
+  void command_forcing() {
+    accel_ = m_.lag == PlantLag::kActuator ? held_accel_ : m_.b * u_ + held_accel_;
   }
 
   // The right-hand side, specialised at compile time on the lag and on whether the vehicle moves
@@ -223,6 +292,17 @@ class Rk4Plant final : public Plant {
 
   template <PlantLag L, bool Held>
   X rk4_step(const X& x, double h, double ds0, double dsm, double* ds1) const {
+    if constexpr (L == PlantLag::kNone && !Held) {
+      // Without a lag z'' = accel_ + d_sine(t) does not depend on the state, and the stages
+      // collapse: k1 + 2 k2 + 2 k3 + k4 is 6 z' + h (a0 + 2 am) for z and a0 + 4 am + a1 for z',
+      // with a0, am, a1 the accelerations at t, t + h/2, t + h. The same RK4 step in fewer
+      // roundings, with accel_ entering last: the closed loop waits on the chain from the
+      // command to the next altitude every tick (docs/performance.md).
+      const double s = h / 6.0;
+      const double z = (x.z + h * x.v + (h * s) * (ds0 + 2.0 * dsm)) + (0.5 * h * h) * accel_;
+      const double v = (x.v + s * (ds0 + 4.0 * dsm + *ds1)) + h * accel_;
+      return {z, v, x.lag};
+    }
     const double hh = 0.5 * h;
     const X k1 = deriv<L, Held>(x, ds0);
     const X k2 = deriv<L, Held>({x.z + hh * k1.z, x.v + hh * k1.v, x.lag + hh * k1.lag}, dsm);
@@ -264,10 +344,15 @@ class Rk4Plant final : public Plant {
   }
 
   void accept(const X& x1, double ds1, double t1) {
+    phasors_.accept(&end_, t1);
+    take(x1, ds1);
+  }
+  void take(const X& x1, double ds1) {
     x_ = x1;
     ds_ = ds1;
-    phasors_.accept(&end_, t1);
-    const bool all_armed = regime_.armed_velocity && regime_.armed_ground && regime_.armed_top;
+    // Without friction (dir = 0) there is no velocity event to arm.
+    const bool all_armed =
+        (regime_.armed_velocity || regime_.dir == 0) && regime_.armed_ground && regime_.armed_top;
     if (!regime_.held() && !all_armed) arm_events(m_, regime_, x_.z, x_.v, false);
   }
 
@@ -287,6 +372,76 @@ class Rk4Plant final : public Plant {
     if (dir > 0) return g0 <= 0.0 && g1 > 0.0;
     if (dir < 0) return g0 >= 0.0 && g1 < 0.0;
     return (g0 <= 0.0 && g1 > 0.0) || (g0 >= 0.0 && g1 < 0.0);
+  }
+
+  // The free flight: the common case of a sweep, without lag, step disturbances or more than
+  // one sine term. The general path's operations for it (begin_piece, substep,
+  // rk4_step<kNone, false>, accept) without its loop over pieces, its dispatch on the lag and the
+  // regime, and the phasor buffers, to the same bits
+  // (PlantCrossCheck.Rk4FreeFlightPathGivesTheGeneralPathsBits). A substep that may have crossed an
+  // event function goes to substep_with_events as in substep().
+
+  // The sample as one substep, from t_ (= t + 0 h) to t_end_s > t_, as free_substeps has it for
+  // rk4_substeps = 1. The phasor is accepted last: its re-anchoring calls sin, and nothing then
+  // lives across that call.
+  void free_step(double t_end_s) {
+    // command_forcing() without a lag; the regime and the piece are those of the last
+    // update_forcing().
+    accel_ = m_.b * u_ + held_accel_;
+    X x1;
+    double ds1 = 0.0;
+    if (__builtin_expect(!free_trial(t_end_s - t_, &x1, &ds1), 0)) {
+      free_step_with_events(t_end_s, x1, ds1);
+      return;
+    }
+    take(x1, ds1);
+    t_ = t_end_s;
+    publish_for<PlantLag::kNone>();
+    phasors_.accept_single(t_end_s);
+  }
+
+  [[gnu::noinline]] void free_step_with_events(double t_end_s, const X& x1, double ds1) {
+    phasors_.stage_single_end(&end_);
+    substep_with_events(t_, t_end_s, x1, ds1);
+    t_ = t_end_s;
+    publish();
+  }
+
+  // rk4_substeps > 1; the substeps after an event that leaves the vehicle held go to the
+  // general substep().
+  void free_substeps(double t_end_s) {
+    command_forcing();
+    const double t = t_;
+    const double h = (t_end_s - t) / substeps_;
+    for (int j = 0; j < substeps_; ++j) {
+      const double ta = t + j * h;
+      const double tb = j + 1 == substeps_ ? t_end_s : t + (j + 1) * h;
+      if (regime_.held()) {
+        substep(ta, tb);
+        continue;
+      }
+      if (!(ta < tb)) continue;
+      X x1;
+      double ds1 = 0.0;
+      if (free_trial(tb - ta, &x1, &ds1)) {
+        take(x1, ds1);
+        phasors_.accept_single(tb);
+      } else {
+        phasors_.stage_single_end(&end_);
+        substep_with_events(ta, tb, x1, ds1);
+      }
+    }
+  }
+
+  // The trial step of length h from the accepted state: rk4() for the free flight. False when
+  // it may have crossed an event function.
+  bool free_trial(double h, X* x1, double* ds1) {
+    double dsm = 0.0;
+    phasors_.ahead_single(h, &dsm, ds1);
+    ++stats_.steps;
+    stats_.rhs_evals += 4;
+    *x1 = rk4_step<PlantLag::kNone, false>(x_, h, ds_, dsm, ds1);
+    return !may_have_crossed(*x1, *ds1);
   }
 
   // One substep [ta, tb]. The common case, a step that cannot have crossed any event function,
@@ -405,11 +560,23 @@ class Rk4Plant final : public Plant {
   }
 
   void publish() {
+    switch (m_.lag) {
+      case PlantLag::kActuator:
+        return publish_for<PlantLag::kActuator>();
+      case PlantLag::kSensor:
+        return publish_for<PlantLag::kSensor>();
+      case PlantLag::kNone:
+        break;
+    }
+    publish_for<PlantLag::kNone>();
+  }
+  template <PlantLag L>
+  void publish_for() {
     state_.t_s = t_;
     state_.z_mm = x_.z;
     state_.zdot_mm_s = x_.v;
-    state_.applied_pwm_us = thrust_pwm(x_);
-    state_.sensed_z_mm = m_.lag == PlantLag::kSensor ? x_.lag : x_.z;
+    state_.applied_pwm_us = L == PlantLag::kActuator ? x_.lag : u_;
+    state_.sensed_z_mm = L == PlantLag::kSensor ? x_.lag : x_.z;
     state_.mode = regime_.mode;
   }
 
@@ -419,11 +586,14 @@ class Rk4Plant final : public Plant {
   bool has_switches_;  // step terms in d_sys: the held forcing changes at their switching times
   std::vector<SinePhasors::Phasor> end_, scratch_;  // phasors at the end of a trial step
   int substeps_;
+  bool free_flight_path_;  // free_step() or free_substeps() apply whenever the regime is free
+  bool free_step_path_;    // free_flight_path_ with one substep: free_step()
   double t_ = 0.0;
   double u_ = 0.0;
   double d_held_ = 0.0;
   double ds_ = 0.0;  // d_sine at t_ (carried from one step's end to the next step's start)
   double lag_coeff_ = 0.0;
+  double held_accel_ = 0.0;
   double accel_ = 0.0;
   double inv_lag_T_ = 1.0;
   X x_{0.0, 0.0, 0.0};
