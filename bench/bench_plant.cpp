@@ -135,17 +135,20 @@ Result closed_loop(const Options& o, Controller& ctl, Advance&& advance, True&& 
   return r;
 }
 
-// Best of o.repeats runs of make_run() (each builds a fresh plant and controller).
-Result timed(const Options& o, const std::function<Result()>& make_run, int repeats) {
-  Result best;
+// Best of `repeats` runs of make_run(false) (each builds a fresh plant and controller); the
+// trajectory for the error columns comes from one more, untimed run, make_run(true). The timed
+// runs compute what the Python loop computes, no recording of every sample.
+Result timed(const Options& o, const std::function<Result(bool record)>& make_run, int repeats) {
+  double best_wall = 1e300, best_cpu = 1e300;
   for (int i = 0; i < repeats; ++i) {
     const double w0 = wall_now(), c0 = cpu_now();
-    Result r = make_run();
-    const double w = wall_now() - w0, c = cpu_now() - c0;
-    if (i == 0) best = std::move(r);
-    best.wall_s = std::min(best.wall_s, w);
-    best.cpu_s = std::min(best.cpu_s, c);
+    make_run(false);
+    best_wall = std::min(best_wall, wall_now() - w0);
+    best_cpu = std::min(best_cpu, cpu_now() - c0);
   }
+  Result best = make_run(true);
+  best.wall_s = best_wall;
+  best.cpu_s = best_cpu;
   (void)o;
   return best;
 }
@@ -181,7 +184,7 @@ Result run_plant(const Options& o, const std::string& controller,
   Result last_stats;
   Result r = timed(
       o,
-      [&] {
+      [&](bool record) {
         auto plant = make();
         plant->reset(PlantState{});
         auto ctl = make_controller(controller);
@@ -192,7 +195,7 @@ Result run_plant(const Options& o, const std::string& controller,
               p->advance_to(t, pwm);
               return p->state().sensed_z_mm;
             },
-            [p](double) { return p->state().z_mm; }, true);
+            [p](double) { return p->state().z_mm; }, record);
         res.stats = p->stats();
         res.has_stats = true;
         return res;
@@ -206,7 +209,7 @@ Result run_plant(const Options& o, const std::string& controller,
 
 constexpr double kB = 0.024674, kC = -0.442705, kTau0 = 1580.0, kT = 1.0;
 
-Result hand_rk4(const Options& o, Controller& ctl, bool actuator_lag) {
+Result hand_rk4(const Options& o, Controller& ctl, bool actuator_lag, bool record) {
   double z = 0.0, v = 0.0, p = kTau0;
   const int m = o.rk4_substeps;
   return closed_loop(
@@ -233,7 +236,7 @@ Result hand_rk4(const Options& o, Controller& ctl, bool actuator_lag) {
         t = t_end;
         return z;
       },
-      [](double z_measured) { return z_measured; }, true);
+      [](double z_measured) { return z_measured; }, record);
 }
 
 // The plain-Python loop of bench/python_rk4_loop.py written out in C++ as one function: the
@@ -242,7 +245,7 @@ Result hand_rk4(const Options& o, Controller& ctl, bool actuator_lag) {
 // It is the yardstick for what the abstractions of the product path cost. The sine of eq. (29)
 // is either called three times a step, as the Python loop does, or carried as a rotating
 // phasor, as the RK4 plant does. Only for the PID of Table 3 on the lag-free plant.
-Result inline_loop(const Options& o, bool phasors) {
+Result inline_loop(const Options& o, bool phasors, bool record) {
   // The same numbers as the product's defaults (Table 3, the PWM range, eq. 31's corners), read
   // once into locals; nothing of duav is called inside the loop.
   const PidParams pid;
@@ -261,7 +264,7 @@ Result inline_loop(const Options& o, bool phasors) {
   const double dt = o.sample_time_s;
   const auto n = static_cast<std::int64_t>(std::llround(o.duration_s / dt));
   Result r;
-  r.z.reserve(static_cast<std::size_t>(n));
+  if (record) r.z.reserve(static_cast<std::size_t>(n));
   double z = 0.0, v = 0.0, last_z = 0.0, integral = 0.0, sum_e2 = 0.0, t_plant = 0.0;
   int saturation = 0, seg = 0;
   double ph_s = 0.0, ph_c = 1.0;  // sin and cos of t_plant
@@ -283,7 +286,7 @@ Result inline_loop(const Options& o, bool phasors) {
     pwm = std::min(std::max(pwm, kPwmMin), kPwmMax);
     if (saturation != 0) ++r.saturated;
     sum_e2 += e * e;
-    r.z.push_back(z);
+    if (record) r.z.push_back(z);
     const double h = static_cast<double>(k + 1) * dt - t_plant;
     const double a0 = kB * (pwm - kTau0) + kC;
     double d0, dm, d1;
@@ -413,7 +416,7 @@ int split_roots(sunrealtype t, N_Vector y, sunrealtype* g, void* user) {
 }
 
 Result bare_split(const Options& o, Controller& ctl, bool actuator_lag, bool roots,
-                  IntegratorStats* stats) {
+                  IntegratorStats* stats, bool record) {
   SplitData data;
   data.held.actuator = actuator_lag;
   Cvode cv(2, split_rhs, &data, o, true, detail::kCvodeMaxOrder);
@@ -435,7 +438,7 @@ Result bare_split(const Options& o, Controller& ctl, bool actuator_lag, bool roo
         data.held.at(t_end, &z, &v, &p);
         return z + y[0];
       },
-      [](double z_measured) { return z_measured; }, true);
+      [](double z_measured) { return z_measured; }, record);
   *stats = cv.stats();
   return r;
 }
@@ -456,7 +459,7 @@ int full_rhs(sunrealtype t, N_Vector y, N_Vector yd, void* user) {
 }
 
 Result textbook(const Options& o, Controller& ctl, bool actuator_lag, bool reinit,
-                IntegratorStats* stats) {
+                IntegratorStats* stats, bool record) {
   FullData data;
   data.actuator = actuator_lag;
   Cvode cv(3, full_rhs, &data, o, true, 0);
@@ -481,7 +484,7 @@ Result textbook(const Options& o, Controller& ctl, bool actuator_lag, bool reini
         cv.run_to(t_end);
         return y[0];
       },
-      [](double z_measured) { return z_measured; }, true);
+      [](double z_measured) { return z_measured; }, record);
   const IntegratorStats s = cv.stats();
   acc.steps += s.steps;
   acc.rhs_evals += s.rhs_evals;
@@ -635,7 +638,7 @@ int main(int argc, char** argv) {
         // row above includes this floor.
         Result r = timed(
             o,
-            [&] {
+            [&](bool) {
               auto ctl = make_controller(c);
               return closed_loop(
                   o, *ctl, [](double, double) { return 0.0; }, [](double z) { return z; }, false);
@@ -646,9 +649,9 @@ int main(int argc, char** argv) {
       if (o.baselines && c.rfind("pid", 0) == 0 && o.lag != "sensor" && o.runs("hand")) {
         Result r = timed(
             o,
-            [&] {
+            [&](bool record) {
               auto ctl = make_controller(c);
-              return hand_rk4(o, *ctl, actuator);
+              return hand_rk4(o, *ctl, actuator, record);
             },
             o.repeats);
         r.stats.steps = static_cast<std::int64_t>(std::llround(o.duration_s / o.sample_time_s)) *
@@ -663,7 +666,7 @@ int main(int argc, char** argv) {
       if (o.baselines && c == "pid" && o.lag == "none" && o.rk4_substeps == 1 && o.runs("inline")) {
         for (bool phasors : {false, true}) {
           const Result r = timed(
-              o, [&] { return inline_loop(o, phasors); }, o.repeats);
+              o, [&](bool record) { return inline_loop(o, phasors, record); }, o.repeats);
           row(o, c, phasors ? "inline loop, phasors" : "inline loop, sin", r, &exact);
           if (o.runs("rk4")) {
             std::printf("#   rk4 plant / inline loop, %s: cpu %.2fx\n", phasors ? "phasors" : "sin",
@@ -676,9 +679,9 @@ int main(int argc, char** argv) {
           IntegratorStats st;
           Result b = timed(
               o,
-              [&] {
+              [&](bool record) {
                 auto ctl = make_controller(c);
-                return bare_split(o, *ctl, actuator, roots, &st);
+                return bare_split(o, *ctl, actuator, roots, &st, record);
               },
               o.repeats);
           b.stats = st;
@@ -697,9 +700,9 @@ int main(int argc, char** argv) {
             IntegratorStats st;
             Result b = timed(
                 o,
-                [&] {
+                [&](bool record) {
                   auto ctl = make_controller(c);
-                  return textbook(o, *ctl, actuator, reinit, &st);
+                  return textbook(o, *ctl, actuator, reinit, &st, record);
                 },
                 1);
             b.stats = st;
