@@ -4,6 +4,9 @@
 //   exact   the exact discretisation (make_exact_linear_plant), the reference for the errors;
 //   cvode   make_plant() with CVODE (the product default);
 //   rk4     make_plant() with fixed-step RK4;
+// each also through duav's experiment loop (duav::Experiment, what duav_run and the sweeps run:
+// velocity estimator, every metric of summary.json per segment, safety checks), which does more
+// per sample than the loop below and the Python baseline;
 // and, for the PID loop, on bare loops written out by hand with the same settings:
 //   hand rk4           a plain RK4 loop on (z, z', p);
 //   inline loop        bench/python_rk4_loop.py in C++, one function without duav's classes
@@ -44,9 +47,12 @@
 #include "../src/core/plant/plant_factories.hpp"
 #include "duav/command_chain.hpp"
 #include "duav/controller.hpp"
+#include "duav/experiment.hpp"
 #include "duav/plant.hpp"
 #include "duav/plant_exact.hpp"
+#include "duav/process.hpp"
 #include "duav/reference.hpp"
+#include "duav/telemetry.hpp"
 
 namespace {
 
@@ -64,8 +70,8 @@ struct Options {
   bool textbook = true;
   bool sweep = false;
   bool events = false;
-  std::string
-      only;  // comma list of row kinds to run (exact, cvode, rk4, hand, inline, bare, textbook)
+  std::string only;  // comma list of row kinds (exact, cvode, rk4, experiment, hand, inline, bare,
+                     // textbook)
   bool runs(const std::string& kind) const {
     return only.empty() || ("," + only + ",").find("," + kind + ",") != std::string::npos;
   }
@@ -202,6 +208,48 @@ Result run_plant(const Options& o, const std::string& controller,
       },
       repeats);
   return r;
+}
+
+// Records the true altitude at every tick of the running phase, for the error columns.
+class TrajectorySink final : public TelemetrySink {
+ public:
+  explicit TrajectorySink(std::vector<double>* z) : z_(z) {}
+  void on_run_start(const RunInfo&) override {}
+  void on_tick(const TickRecord& tick) override {
+    if (tick.phase == RunPhase::kRunning) z_->push_back(tick.meas.z_true_mm);
+  }
+  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_run_end(const RunSummary&) override {}
+
+ private:
+  std::vector<double>* z_;
+};
+
+// The same run through duav::Experiment with a SimulatedProcess around the plant, without noise
+// and without sinks (as a sweep runs it); the recording run adds the trajectory sink.
+Result run_experiment(const Options& o, const std::string& controller,
+                      const std::function<std::unique_ptr<Plant>()>& make, int repeats) {
+  return timed(
+      o,
+      [&](bool record) {
+        SimulatedProcess process(make(), PlantState{}, o.sample_time_s, NoiseParams{}, 1);
+        auto ctl = make_controller(controller);
+        const WaypointReference ref = make_trapezoid_eq31();
+        ExperimentOptions options;
+        options.duration_s = o.duration_s;
+        Experiment experiment(process, *ctl, ref, CommandChain(ActuatorLimits{}),
+                              VelocityEstimator(VelocityEstimatorParams{}), options);
+        Result r;
+        TrajectorySink sink(&r.z);
+        if (record) experiment.add_sink(&sink);
+        const ExperimentResult out = experiment.run(RunInfo{});
+        r.rmse_mm = out.summary.overall.rmse_mm;
+        r.saturated = std::llround(out.summary.overall.time_saturated_s / o.sample_time_s);
+        r.stats = process.plant().stats();
+        r.has_stats = true;
+        return r;
+      },
+      repeats);
 }
 
 // ------------------------------------------------------------------------------------------
@@ -538,7 +586,8 @@ void usage() {
       "                   [--rtol X] [--atol X] [--repeats N] [--rk4-substeps N]\n"
       "                   [--duration S] [--sample-time S] [--no-baselines] [--no-textbook]\n"
       "                   [--sweep] [--events] [--only "
-      "exact,cvode,rk4,hand,inline,bare,textbook]\n");
+      "exact,cvode,rk4,experiment,hand,inline,\n"
+      "                   bare,textbook]\n");
 }
 
 Options parse(int argc, char** argv) {
@@ -619,6 +668,18 @@ int main(int argc, char** argv) {
         rrk = run_plant(
             o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);
         row(o, c, "rk4 x" + std::to_string(o.rk4_substeps) + " (plant)", rrk, &exact);
+      }
+      if (o.runs("experiment")) {
+        if (o.runs("cvode")) {
+          const Result r = run_experiment(
+              o, c, [&] { return make_plant(plant, dist, cv); }, o.repeats);
+          row(o, c, "cvode (experiment)", r, &exact);
+        }
+        if (o.runs("rk4")) {
+          const Result r = run_experiment(
+              o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);
+          row(o, c, "rk4 x" + std::to_string(o.rk4_substeps) + " (experiment)", r, &exact);
+        }
       }
       if (o.sweep) {
         for (int q : {2, 3, 4, 5, 7, 12}) {
