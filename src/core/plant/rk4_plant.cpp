@@ -220,8 +220,9 @@ class Rk4Plant final : public Plant {
                                 " s is before the plant time " + std::to_string(t_) + " s");
   }
 
-  // The general path: the sample cut into pieces at the switching times of step disturbances,
-  // each piece into rk4_substeps substeps.
+  // Every sample free_step does not take: the free flight in several substeps, or the general
+  // path, the sample cut into pieces at the switching times of step disturbances and each piece
+  // into rk4_substeps substeps.
   [[gnu::noinline]] void advance_general(double t_end_s) {
     if (free_flight_path_ && !regime_.held()) {
       free_substeps(t_end_s);
