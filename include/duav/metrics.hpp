@@ -2,6 +2,7 @@
 // Streaming tracking metrics: constant memory, one update per control sample. RMSE is the
 // figure of Table 4.
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -38,6 +39,26 @@ class MetricAccumulator {
   double last_u_ = 0;
   bool has_last_u_ = false;
 };
+
+inline void MetricAccumulator::add(double t_s, double error_mm, double tau_u_applied_us,
+                                   bool saturated, double dt_s) {
+  const double abs_e = std::abs(error_mm);
+  ++n_;
+  sum_e2_ += error_mm * error_mm;
+  sum_abs_e_ += abs_e;
+  // A NaN error must poison the maximum as it poisons the sums; std::max would drop it.
+  if (abs_e > max_abs_e_ || std::isnan(abs_e)) max_abs_e_ = abs_e;
+  // Rectangle rule with the sample value held over its interval, as the ZOH loop applies it.
+  iae_ += abs_e * dt_s;
+  itae_ += t_s * abs_e * dt_s;
+  effort_ += tau_u_applied_us * tau_u_applied_us * dt_s;
+  sum_abs_u_ += std::abs(tau_u_applied_us);
+  if (has_last_u_) tv_ += std::abs(tau_u_applied_us - last_u_);
+  last_u_ = tau_u_applied_us;
+  has_last_u_ = true;
+  if (saturated) t_sat_ += dt_s;
+  duration_ += dt_s;
+}
 
 struct SegmentMetrics {
   Segment segment;

@@ -8,26 +8,6 @@
 
 namespace duav {
 
-void MetricAccumulator::add(double t_s, double error_mm, double tau_u_applied_us, bool saturated,
-                            double dt_s) {
-  const double abs_e = std::abs(error_mm);
-  ++n_;
-  sum_e2_ += error_mm * error_mm;
-  sum_abs_e_ += abs_e;
-  // A NaN error must poison the maximum as it poisons the sums; std::max would drop it.
-  if (abs_e > max_abs_e_ || std::isnan(abs_e)) max_abs_e_ = abs_e;
-  // Rectangle rule with the sample value held over its interval, as the ZOH loop applies it.
-  iae_ += abs_e * dt_s;
-  itae_ += t_s * abs_e * dt_s;
-  effort_ += tau_u_applied_us * tau_u_applied_us * dt_s;
-  sum_abs_u_ += std::abs(tau_u_applied_us);
-  if (has_last_u_) tv_ += std::abs(tau_u_applied_us - last_u_);
-  last_u_ = tau_u_applied_us;
-  has_last_u_ = true;
-  if (saturated) t_sat_ += dt_s;
-  duration_ += dt_s;
-}
-
 MetricValues MetricAccumulator::values() const {
   MetricValues v;
   v.samples = n_;
@@ -64,7 +44,14 @@ RunMetrics::RunMetrics(std::vector<Segment> segments)
 void RunMetrics::add(double t_s, double error_mm, double tau_u_applied_us, bool saturated,
                      double dt_s) {
   overall_.add(t_s, error_mm, tau_u_applied_us, saturated, dt_s);
-  if (segments_.empty() || !std::isfinite(t_s)) return;
+  if (segments_.empty()) return;
+  // The usual sample: inside the segment of the last one (then the search below would not move
+  // the cursor and would find it containing t).
+  if (const Segment& s = segments_[cursor_]; t_s >= s.start_s && t_s < s.end_s) {
+    per_segment_[cursor_].add(t_s - s.start_s, error_mm, tau_u_applied_us, saturated, dt_s);
+    return;
+  }
+  if (!std::isfinite(t_s)) return;
 
   // Segments are [start, end) except the last, which is closed so that the sample at the end of
   // the reference (t = 280 s for eq. 31) still belongs to it. The cursor follows time; for the
