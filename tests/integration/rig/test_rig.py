@@ -1,6 +1,7 @@
 """duav_run --hw against duav_emulator through a real pseudo-terminal: a shortened trapezoid
 against the same scenario simulated, every injected fault with its documented outcome
-(docs/rig.md, "Failsafes"), SIGINT mid-flight, a dry run, and every hw_* config briefly."""
+(docs/rig.md, "Failsafes"), SIGINT mid-flight, a dry run, the identification and tuning
+experiments cut short, and every hw_* config briefly."""
 from __future__ import annotations
 
 import signal
@@ -250,6 +251,42 @@ def test_identification_experiment_flies_briefly(duav_run, emulator, tmp_path):
     lifted = first(rows, lambda row: row["t_s"] >= 25.0)
     assert 350.0 < lifted["z_mm"] < 450.0  # at the stabiliser's 400 mm when the PRBS starts
     # The experiment loop landed and disarmed the vehicle at the end, as after any run.
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+
+
+def test_tune_zn_step_test_flies_briefly(duav_run, emulator, tmp_path):
+    # duav_run --tune-zn --hw (the reaction-curve test of Table 1 on the rig) as a user first
+    # tries it against the emulator, shortened to 18 s: the stabiliser lifts the vehicle to 100 mm
+    # in 6 s, the 40-us step comes at 10 s. The stabilised vehicle needs tens of seconds to settle
+    # (configs/experiments/tune_zn_sim.yaml takes 250 s), so this record cannot be fitted: the
+    # run must end in the fit's documented refusal, with every tick kept and the vehicle landed.
+    spec = tmp_path / "tune_zn_brief.yaml"
+    spec.write_text(
+        "step_test:\n"
+        "  duration_s: 18\n"
+        "  step_time_s: 10\n"
+        "  step_us: 40\n"
+        "  stabiliser: {setpoint_mm: 100, lift_time_s: 6, kp_us_per_mm: 1.0,\n"
+        "               kd_us_s_per_mm: 15, velocity_filter_time_constant_s: 0.5}\n"
+        "fit: {slope_half_window_s: 0.5, baseline_window_s: 2, settle_window_s: 2}\n")
+    cfg = CONFIGS / "hw_pid.yaml"
+    emu = emulator(config=cfg)
+    out = tmp_path / "zn"
+    r = run_duav(duav_run, out, f"--tune-zn={spec}", "--hw", emu.device, config=cfg)
+    trace = emu.stop()
+    assert r.returncode == 1, r.stderr
+    assert "aborted" not in r.stderr, r.stderr
+    assert "has not settled" in r.stderr and "the step test's data are in" in r.stderr, r.stderr
+    rows = rigtest.read_trace(out / "step_test.csv")
+    assert len(rows) == 1800  # every tick of 18 s at 100 Hz
+    before_step = first(rows, lambda row: row["t_s"] >= 9.5)
+    assert 80.0 < before_step["z_mm"] < 120.0  # held at the stabiliser's 100 mm
+    # The step enters tau_u at 10 s, on top of the stabiliser's command, which moves little in
+    # one tick.
+    k = next(i for i, row in enumerate(rows) if row["t_s"] >= 10.0 - 1e-9)
+    assert rows[k]["tau_u_us"] - rows[k - 1]["tau_u_us"] == pytest.approx(40.0, abs=3.0)
+    end = rows[-1]
+    assert end["z_mm"] > before_step["z_mm"] + 10.0  # the step lifted it (40 mm when settled)
     assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
 
 
