@@ -83,13 +83,10 @@ class SinePhasors {
     Phasor* out = end->data();
     double sum_mid = 0.0, sum_end = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
-      const Phasor& r = turn[i];
-      const double w = term[i].omega;
-      const Phasor m = now[i].rotated(r);
-      const Phasor e = m.rotated(r).nudged(w * dh);
-      sum_mid += term[i].amplitude * m.nudged(0.5 * w * dh).s;
-      sum_end += term[i].amplitude * e.s;
-      out[i] = e;
+      const TermAhead a = term_ahead(term[i].omega, now[i], turn[i], dh);
+      sum_mid += term[i].amplitude * a.mid_sin;
+      sum_end += term[i].amplitude * a.end.s;
+      out[i] = a.end;
     }
     *mid = sum_mid;
     *at_end = sum_end;
@@ -112,13 +109,12 @@ class SinePhasors {
       return;
     }
     const double dh = turn_for(h);
-    const Phasor& r = half_turn_[0];
     const DisturbanceSplit::Sine& term = terms_[0];
-    const Phasor m = phase_[0].rotated(r);
-    single_end_ = m.rotated(r).nudged(term.omega * dh);
+    const TermAhead a = term_ahead(term.omega, phase_[0], half_turn_[0], dh);
+    single_end_ = a.end;
     // 0.0 + x as the sums of ahead(): the same bits, -0.0 included.
-    *mid = 0.0 + term.amplitude * m.nudged(0.5 * term.omega * dh).s;
-    *at_end = 0.0 + term.amplitude * single_end_.s;
+    *mid = 0.0 + term.amplitude * a.mid_sin;
+    *at_end = 0.0 + term.amplitude * a.end.s;
   }
   void accept_single(double t) {
     if (terms_.empty()) return;
@@ -130,6 +126,17 @@ class SinePhasors {
   }
 
  private:
+  /// One term over the step from its phasor `now`: sin of its phase at the midpoint and its
+  /// phasor at the end, by the rotation r through omega h/2 made for a step dh shorter.
+  struct TermAhead {
+    double mid_sin;
+    Phasor end;
+  };
+  static TermAhead term_ahead(double omega, const Phasor& now, const Phasor& r, double dh) {
+    const Phasor m = now.rotated(r);
+    return {m.nudged(0.5 * omega * dh).s, m.rotated(r).nudged(omega * dh)};
+  }
+
   /// Makes half_turn_ the rotation through omega h/2, kept while h stays within kSameStep of the
   /// step it was made for; returns h minus that step, which the callers rotate in to first order.
   double turn_for(double h) {
@@ -386,9 +393,7 @@ class Rk4Plant final : public Plant {
   // rk4_substeps = 1. The phasor is accepted last: its re-anchoring calls sin, and nothing then
   // lives across that call.
   void free_step(double t_end_s) {
-    // command_forcing() without a lag; the regime and the piece are those of the last
-    // update_forcing().
-    accel_ = m_.b * u_ + held_accel_;
+    command_forcing();  // the regime and the piece are those of the last update_forcing()
     X x1;
     double ds1 = 0.0;
     if (__builtin_expect(!free_trial(t_end_s - t_, &x1, &ds1), 0)) {
