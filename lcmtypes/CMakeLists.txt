@@ -1,6 +1,7 @@
 # The duav LCM message types (package duav), generated at build time with the venv's lcm-gen 1.5.3:
 #   C++    -> target duav_lcmtypes (header-only, include "duav/state_t.hpp", ...)
-#   Python -> ${DUAV_LCMTYPES_PYTHON_DIR}/duav/ (import duav; scripts/duav_lcm.py finds it)
+#   Python -> ${DUAV_LCMTYPES_PYTHON_DIR}/duav/ (the types alone, installed by cmake --install; the
+#             duav Python package of pyproject.toml generates its own copy when pip builds it)
 #   Java   -> ${DUAV_LCMTYPES_JAR} (duav_lcmtypes.jar, for lcm-spy), when a JDK is found
 include(${LCM_USE_FILE})
 

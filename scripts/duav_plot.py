@@ -1,13 +1,10 @@
 #!/usr/bin/env python3
-"""The paper's figures (Figs. 6-7, 9-16, 18-26) from duav runs: see scripts/duavplot/cli.py or
-run `.venv/bin/python scripts/duav_plot.py --help`."""
+"""duav-plot (duav.plot.cli) for callers that name a script: duav_run --compare runs this file with
+the project's Python, which has the duav package installed (scripts/setup.sh)."""
 
-import pathlib
 import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-
-from duavplot.cli import main  # noqa: E402
+from duav.plot.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

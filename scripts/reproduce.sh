@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates docs/reproduction.md and docs/img/ (the paper's Table 4 beside duav's, the figures,
-# and the sweeps that explain every difference). Builds duav_run and the LCM Python types into
+# and the sweeps that explain every difference). Builds duav_run into
 # build/ (or $DUAV_BUILD_DIR) first, then runs the study two simulations at a time.
 #
 #   scripts/reproduce.sh                  regenerate (a few minutes on 2 cores)
@@ -20,10 +20,9 @@ if [[ -z "${DUAV_RUN:-}" ]]; then
   if [[ ! -f "$build/build.ninja" && ! -f "$build/Makefile" ]]; then
     cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
   fi
-  cmake --build "$build" -j "${DUAV_JOBS:-2}" --target duav_run duav_lcmtypes_python >/dev/null
+  cmake --build "$build" -j "${DUAV_JOBS:-2}" --target duav_run >/dev/null
   export DUAV_RUN="$here/$build/apps/duav_run"
-  export DUAV_LCMTYPES_PYTHON="${DUAV_LCMTYPES_PYTHON:-$here/$build/lcmtypes/python}"
 fi
 # Same figures whatever the locale or the user's matplotlib settings.
 export MPLBACKEND=Agg MPLCONFIGDIR="${MPLCONFIGDIR:-${TMPDIR:-/tmp}/duav-mplconfig}" LC_ALL=C
-PYTHONPATH="$here/scripts${PYTHONPATH:+:$PYTHONPATH}" exec "$python" -m duavplot.report "$@"
+PYTHONPATH="$here/scripts${PYTHONPATH:+:$PYTHONPATH}" exec "$python" -m reproduction.report "$@"

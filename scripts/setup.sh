@@ -30,3 +30,7 @@ if [[ ! -x .venv/bin/python ]]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -r requirements.txt
+# The duav Python package (pyproject.toml: the LCM types, duav.lcmlog, duav-plot), editable so
+# that python/duav/ is imported in place. Its build needs setuptools and lcm-gen, both already in
+# .venv, hence no isolated build environment (and no download).
+.venv/bin/python -m pip install -q --no-build-isolation -e .

@@ -4,7 +4,6 @@ set(_duav_report_python "${DUAV_VENV}/bin/python")
 set(_duav_report_dir "${CMAKE_CURRENT_SOURCE_DIR}/integration/report")
 set(_duav_report_env
   "DUAV_RUN=$<TARGET_FILE:duav_run>"
-  "DUAV_LCMTYPES_PYTHON=${DUAV_LCMTYPES_PYTHON_DIR}"
   "DUAV_PLOT=${PROJECT_SOURCE_DIR}/scripts/duav_plot.py"
   "DUAV_PYTHON=${_duav_report_python}"
   "MPLBACKEND=Agg"

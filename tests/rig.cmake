@@ -5,6 +5,6 @@ if(TARGET duav_emulator)
     COMMAND ${DUAV_VENV}/bin/python -m pytest -q -p no:cacheprovider
       ${CMAKE_CURRENT_SOURCE_DIR}/integration/rig/test_rig.py)
   set_tests_properties(rig.integration PROPERTIES
-    ENVIRONMENT "DUAV_RUN=$<TARGET_FILE:duav_run>;DUAV_EMULATOR=$<TARGET_FILE:duav_emulator>;DUAV_LCMTYPES_PYTHON=${DUAV_LCMTYPES_PYTHON_DIR}"
+    ENVIRONMENT "DUAV_RUN=$<TARGET_FILE:duav_run>;DUAV_EMULATOR=$<TARGET_FILE:duav_emulator>"
     LABELS "integration;rig" TIMEOUT 900 RUN_SERIAL TRUE)
 endif()

@@ -1,9 +1,9 @@
-"""Fixtures of the figures/report tests (issue 4): duav_run, short compare runs, the plotting
-package on sys.path.
+"""Fixtures of the figures/report tests (issue 4): duav_run, short compare runs, and scripts/ on
+sys.path for the reproduction study (scripts/reproduction/, a tool of this repository, not of the
+installed duav package; the plots themselves are duav.plot from .venv).
 
 Paths come from the environment CTest sets (tests/report.cmake); run by hand, set them too:
-    DUAV_RUN=build/apps/duav_run DUAV_LCMTYPES_PYTHON=build/lcmtypes/python \
-    .venv/bin/python -m pytest tests/integration/report
+    DUAV_RUN=build/apps/duav_run .venv/bin/python -m pytest tests/integration/report
 """
 from __future__ import annotations
 

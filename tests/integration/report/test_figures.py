@@ -10,9 +10,10 @@ import pytest
 from PIL import Image
 
 from conftest import CONFIGS, run, sets
-from duavplot import cli, figures
-from duavplot.figures import PlotOptions, make_figures
-from duavplot.runs import load_run
+from duav.plot import cli, figures
+from duav.plot.columns import plot_columns
+from duav.plot.figures import PlotOptions, make_figures
+from duav.plot.runs import load_run
 
 ALL_STEMS = {"tracking", "corners", "error", "rms_error", "control", "delta2", "k2", "phase_smc",
              "phase_fsmfc", "membership", "gain_schedule", "command_surface"}
@@ -152,15 +153,22 @@ def test_fingerprint_sees_a_change_of_data(runs):
     assert figures.fingerprint(fig_a) != figures.fingerprint(fig_b)
 
 
-def test_plot_cli_pdf_only_and_inapplicable_figures(duav_run, tmp_path):
+def test_plot_cli_pdf_only_and_inapplicable_figures(duav_run, tmp_path, capsys):
     out = tmp_path / "pid"
     r = run([duav_run, "--config", CONFIGS[0], "--output", out, "--duration", "5", *sets()])
     assert r.returncode == 0, r.stderr
     figs_dir = tmp_path / "figs"
     assert cli.main([str(out), "--output", str(figs_dir), "--quiet"]) == 0
     written = {p.stem for p in figs_dir.glob("*.png")}
-    # A PID run alone: no F-SMFC gains, schedule or surface, no phase portrait of a sliding law.
-    assert written == {"tracking", "corners", "error", "rms_error", "control"}
+    # A PID run alone: no F-SMFC gains, schedule or surface, no phase portrait of a sliding law;
+    # 5 s end before every default corner window (A is 25-45 s) and the 100-102 s control zoom,
+    # and the tool says so.
+    assert written == {"tracking", "error", "rms_error", "control"}
+    err = capsys.readouterr().err
+    assert ("corners: left out the corners figure: the runs end at 4.99 s, before the middle of "
+            "every window (A (25-45 s), B (85-105 s), C (125-145 s), D (155-175 s))") in err
+    assert "control: left out the 100-102 s zoom panel: the runs end at 4.99 s" in err
+    assert json.loads((figs_dir / "manifest.json").read_text())["control"]["axes"] == 1
     pdf_dir = tmp_path / "pdf"
     assert cli.main([str(out / "timeseries.csv"), "--output", str(pdf_dir), "--only", "tracking",
                      "--pdf", "--label", "mine", "--quiet"]) == 0
@@ -172,13 +180,64 @@ def test_plot_cli_pdf_only_and_inapplicable_figures(duav_run, tmp_path):
         cli.main([str(out), "--window", "A=5", "--quiet"])
 
 
-def test_plot_script_runs_as_a_program(short_compare, tmp_path):
+def test_plot_command_runs_as_a_program(short_compare, tmp_path):
     import sys
 
-    r = run([sys.executable, pathlib.Path(cli.__file__).parents[1] / "duav_plot.py",
+    # duav-plot, the console script the package installs beside this Python.
+    r = run([pathlib.Path(sys.executable).parent / "duav-plot",
              short_compare / "sim_fsmfc", "--output", tmp_path, "--window", "A=28:32",
              "--only", "corners"])
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "corners.png").stat().st_size > 0
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["corners"]["axes"] == 1
+
+
+def test_short_runs_keep_the_corner_panels_they_reach(runs):
+    # The 40-s runs reach the middle of A (35 s) and not that of B (95 s).
+    figs = make_figures(runs, PlotOptions(windows={"A": (25.0, 45.0), "B": (85.0, 105.0)},
+                                          control_window=(30.0, 31.0)))
+    assert [ax.get_title() for ax in figs["corners"].axes] == ["A: 25-45 s"]
+    assert figs.notes == ["corners: left out corner panel(s) B (85-105 s): the runs end at "
+                          "39.99 s, before the middle of those windows (B (85-105 s))"]
+    assert len(figs["control"].axes) == 2
+
+
+def test_columns_of_several_runs_overlay_with_units(short_compare, tmp_path):
+    pid = load_run(short_compare / "sim_pid")  # from run.lcmlog
+    fsmfc = load_run(short_compare / "sim_fsmfc" / "timeseries.csv")
+    fig = plot_columns([pid, fsmfc], ["z_mm", "z_d_mm", "tau_u_us"])
+    mm, us = fig.axes
+    assert mm.get_ylabel() == "z_mm, z_d_mm [mm]" and us.get_ylabel() == "tau_u_us [us]"
+    assert mm.get_xlabel() == "" and us.get_xlabel() == "t [s]"  # one shared time axis
+    labels = [line.get_label() for line in mm.get_lines()]
+    assert labels == ["PID: z_mm", "F-SMFC: z_mm", "PID: z_d_mm", "F-SMFC: z_d_mm"]
+    for line, (run_, column) in zip(mm.get_lines() + us.get_lines(),
+                                    [(pid, "z_mm"), (fsmfc, "z_mm"), (pid, "z_d_mm"),
+                                     (fsmfc, "z_d_mm"), (pid, "tau_u_us"), (fsmfc, "tau_u_us")]):
+        assert np.array_equal(line.get_xdata(), run_["t_s"])
+        assert np.array_equal(line.get_ydata(), run_[column], equal_nan=True)
+
+
+def test_columns_whose_unit_depends_on_the_controller_get_an_axes_each(runs):
+    pid, smc, fsmfc = runs
+    fig = plot_columns([smc, fsmfc], ["k", "mu_k_1"], span=(10.0, 20.0))
+    assert [ax.get_ylabel() for ax in fig.axes] == ["k [1/s]", "k [1/s^2]",
+                                                    "mu_k_1 [dimensionless]"]
+    t = fig.axes[0].get_lines()[0].get_xdata()
+    assert t.min() >= 10.0 and t.max() <= 20.0 and len(t) == 1001
+    # A PID run has no k (NaN throughout): its unit is every controller's.
+    assert plot_columns([pid], ["k"]).axes[0].get_ylabel() == "k [SMC: 1/s, F-SMFC: 1/s^2]"
+
+
+def test_columns_cli(short_compare, tmp_path, capsys):
+    out = tmp_path / "cols"
+    runs_ = [str(short_compare / f"sim_{c}") for c in ("pid", "smc")]
+    assert cli.main(runs_ + ["--columns", "z_mm,e_mm,tau_u_us", "-o", str(out), "--quiet"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert set(manifest) == {"columns"} and manifest["columns"]["lines"] == [4, 2]
+    assert (out / "columns.png").stat().st_size > 10_000
+    assert cli.main(runs_ + ["--columns", "z_mm,nope", "-o", str(out)]) == 2
+    assert "no column 'nope'" in capsys.readouterr().err
+    assert cli.main(runs_ + ["--columns", "phase", "-o", str(out)]) == 2
+    assert "column 'phase' is text" in capsys.readouterr().err

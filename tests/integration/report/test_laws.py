@@ -1,4 +1,4 @@
-"""The numpy side of the figures (duavplot.laws, the report's scenario numbers) against hand
+"""The numpy side of the figures (duav.plot.laws, the report's scenario numbers) against hand
 computation and against what the C++ controllers logged tick by tick: a surface or schedule in a
 figure is the law duav flies."""
 from __future__ import annotations
@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from conftest import CONFIGS, run, sets
-from duavplot import laws, report
-from duavplot.figures import controller_error, running_rms
-from duavplot.runs import load_run
+from duav.plot import laws
+from duav.plot.figures import controller_error, running_rms
+from duav.plot.runs import load_run
+from reproduction import report
 
 PAPER = laws.fsmfc_from_config({})  # Table 3 with delta_M of docs/controllers.md
 

@@ -14,7 +14,7 @@ import re
 
 import pytest
 
-from duavplot import report, study
+from reproduction import report, study
 
 DATA = json.loads(report.DATA.read_text())
 

@@ -17,7 +17,6 @@ import pytest
 
 SOURCE_DIR = pathlib.Path(__file__).resolve().parents[3]
 CONFIGS = SOURCE_DIR / "configs"
-sys.path.insert(0, str(SOURCE_DIR / "scripts"))  # duav_lcm
 
 # A shortened eq. (31): up at 10 mm/s, hold, down at -20/3 mm/s (the slopes of eq. 31).
 SHORT_TRAPEZOID = [
@@ -144,8 +143,8 @@ def assert_clean_link(hw: Run) -> None:
 
 
 def check_lcm_log(out: pathlib.Path):
-    """run.lcmlog decodes (scripts/duav_lcm.py) and holds the flight's state messages."""
-    import duav_lcm
-    log = duav_lcm.read_log(out / "run.lcmlog")
+    """run.lcmlog decodes (duav.lcmlog) and holds the flight's state messages."""
+    from duav import lcmlog
+    log = lcmlog.read_log(out / "run.lcmlog")
     assert len(log["DUAV_STATE"].messages) > 10
     return log

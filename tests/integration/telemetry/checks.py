@@ -11,18 +11,19 @@ from typing import Dict, Iterable
 
 import numpy as np
 
-import duav_lcm
+import duav
+from duav import lcmlog
 
 DUAV_CHANNELS = ("DUAV_RUN_INFO", "DUAV_STATE", "DUAV_COMMAND", "DUAV_GAINS", "DUAV_STATUS",
                  "DUAV_SUMMARY")
 
 
 
-def duav_counts(log: duav_lcm.LcmLog) -> Dict[str, int]:
+def duav_counts(log: lcmlog.LcmLog) -> Dict[str, int]:
     return {c: len(log[c]) if c in log else 0 for c in DUAV_CHANNELS}
 
 
-def assert_same_messages(got: duav_lcm.LcmLog, want: duav_lcm.LcmLog,
+def assert_same_messages(got: lcmlog.LcmLog, want: lcmlog.LcmLog,
                          channels: Iterable[str] = DUAV_CHANNELS) -> None:
     """Same messages per channel, in the same order, byte for byte."""
     assert duav_counts(got) == duav_counts(want)
@@ -42,22 +43,22 @@ def read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
     return {name: np.array([r[name] for r in rows]) for name in rows[0]}
 
 
-def assert_matches_csv(log: duav_lcm.LcmLog, csv_path: pathlib.Path) -> None:
+def assert_matches_csv(log: lcmlog.LcmLog, csv_path: pathlib.Path) -> None:
     """Every CSV row is one published tick (the test runs both at every tick), value for value."""
     table = read_csv(csv_path)
     # A CSV column without an LCM counterpart would be data the live tools never see.
-    columns = set(duav_lcm.CSV_COLUMNS)
+    columns = set(lcmlog.CSV_COLUMNS)
     assert set(table) - {"phase"} == columns, set(table) ^ columns
     rows = len(table["t_s"])
     for channel in ("DUAV_STATE", "DUAV_COMMAND", "DUAV_GAINS"):
         assert len(log[channel]) == rows, f"{channel}: {len(log[channel])} messages, {rows} rows"
-    for column, (channel, name, *index) in duav_lcm.CSV_COLUMNS.items():
+    for column, (channel, name, *index) in lcmlog.CSV_COLUMNS.items():
         values = log[channel][name]
         if index:
             values = values[:, index[0]]
         expected = table[column].astype(np.float64)
         np.testing.assert_array_equal(values.astype(np.float64), expected, err_msg=column)
-    status_t = duav_lcm.load_types().status_t
+    status_t = duav.status_t
     names = {status_t.PHASE_IDLE: "idle", status_t.PHASE_ARMED: "armed",
              status_t.PHASE_RUNNING: "running", status_t.PHASE_LANDING: "landing",
              status_t.PHASE_FAILSAFE: "failsafe", status_t.PHASE_DONE: "done"}
@@ -70,7 +71,7 @@ def _same(value: float, expected) -> bool:
     return value == expected
 
 
-def assert_matches_summary_json(log: duav_lcm.LcmLog, json_path: pathlib.Path) -> None:
+def assert_matches_summary_json(log: lcmlog.LcmLog, json_path: pathlib.Path) -> None:
     summary = json.loads(json_path.read_text())
     assert len(log["DUAV_SUMMARY"]) == 1
     msg = log["DUAV_SUMMARY"].messages[0]

@@ -2,8 +2,9 @@
 network namespaces so that no multicast ever reaches a real network.
 
 Paths come from the environment CTest sets (tests/telemetry.cmake); run by hand, set them too:
-    DUAV_RUN=build/apps/duav_run DUAV_LCMTYPES_PYTHON=build/lcmtypes/python \
-    DUAV_LCMTYPES_JAR=build/lcmtypes/duav_lcmtypes.jar .venv/bin/python -m pytest tests/integration/telemetry
+    DUAV_RUN=build/apps/duav_run DUAV_LCMTYPES_JAR=build/lcmtypes/duav_lcmtypes.jar \
+    .venv/bin/python -m pytest tests/integration/telemetry
+The duav Python package (LCM types, duav.lcmlog) is the one installed in .venv (scripts/setup.sh).
 """
 from __future__ import annotations
 
@@ -19,7 +20,6 @@ import pytest
 
 SOURCE_DIR = pathlib.Path(__file__).resolve().parents[3]
 SITE_PACKAGES = next((SOURCE_DIR / ".venv" / "lib").glob("python3*/site-packages"))
-sys.path.insert(0, str(SOURCE_DIR / "scripts"))
 
 # udpm inside a namespace; ttl=0 so that even a misrouted packet stays on this host.
 BUS_URL = "udpm://239.255.76.67:7667?ttl=0"

@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 import checks
-import duav_lcm
+from duav import lcmlog
 from conftest import BUS_URL
 
 HERE = pathlib.Path(__file__).resolve().parent
@@ -67,8 +67,8 @@ def test_logger_and_logplayer_see_exactly_what_the_run_logged(
     assert run.returncode == 0, run.stderr
     assert "warning" not in run.stderr.lower(), run.stderr
 
-    own = duav_lcm.read_log(out / "run.lcmlog")
-    heard = duav_lcm.read_log(recorded)
+    own = lcmlog.read_log(out / "run.lcmlog")
+    heard = lcmlog.read_log(recorded)
     assert heard.unknown == {"TEST_PROBE": heard.unknown.get("TEST_PROBE", 0)}
 
     # 1 ms ticks over DURATION_S, every 10th published: ticks 0, 10, 20, ...
@@ -100,7 +100,7 @@ def test_logger_and_logplayer_see_exactly_what_the_run_logged(
     finally:
         stop_logger(logger)
     assert play.returncode == 0, play.stderr
-    checks.assert_same_messages(duav_lcm.read_log(replayed), own)
+    checks.assert_same_messages(lcmlog.read_log(replayed), own)
 
 
 def test_two_runs_share_a_bus_by_prefix(bus_namespace, duav_run, lcm_bin, configs_dir, tmp_path):
@@ -122,8 +122,8 @@ def test_two_runs_share_a_bus_by_prefix(bus_namespace, duav_run, lcm_bin, config
     finally:
         stop_logger(logger)
     for prefix, controller, out, _ in runs:
-        heard = duav_lcm.read_log(recorded, prefix=prefix)
-        checks.assert_same_messages(heard, duav_lcm.read_log(out / "run.lcmlog", prefix=prefix))
+        heard = lcmlog.read_log(recorded, prefix=prefix)
+        checks.assert_same_messages(heard, lcmlog.read_log(out / "run.lcmlog", prefix=prefix))
         assert heard["DUAV_RUN_INFO"].messages[0].controller == controller
         # telemetry.rate_hz = 100 at 1 ms ticks: every 10th tick, 10 ms apart.
         np.testing.assert_array_equal(np.diff(heard["DUAV_STATE"].utime), 10_000)

@@ -7,7 +7,7 @@ import subprocess
 import numpy as np
 
 import checks
-import duav_lcm
+from duav import lcmlog
 from conftest import BUS_URL
 
 
@@ -29,7 +29,7 @@ def test_unreachable_bus_still_gives_a_complete_log(routeless_namespace, duav_ru
     # LCM's own multi-line notice is pre-empted: duav says it once, in its own words.
     assert "LCM requires a valid multicast route" not in run.stderr
 
-    log = duav_lcm.read_log(out / "run.lcmlog")
+    log = lcmlog.read_log(out / "run.lcmlog")
     assert log.unknown == {}
     counts = checks.duav_counts(log)
     summary = log["DUAV_SUMMARY"].messages[0]
@@ -46,7 +46,7 @@ def test_unreachable_bus_still_gives_a_complete_log(routeless_namespace, duav_ru
     # LCM's own Python reader walks the whole file (duav writes it without LCM's writer): the
     # events are numbered 0, 1, 2, ... in order, and the last one is the summary, so nothing was
     # cut off.
-    events = duav_lcm.lcm.EventLog(str(out / "run.lcmlog"), "r")
+    events = lcmlog.lcm.EventLog(str(out / "run.lcmlog"), "r")
     numbers = []
     last = None
     for last in events:

@@ -11,10 +11,10 @@ import subprocess
 import lcm
 import pytest
 
-import duav_lcm
+import duav
+from duav import lcmlog
 
 HERE = pathlib.Path(__file__).resolve().parent
-duav = duav_lcm.load_types()
 TYPE_NAMES = ("state_t", "command_t", "gains_t", "status_t", "run_info_t", "summary_t")
 
 
@@ -103,7 +103,7 @@ def test_spy_decodes_every_event_duav_run_writes(lcm_jar, types_jar, duav_run, s
                     "--set", "telemetry.rate_hz=0"], check=True, timeout=120)
     _, events = run_jar_check(lcm_jar, types_jar, out / "run.lcmlog")
     counts = collections.Counter((channel, cls) for channel, cls, _ in events)
-    expected = duav_lcm.read_log(out / "run.lcmlog")
+    expected = lcmlog.read_log(out / "run.lcmlog")
     assert counts == collections.Counter(
         {(c, "duav." + data.type_name): len(data) for c, data in expected.channels.items()})
     java_utime = [int(f["utime"]) for c, _, f in events if c == "DUAV_STATE"]

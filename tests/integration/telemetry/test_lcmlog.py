@@ -1,4 +1,4 @@
-"""scripts/duav_lcm.py: a log written with the generated Python types, read back into arrays.
+"""duav.lcmlog (and its command duav-log): a log written with the generated Python types, read back into arrays.
 
 The log is built here message by message, so every expected array is known by construction."""
 import math
@@ -10,11 +10,8 @@ import lcm
 import numpy as np
 import pytest
 
-SOURCE_DIR = pathlib.Path(__file__).resolve().parents[3]
-sys.path.insert(0, str(SOURCE_DIR / "scripts"))
-import duav_lcm  # noqa: E402
-
-duav = duav_lcm.load_types()
+import duav
+from duav import lcmlog
 
 
 def _state(k: int) -> "duav.state_t":
@@ -83,7 +80,7 @@ def log_path(tmp_path: pathlib.Path) -> pathlib.Path:
 
 
 def test_fields_become_arrays_of_the_right_type_and_shape(log_path):
-    log = duav_lcm.read_log(log_path)
+    log = lcmlog.read_log(log_path)
     assert log.counts() == {"DUAV_STATE": 3, "DUAV_GAINS": 3, "OTHER_RUN_DUAV_STATE": 3,
                             "DUAV_SUMMARY": 1}
     assert log.unknown == {"NOT_DUAV": 1}
@@ -107,7 +104,7 @@ def test_fields_become_arrays_of_the_right_type_and_shape(log_path):
 
 
 def test_variable_length_arrays_stack_and_messages_are_kept(log_path):
-    summary = duav_lcm.read_log(log_path)["DUAV_SUMMARY"]
+    summary = lcmlog.read_log(log_path)["DUAV_SUMMARY"]
     assert summary.segment_rmse_mm.shape == (1, 2)
     np.testing.assert_array_equal(summary.segment_samples[0], [2, 1])
     assert list(summary.segment_kind[0]) == ["ramp", "hold"]
@@ -116,22 +113,23 @@ def test_variable_length_arrays_stack_and_messages_are_kept(log_path):
 
 
 def test_prefix_selects_one_run_and_strips_it(log_path):
-    log = duav_lcm.read_log(log_path, prefix="OTHER_RUN_")
+    log = lcmlog.read_log(log_path, prefix="OTHER_RUN_")
     assert log.counts() == {"DUAV_STATE": 3}
     np.testing.assert_array_equal(log["DUAV_STATE"].tick, [10, 11, 12])
 
 
 def test_missing_channel_names_the_ones_present(log_path):
     with pytest.raises(KeyError, match="DUAV_SUMMARY"):
-        duav_lcm.read_log(log_path)["DUAV_COMMAND"]
+        lcmlog.read_log(log_path)["DUAV_COMMAND"]
 
 
 def test_command_line_overview_and_csv(log_path):
-    script = SOURCE_DIR / "scripts" / "duav_lcm.py"
-    overview = subprocess.run([sys.executable, str(script), str(log_path)], check=True,
+    # The console script the package installs beside this Python.
+    script = pathlib.Path(sys.executable).parent / "duav-log"
+    overview = subprocess.run([str(script), str(log_path)], check=True,
                               capture_output=True, text=True).stdout
     assert "DUAV_STATE" in overview and "state_t" in overview
-    table = subprocess.run([sys.executable, str(script), str(log_path), "--csv", "DUAV_GAINS"],
+    table = subprocess.run([str(script), str(log_path), "--csv", "DUAV_GAINS"],
                            check=True, capture_output=True, text=True).stdout.splitlines()
     header = table[0].split(",")
     assert header[:3] == ["utime", "tick", "controller"]

@@ -1,4 +1,4 @@
-"""One duav run as numpy arrays, read from its run.lcmlog (through scripts/duav_lcm.py) or its
+"""One duav run as numpy arrays, read from its run.lcmlog (through duav.lcmlog) or its
 timeseries.csv, with its effective config and summary.json.
 
 Columns carry the names of timeseries.csv (src/core/output/csv_sink.cpp csv_columns()), whichever
@@ -12,14 +12,13 @@ from __future__ import annotations
 import csv
 import json
 import pathlib
-import sys
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
 import numpy as np
 import yaml
 
-SCRIPTS_DIR = pathlib.Path(__file__).resolve().parents[1]
+from .. import lcmlog
 
 CONTROLLER_NAMES = {"pid": "PID", "smc": "SMC", "fsmfc": "F-SMFC"}
 
@@ -61,22 +60,13 @@ def read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
     return data
 
 
-def _duav_lcm():
-    if str(SCRIPTS_DIR) not in sys.path:
-        sys.path.insert(0, str(SCRIPTS_DIR))
-    import duav_lcm  # noqa: E402  (scripts/duav_lcm.py, the telemetry issue's reader)
-
-    return duav_lcm
-
-
 def read_lcmlog(path: pathlib.Path) -> tuple[Dict[str, np.ndarray], Dict[str, Any]]:
     """A run.lcmlog as timeseries.csv columns, plus what DUAV_RUN_INFO says about the run."""
-    duav_lcm = _duav_lcm()
-    log = duav_lcm.read_log(path)
+    log = lcmlog.read_log(path)
     state = log["DUAV_STATE"]
     ticks = state.tick
     data: Dict[str, np.ndarray] = {}
-    for column, (channel, name, *element) in duav_lcm.CSV_COLUMNS.items():
+    for column, (channel, name, *element) in lcmlog.CSV_COLUMNS.items():
         if channel not in log:
             continue
         source = log[channel]

@@ -1,16 +1,18 @@
 """The figures of Tran et al. 2021 (Figs. 6-7, 9-16 simulation, 18-26 experiment) from duav runs.
 
-Every function takes the runs (duavplot.runs.Run) and PlotOptions and returns matplotlib Figures
-by file stem, built with the object-oriented API (no pyplot state), so that tests can inspect
-their axes and lines. A figure that does not apply (k_2 without an F-SMFC run) is left out.
+Every function takes the runs (duav.plot.runs.Run), PlotOptions and a list for notes, and returns
+matplotlib Figures by file stem, built with the object-oriented API (no pyplot state), so that tests can inspect
+their axes and lines. A figure that does not apply (k_2 without an F-SMFC run) is left out, and so
+is a panel the runs are too short for (a corner window whose corner, its midpoint, comes after
+the last sample; the control zoom past the end): make_figures() says so in Figures.notes.
 
 | stem | paper | axes | lines per axes |
 | --- | --- | --- | --- |
 | tracking | Fig. 9 / 18 | 1 | z_d, z_cmd (if prefiltered), one per run |
-| corners | Fig. 10 / 19 | one per window (A-D) | as tracking |
+| corners | Fig. 10 / 19 | one per window (A-D) the runs reach | as tracking |
 | error | Fig. 11 / 20 | 1 | one per run |
 | rms_error | Fig. 12 / 21 | 1 | one per run |
-| control | Fig. 22 | 2 (whole run, zoom window) | one per run |
+| control | Fig. 22 | 2 (whole run, zoom window if the runs reach it) | one per run |
 | delta2, k2 | Figs. 13-14 / 23-24 | 1 | one per F-SMFC run |
 | phase_<run> (SMC) | Fig. 15 / 25 | 1 | trajectory, sliding line e' = -k_1 e |
 | phase_<run> (F-SMFC) | Fig. 16 / 26 | 2 | (e, e'): trajectory; (int e, e'): trajectory, and |
@@ -110,13 +112,31 @@ def fig_tracking(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
     return {"tracking": fig}
 
 
-def fig_corners(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
-    n = len(opts.windows)
+def _run_end_s(runs: Sequence[Run]) -> float:
+    """The last logged time of the longest run."""
+    ends = [float(np.nanmax(r["t_s"])) for r in runs if len(r["t_s"])]
+    return max(ends) if ends else 0.0
+
+
+def fig_corners(runs: Sequence[Run], opts: PlotOptions,
+                notes: Optional[List[str]] = None) -> Dict[str, Figure]:
+    end = _run_end_s(runs)
+    # A window is centred on its corner of eq. (31): without the corner it shows nothing of it.
+    windows = {k: w for k, w in opts.windows.items() if end >= 0.5 * (w[0] + w[1])}
+    left_out = [f"{k} ({a:g}-{b:g} s)" for k, (a, b) in opts.windows.items() if k not in windows]
+    if left_out and notes is not None:
+        what = "the corners figure" if not windows else "corner panel(s) " + ", ".join(left_out)
+        notes.append(f"corners: left out {what}: the runs end at {end:g} s, before the middle "
+                     f"of {'every window' if not windows else 'those windows'} "
+                     f"({', '.join(left_out)})")
+    if not windows:
+        return {}
+    n = len(windows)
     cols = 2 if n > 1 else 1
     rows = (n + cols - 1) // cols
     fig, axes = _new(rows, cols, height_in=3.2 * rows, width_in=opts.width_in)
     colors = _colors(runs)
-    for ax, (name, (t0, t1)) in zip(axes, opts.windows.items()):
+    for ax, (name, (t0, t1)) in zip(axes, windows.items()):
         base = runs[0]
         mask = (base["t_s"] >= t0) & (base["t_s"] <= t1)
         _reference_lines(ax, base, mask)
@@ -159,18 +179,26 @@ def fig_rms_error(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
     return {"rms_error": fig}
 
 
-def fig_control(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
-    fig, axes = _new(2, 1, height_in=6.5, width_in=opts.width_in)
+def fig_control(runs: Sequence[Run], opts: PlotOptions,
+                notes: Optional[List[str]] = None) -> Dict[str, Figure]:
     t0, t1 = opts.control_window
+    end = _run_end_s(runs)
+    zoom = end >= t1
+    if not zoom and notes is not None:
+        notes.append(f"control: left out the {t0:g}-{t1:g} s zoom panel: the runs end at "
+                     f"{end:g} s (choose another with --control-window)")
+    fig, axes = _new(2 if zoom else 1, 1, height_in=6.5 if zoom else 4.0, width_in=opts.width_in)
     for run, color in zip(runs, _colors(runs)):
         axes[0].plot(run["t_s"], run["tau_u_us"], color=color, lw=0.6, label=run.label)
-        m = (run["t_s"] >= t0) & (run["t_s"] <= t1)
-        axes[1].plot(run["t_s"][m], run["tau_u_us"][m], color=color, lw=0.8,
-                     marker=".", ms=2, label=run.label)
+        if zoom:
+            m = (run["t_s"] >= t0) & (run["t_s"] <= t1)
+            axes[1].plot(run["t_s"][m], run["tau_u_us"][m], color=color, lw=0.8,
+                         marker=".", ms=2, label=run.label)
     axes[0].set(xlabel="t [s]", ylabel="tau_u [us]  (PWM = 1580 + tau_u)",
                 title="Control signal after saturation (cf. Fig. 22)")
-    axes[1].set(xlabel="t [s]", ylabel="tau_u [us]", xlim=(t0, t1),
-                title=f"{t0:g}-{t1:g} s, every logged sample: where chattering shows")
+    if zoom:
+        axes[1].set(xlabel="t [s]", ylabel="tau_u [us]", xlim=(t0, t1),
+                    title=f"{t0:g}-{t1:g} s, every logged sample: where chattering shows")
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right")
@@ -365,14 +393,29 @@ FIGURE_FUNCTIONS: List[Callable[[Sequence[Run], PlotOptions], Dict[str, Figure]]
 ]
 
 
-def make_figures(runs: Sequence[Run], opts: Optional[PlotOptions] = None) -> Dict[str, Figure]:
+class Figures(dict):
+    """Figures by file stem, and `notes`: what was left out for the runs being too short."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.notes: List[str] = []
+
+
+# The figures that drop panels the runs do not reach, and say so.
+_NOTING = {fig_corners, fig_control}
+
+
+def make_figures(runs: Sequence[Run], opts: Optional[PlotOptions] = None) -> Figures:
     """Every applicable figure, by file stem, in FIGURE_FUNCTIONS order."""
     if not runs:
         raise ValueError("no runs to plot")
     opts = opts or PlotOptions()
-    figures: Dict[str, Figure] = {}
+    figures = Figures()
     for function in FIGURE_FUNCTIONS:
-        figures.update(function(runs, opts))
+        if function in _NOTING:
+            figures.update(function(runs, opts, figures.notes))
+        else:
+            figures.update(function(runs, opts))
     return figures
 
 

@@ -1,9 +1,7 @@
-#!/usr/bin/env python3
 """Read a duav LCM log (a run's run.lcmlog, or a file recorded by lcm-logger) into numpy arrays.
 
-    import sys; sys.path.insert(0, "scripts")
-    import duav_lcm
-    log = duav_lcm.read_log("out/sim_fsmfc/run.lcmlog")
+    from duav import lcmlog
+    log = lcmlog.read_log("out/sim_fsmfc/run.lcmlog")
     state = log["DUAV_STATE"]
     state.t_s, state.z_mm, state["z_d_mm"]      # one numpy array per field
     log["DUAV_GAINS"].mu_k                      # fixed-size arrays become (N, 3)
@@ -13,20 +11,18 @@ Messages are matched to their type by the LCM fingerprint in their first 8 bytes
 name works (a prefixed run, a renamed channel). Events of other types are counted in
 LcmLog.unknown and otherwise ignored.
 
-The generated Python types (package `duav`) live in the build tree. They are found, in order, in
-$DUAV_LCMTYPES_PYTHON (the folder that contains duav/), $DUAV_BUILD_DIR/lcmtypes/python,
-<repo>/build/lcmtypes/python, then the most recently built <repo>/build*/lcmtypes/python.
+The message types are the package's own (duav.state_t, ..., generated from lcmtypes/*.lcm when the
+package was built).
 
-Command line (.venv/bin/python scripts/duav_lcm.py --help):
-    duav_lcm.py LOG                 counts, types and time span per channel
-    duav_lcm.py LOG --csv CHANNEL   one channel as CSV on stdout
+Command line (installed as duav-log, or python -m duav.lcmlog):
+    duav-log LOG                 counts, types and time span per channel
+    duav-log LOG --csv CHANNEL   one channel as CSV on stdout
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import importlib
 import os
 import pathlib
 import signal
@@ -38,7 +34,7 @@ from typing import Any, Dict, List, Optional
 import lcm
 import numpy as np
 
-REPO_DIR = pathlib.Path(__file__).resolve().parents[1]
+from .columns import COLUMNS
 
 # LCM primitive types and the numpy dtypes that hold them without loss.
 _DTYPES = {
@@ -54,97 +50,17 @@ _DTYPES = {
 }
 
 # The columns of a run's timeseries.csv and where the same value travels in the LCM messages:
-# column -> (channel, field) or (channel, array field, index). Besides these, the CSV has `phase`,
-# state_t.mode as a name.
-CSV_COLUMNS = {
-    "t_s": ("DUAV_STATE", "t_s"),
-    "z_d_mm": ("DUAV_STATE", "z_d_mm"),
-    "zdot_d_mm_s": ("DUAV_STATE", "zdot_d_mm_s"),
-    "zddot_d_mm_s2": ("DUAV_STATE", "zddot_d_mm_s2"),
-    "z_cmd_mm": ("DUAV_STATE", "z_cmd_mm"),
-    "zdot_cmd_mm_s": ("DUAV_STATE", "zdot_cmd_mm_s"),
-    "zddot_cmd_mm_s2": ("DUAV_STATE", "zddot_cmd_mm_s2"),
-    "z_mm": ("DUAV_STATE", "z_mm"),
-    "zdot_mm_s": ("DUAV_STATE", "zdot_mm_s"),
-    "z_meas_mm": ("DUAV_STATE", "z_measured_mm"),
-    "zdot_est_mm_s": ("DUAV_STATE", "zdot_estimate_mm_s"),
-    "e_mm": ("DUAV_STATE", "error_mm"),
-    "e_ctrl_mm": ("DUAV_STATE", "control_error_mm"),
-    "tau_u_req_us": ("DUAV_COMMAND", "tau_u_requested_us"),
-    "tau_u_us": ("DUAV_COMMAND", "tau_u_applied_us"),
-    "tau_esc_us": ("DUAV_COMMAND", "tau_esc_us"),
-    "applied_pwm_us": ("DUAV_COMMAND", "applied_pwm_us"),
-    "saturated": ("DUAV_COMMAND", "saturated"),
-    "rate_limited": ("DUAV_COMMAND", "rate_limited"),
-    "sigma": ("DUAV_GAINS", "sigma"),
-    "k": ("DUAV_GAINS", "k"),
-    "delta": ("DUAV_GAINS", "delta"),
-    "kp": ("DUAV_GAINS", "kp"),
-    "ki": ("DUAV_GAINS", "ki"),
-    "kd": ("DUAV_GAINS", "kd"),
-    "integral": ("DUAV_GAINS", "integral"),
-    "tau_v_mm_s2": ("DUAV_GAINS", "tau_v_mm_s2"),
-    "mu_k_1": ("DUAV_GAINS", "mu_k", 0),
-    "mu_k_2": ("DUAV_GAINS", "mu_k", 1),
-    "mu_k_3": ("DUAV_GAINS", "mu_k", 2),
-    "mu_delta_1": ("DUAV_GAINS", "mu_delta", 0),
-    "mu_delta_2": ("DUAV_GAINS", "mu_delta", 1),
-    "mu_delta_3": ("DUAV_GAINS", "mu_delta", 2),
-}
-
-
-def _generated(path: pathlib.Path) -> bool:
-    """True when every module that duav/__init__.py imports has been generated."""
-    init = path / "duav" / "__init__.py"
-    if not init.is_file():
-        return False
-    modules = [line.split()[1][1:] for line in init.read_text().splitlines()
-               if line.startswith("from .")]
-    return bool(modules) and all((path / "duav" / f"{m}.py").is_file() for m in modules)
-
-
-def lcmtypes_dir() -> pathlib.Path:
-    """The folder that holds the generated Python package `duav` (see the module docstring)."""
-    candidates: List[pathlib.Path] = []
-    if os.environ.get("DUAV_LCMTYPES_PYTHON"):
-        candidates.append(pathlib.Path(os.environ["DUAV_LCMTYPES_PYTHON"]))
-    if os.environ.get("DUAV_BUILD_DIR"):
-        candidates.append(pathlib.Path(os.environ["DUAV_BUILD_DIR"]) / "lcmtypes" / "python")
-    candidates.append(REPO_DIR / "build" / "lcmtypes" / "python")
-    # A build folder that was configured but not built has duav/__init__.py and no types.
-    others = [p for p in REPO_DIR.glob("build*/lcmtypes/python") if _generated(p)]
-    others.sort(key=lambda p: (p / "duav" / "state_t.py").stat().st_mtime, reverse=True)
-    candidates.extend(others)
-    for path in candidates:
-        if _generated(path):
-            return path
-    raise RuntimeError(
-        "duav LCM types for Python not found; build them with "
-        "`cmake --build build --target duav_lcmtypes_python` or set DUAV_LCMTYPES_PYTHON to "
-        "<build>/lcmtypes/python (looked in: " + ", ".join(str(p) for p in candidates) + ")")
-
-
-def load_types() -> Any:
-    """The generated `duav` package, imported from lcmtypes_dir()."""
-    path = str(lcmtypes_dir())
-    if path not in sys.path:
-        sys.path.insert(0, path)
-    module = importlib.import_module("duav")
-    if not hasattr(module, "state_t"):
-        raise RuntimeError(f"the module `duav` imported from {module.__file__} is not the "
-                           "generated LCM package")
-    return module
+# column -> (channel, field) or (channel, array field, index), from the column dictionary
+# (duav/columns.csv). Besides these, the CSV has `phase`, state_t.mode as a name.
+CSV_COLUMNS = {c.name: (c.channel, c.field) if c.index is None else (c.channel, c.field, c.index)
+               for c in COLUMNS.values() if c.unit != "text"}
 
 
 def message_types() -> Dict[bytes, type]:
     """Every generated duav type, by its packed 8-byte LCM fingerprint."""
-    types = load_types()
-    result = {}
-    for name in dir(types):
-        cls = getattr(types, name)
-        if isinstance(cls, type) and hasattr(cls, "_get_packed_fingerprint"):
-            result[cls._get_packed_fingerprint()] = cls
-    return result
+    from . import MESSAGE_TYPES  # set by duav/__init__.py before it imports this module
+
+    return {cls._get_packed_fingerprint(): cls for cls in MESSAGE_TYPES.values()}
 
 
 @dataclass
@@ -236,8 +152,9 @@ def read_log(path: os.PathLike | str, prefix: str = "") -> LcmLog:
     stale = sorted(c for c in unknown if c.startswith("DUAV_"))
     if stale:
         warnings.warn(f"{path}: events on {', '.join(stale)} match no duav type in "
-                      f"{lcmtypes_dir()}; the generated types and the log come from different "
-                      "versions of lcmtypes/ (rebuild, or point DUAV_LCMTYPES_PYTHON elsewhere)",
+                      f"the installed duav package ({pathlib.Path(__file__).parent}); the package and "
+                      "the log come from different versions of lcmtypes/ (reinstall it: "
+                      "pip install . at the repository root)",
                       stacklevel=2)
 
     channels = {}
@@ -283,9 +200,9 @@ def _write_csv(data: ChannelData, out) -> None:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    # `duav_lcm.py LOG --csv DUAV_STATE | head` should end quietly, as other filters do.
+    # `duav-log LOG --csv DUAV_STATE | head` should end quietly, as other filters do.
     signal.signal(signal.SIGPIPE, signal.SIG_DFL)
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="duav-log", description=__doc__.split("\n\n")[0])
     parser.add_argument("log", help="run.lcmlog or a file recorded by lcm-logger")
     parser.add_argument("--prefix", default="", help="channel prefix of the run to read")
     parser.add_argument("--csv", metavar="CHANNEL", help="print this channel as CSV")

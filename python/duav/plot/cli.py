@@ -1,12 +1,17 @@
-"""duav_plot: the paper's figures from one or more duav runs.
+"""duav-plot: the paper's figures, or any columns, from one or more duav runs.
 
-    .venv/bin/python scripts/duav_plot.py out/compare/sim_pid out/compare/sim_smc \\
-        out/compare/sim_fsmfc --output out/compare/figures
+    duav-plot out/compare/sim_pid out/compare/sim_smc out/compare/sim_fsmfc -o out/compare/figures
+    duav-plot out/sim_pid out/sim_fsmfc --columns z_mm,z_d_mm,tau_u_us -o out/plots
+    duav-plot out/sim_fsmfc/timeseries.csv --columns k,delta --span 20:60
 
 Each RUN is a run's output folder (its run.lcmlog is read, else its timeseries.csv) or one of
-those files. Writes <stem>.png (and <stem>.pdf with --pdf) for every figure that applies, and
-manifest.json: per figure its axes, lines and the SHA-256 of the data it shows (also stored in
-each PNG as the text chunk "duav-data-sha256").
+those files. Without --columns: writes <stem>.png (and <stem>.pdf with --pdf) for every paper
+figure that applies and says on stderr which panels it left out because the runs are too short
+for them. With --columns: one figure, columns.png, the named timeseries.csv columns of every RUN
+against time, one axes per unit (the units: docs/telemetry.md, "Column dictionary").
+Both write manifest.json: per figure its axes, lines and the SHA-256 of the data it shows (also
+stored in each PNG as the text chunk "duav-data-sha256").
+Exit codes: 0 written, 2 bad input (an unreadable run, an unknown column or figure).
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import pathlib
 import sys
 from typing import Dict, List, Optional, Sequence, Tuple
 
+from .columns import parse_columns, plot_columns
 from .figures import DEFAULT_WINDOWS, PlotOptions, fingerprint, make_figures
 from .runs import Run, load_run
 
@@ -64,17 +70,23 @@ def save_figures(figures: Dict[str, object], out_dir: pathlib.Path, pdf: bool = 
 
 def load_runs(paths: Sequence[str], labels: Sequence[str], prefer: str) -> List[Run]:
     if labels and len(labels) != len(paths):
-        raise SystemExit(f"duav_plot: {len(labels)} --label for {len(paths)} runs")
+        raise SystemExit(f"duav-plot: {len(labels)} --label for {len(paths)} runs")
     return [load_run(p, label=(labels[i] if labels else None), prefer=prefer)
             for i, p in enumerate(paths)]
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    parser = argparse.ArgumentParser(prog="duav_plot", description=__doc__.split("\n\n")[0],
+    parser = argparse.ArgumentParser(prog="duav-plot", description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog=__doc__.split("\n\n", 1)[1])
     parser.add_argument("runs", nargs="+", metavar="RUN", help="run folder, run.lcmlog or .csv")
-    parser.add_argument("--output", "-o", default="figures", help="folder for the figures")
+    parser.add_argument("--output", "-o", default="figures", metavar="DIR",
+                        help="folder for the figures (default ./figures)")
+    parser.add_argument("--columns", metavar="COL,COL,...", type=str,
+                        help="plot these timeseries.csv columns against time instead of the "
+                             "paper's figures (e.g. z_mm,z_d_mm,tau_u_us)")
+    parser.add_argument("--span", type=_span, metavar="T0:T1",
+                        help="with --columns: only this time span, s")
     parser.add_argument("--label", action="append", default=[],
                         help="legend label per RUN, in order (default PID/SMC/F-SMFC)")
     parser.add_argument("--window", action="append", type=_window, default=[],
@@ -87,7 +99,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help="zoom of the control-signal figure (default 100:102)")
     parser.add_argument("--csv", action="store_true", help="read timeseries.csv, not run.lcmlog")
     parser.add_argument("--pdf", action="store_true", help="write PDF as well as PNG")
-    parser.add_argument("--dpi", type=int, default=110)
+    parser.add_argument("--dpi", type=int, default=110, metavar="N")
     parser.add_argument("--only", action="append", default=[], metavar="STEM",
                         help="write only these figures (e.g. tracking)")
     parser.add_argument("--quiet", "-q", action="store_true")
@@ -100,17 +112,24 @@ def main(argv: Optional[List[str]] = None) -> int:
         opts.control_window = args.control_window
     try:
         runs = load_runs(args.runs, args.label, "csv" if args.csv else "lcmlog")
+        notes: List[str] = []
+        if args.columns is not None:
+            figures = {"columns": plot_columns(runs, parse_columns(args.columns), span=args.span)}
+        else:
+            figures = make_figures(runs, opts)
+            notes = figures.notes
     except (OSError, KeyError, ValueError, RuntimeError) as e:
-        print(f"duav_plot: {e}", file=sys.stderr)
+        print(f"duav-plot: {e}", file=sys.stderr)
         return 2
-    figures = make_figures(runs, opts)
     if args.only:
         unknown = sorted(set(args.only) - set(figures))
         if unknown:
-            print(f"duav_plot: no figure {', '.join(unknown)} for these runs "
+            print(f"duav-plot: no figure {', '.join(unknown)} for these runs "
                   f"(have {', '.join(figures)})", file=sys.stderr)
             return 2
         figures = {k: v for k, v in figures.items() if k in args.only}
+    for note in notes:
+        print(f"duav-plot: {note}", file=sys.stderr)
     manifest = save_figures(figures, pathlib.Path(args.output), pdf=args.pdf, dpi=args.dpi)
     if not args.quiet:
         for stem, info in manifest.items():

@@ -26,10 +26,12 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import laws, study
-from .cli import PNG_KEY, describe
-from .figures import Figure, _new, fingerprint, make_figures
-from .runs import CONTROLLER_NAMES, load_run
+from duav.plot import laws
+from duav.plot.cli import PNG_KEY, describe
+from duav.plot.figures import Figure, _new, fingerprint, make_figures
+from duav.plot.runs import CONTROLLER_NAMES, load_run
+
+from . import study
 
 REPO_DIR = study.REPO_DIR
 DOC = REPO_DIR / "docs" / "reproduction.md"
@@ -1163,7 +1165,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         DATA.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
         DOC.write_text(text)
     except OutOfDate as e:
-        print(f"reproduce: {e}\n  revise the text in scripts/duavplot/report.py, then "
+        print(f"reproduce: {e}\n  revise the text in scripts/reproduction/report.py, then "
               f"`scripts/reproduce.sh --reuse {work}`" + ("" if args.work else
                                                             " (after rerunning with --work DIR)"),
               file=sys.stderr)
