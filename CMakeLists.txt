@@ -42,12 +42,14 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
 find_package(Threads REQUIRED)
 find_package(lcm REQUIRED)
+include(GNUInstallDirs)
 
 configure_file(include/duav/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/duav/version.hpp" @ONLY)
 
 add_subdirectory(lcmtypes)
 add_subdirectory(src)
 add_subdirectory(apps)
+include(cmake/install.cmake)
 
 if(DUAV_BUILD_TESTS)
   enable_testing()

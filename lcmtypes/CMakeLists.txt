@@ -20,12 +20,16 @@ file(MAKE_DIRECTORY "${DUAV_LCMTYPES_CPP_DIR}" "${DUAV_LCMTYPES_PYTHON_DIR}"
 lcm_wrap_types(CPP_HEADERS DUAV_LCM_CPP_HEADERS CPP11 DESTINATION "${DUAV_LCMTYPES_CPP_DIR}"
                ${DUAV_LCM_TYPES})
 lcm_add_library(duav_lcmtypes CPP ${DUAV_LCM_CPP_HEADERS})
-target_include_directories(duav_lcmtypes INTERFACE "${DUAV_LCMTYPES_CPP_DIR}")
+target_include_directories(duav_lcmtypes INTERFACE "$<BUILD_INTERFACE:${DUAV_LCMTYPES_CPP_DIR}>"
+  "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
 add_library(duav::lcmtypes ALIAS duav_lcmtypes)
 
 lcm_wrap_types(PYTHON_SOURCES DUAV_LCM_PYTHON_SOURCES DESTINATION "${DUAV_LCMTYPES_PYTHON_DIR}"
                ${DUAV_LCM_TYPES})
 add_custom_target(duav_lcmtypes_python ALL DEPENDS ${DUAV_LCM_PYTHON_SOURCES})
+# For the install rules (cmake/install.cmake).
+set(DUAV_LCM_CPP_HEADERS "${DUAV_LCM_CPP_HEADERS}" PARENT_SCOPE)
+set(DUAV_LCM_PYTHON_SOURCES "${DUAV_LCM_PYTHON_SOURCES}" PARENT_SCOPE)
 
 find_package(Java 11 COMPONENTS Development)
 if(Java_FOUND)

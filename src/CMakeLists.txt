@@ -4,7 +4,8 @@ file(GLOB_RECURSE DUAV_CORE_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DI
 add_library(duav_core ${DUAV_CORE_SOURCES})
 add_library(duav::core ALIAS duav_core)
 target_include_directories(duav_core PUBLIC
-  "${PROJECT_SOURCE_DIR}/include" "${PROJECT_BINARY_DIR}/generated")
+  "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include;${PROJECT_BINARY_DIR}/generated>"
+  "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
 target_link_libraries(duav_core
   PUBLIC Eigen3::Eigen Threads::Threads
   PUBLIC yaml-cpp

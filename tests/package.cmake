@@ -1,10 +1,21 @@
-# duav as a package (issue 16): the Python package pip-installed into a fresh venv decodes a run.
+# duav as a package (issue 16): the Python package pip-installed into a fresh venv decodes a run;
+# a project of its own builds and runs against `cmake --install` of this build (find_package).
 set(_duav_package_dir "${CMAKE_CURRENT_SOURCE_DIR}/integration/package")
 add_test(NAME package.python
   COMMAND ${DUAV_VENV}/bin/python -m pytest -q -p no:cacheprovider
     ${_duav_package_dir}/test_pip_install.py)
 set_tests_properties(package.python PROPERTIES
   ENVIRONMENT "DUAV_RUN=$<TARGET_FILE:duav_run>" LABELS "integration;package" TIMEOUT 300)
+# Not under the sanitizers: their link flags are this build's own (add_link_options), not the
+# exported targets'.
+if(NOT DUAV_SANITIZE)
+  add_test(NAME package.cmake_consumer
+    COMMAND ${DUAV_VENV}/bin/python -m pytest -q -p no:cacheprovider
+      ${_duav_package_dir}/test_cmake_consumer.py)
+  set_tests_properties(package.cmake_consumer PROPERTIES
+    ENVIRONMENT "DUAV_RUN=$<TARGET_FILE:duav_run>;DUAV_BUILD_DIR=${PROJECT_BINARY_DIR};DUAV_CMAKE=${CMAKE_COMMAND};DUAV_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
+    LABELS "integration;package" TIMEOUT 600)
+endif()
 
 # Every Python test imports the duav package from the venv: say early when it is not installed, or
 # when it is another source tree's editable install (a venv shared between checkouts).
