@@ -1,4 +1,4 @@
-"""Build hook of the duav Python package (metadata in pyproject.toml): runs lcm-gen --python from
+"""Layout and build hook of the duav Python package (metadata in pyproject.toml): runs lcm-gen --python from
 the `lcm` wheel (a build requirement, 1.5.3 like the C++ side) on lcmtypes/*.lcm and puts the
 generated modules (duav/<type>_t.py) into the package, so `from duav import state_t` works from
 an installed copy with no build tree. duav/__init__.py imports whatever *_t modules it finds."""
@@ -51,6 +51,9 @@ class BuildPyWithLcmTypes(build_py):
                            else pathlib.Path(self.build_lib) / "duav")
 
 
-setup(cmdclass={"build_py": BuildPyWithLcmTypes},
+setup(package_dir={"": "python"},
+      packages=["duav", "duav.plot"],
+      package_data={"duav": ["columns.csv"]},
+      cmdclass={"build_py": BuildPyWithLcmTypes},
       # setuptools' scratch folder, away from CMake's build/.
       options={"build": {"build_base": "build-python"}})

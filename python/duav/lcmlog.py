@@ -34,6 +34,7 @@ from typing import Any, Dict, List, Optional
 import lcm
 import numpy as np
 
+from . import MESSAGE_TYPES
 from .columns import COLUMNS
 
 # LCM primitive types and the numpy dtypes that hold them without loss.
@@ -58,8 +59,6 @@ CSV_COLUMNS = {c.name: (c.channel, c.field) if c.index is None else (c.channel, 
 
 def message_types() -> Dict[bytes, type]:
     """Every generated duav type, by its packed 8-byte LCM fingerprint."""
-    from . import MESSAGE_TYPES  # set by duav/__init__.py before it imports this module
-
     return {cls._get_packed_fingerprint(): cls for cls in MESSAGE_TYPES.values()}
 
 
@@ -207,11 +206,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument("--prefix", default="", help="channel prefix of the run to read")
     parser.add_argument("--csv", metavar="CHANNEL", help="print this channel as CSV")
     args = parser.parse_args(argv)
-    log = read_log(args.log, prefix=args.prefix)
-    if args.csv:
-        _write_csv(log[args.csv], sys.stdout)
-    else:
-        _print_overview(log)
+    try:
+        log = read_log(args.log, prefix=args.prefix)
+        if args.csv:
+            _write_csv(log[args.csv], sys.stdout)
+        else:
+            _print_overview(log)
+    except (OSError, KeyError, ValueError) as e:
+        print(f"duav-log: {args.log}: {e}", file=sys.stderr)
+        return 2
     return 0
 
 

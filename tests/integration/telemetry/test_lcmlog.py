@@ -137,3 +137,9 @@ def test_command_line_overview_and_csv(log_path):
     assert len(table) == 1 + 3
     row = dict(zip(header, table[2].split(",")))
     assert float(row["k"]) == 13.65 and float(row["mu_k_3"]) == 0.5
+    missing = subprocess.run([str(script), str(log_path.parent / "nothing.lcmlog")],
+                             capture_output=True, text=True)
+    assert missing.returncode == 2 and "nothing.lcmlog" in missing.stderr
+    no_channel = subprocess.run([str(script), str(log_path), "--csv", "DUAV_NOPE"],
+                                capture_output=True, text=True)
+    assert no_channel.returncode == 2 and "no channel 'DUAV_NOPE'" in no_channel.stderr
