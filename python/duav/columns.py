@@ -6,6 +6,10 @@ dimensionless number (membership degrees, 0/1 flags), `text` a name. A column wh
 on the controller lists it per controller: `smc:1/s fsmfc:1/s^2`.
 
     python -m duav.columns              the dictionary as the Markdown table of docs/telemetry.md
+
+The C++ writer names the same columns in csv_columns() (src/core/output/csv_sink.cpp); the test
+telemetry.columns holds the two, lcmtypes/*.lcm and the docs together. The table is laid out to
+become the one telemetry field table the C++ side generates its list from.
 """
 
 from __future__ import annotations
