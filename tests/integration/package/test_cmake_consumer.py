@@ -1,11 +1,15 @@
 """cmake --install of this build into a fresh prefix, then tests/consumer, a project of its own,
 configures with find_package(duav) against that prefix alone, builds, and flies the simulated
 plant through the installed libraries: the RMSE its own sink computes from every tick equals the
-run summary's, and both equal what this build's duav_run reports for the same run. The installed
-Python package (DUAV_PYTHONPATH) decodes that run's log, and the installed jar exists."""
+run summary's, and both equal what this build's duav_run reports for the same run. Through a
+process of its own, a vehicle held at z = 0 on the first ramp of eq. (31) (z_d = 10 mm/s * t for
+t < 30 s), the RMSE is the closed form 10 mm/s * dt * sqrt((N - 1)(2N - 1) / 6) over the N ticks
+t_k = k dt. The installed Python package (DUAV_PYTHONPATH) decodes the run's log, and the
+installed jar exists."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import pathlib
 import subprocess
@@ -56,6 +60,13 @@ def test_consumer_project_builds_and_runs_against_an_install_tree(duav_run, tmp_
     assert rmse_summary == summary["metrics"]["rmse_mm"]  # the same library, the same run
     assert abs(rmse_sink - rmse_summary) <= 1e-12 * rmse_summary
     assert values["lcm_roundtrip"] == ["1", repr(rmse_summary)]
+
+    # Held on the ground: e_k = -z_d(t_k) = -10 mm/s * k * 1 ms, k = 0 .. N - 1.
+    n, dt_s = 20000, 0.001
+    closed_form_mm = 10.0 * dt_s * math.sqrt((n - 1) * (2 * n - 1) / 6)  # 115.466 mm
+    assert values["grounded_samples"] == [str(n), str(n)]
+    for rmse in values["grounded_rmse_mm"]:
+        assert abs(float(rmse) - closed_form_mm) <= 1e-9 * closed_form_mm, (rmse, closed_form_mm)
 
     pythonpath, jar = (consumer / "duav_paths.txt").read_text().splitlines()
     assert pathlib.Path(jar).is_file() or jar == ""
