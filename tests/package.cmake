@@ -33,3 +33,17 @@ elseif(_duav_package MATCHES "/python/duav$" AND NOT _duav_package STREQUAL _dua
     "the Python tests would test that code. Reinstall it from here (`${DUAV_VENV}/bin/python -m "
     "pip install --no-build-isolation -e ${PROJECT_SOURCE_DIR}`) or use a venv of this tree.")
 endif()
+# This tree's editable install holds the LCM modules lcm-gen wrote when it was installed: after a
+# change to lcmtypes/ they are stale until it is reinstalled.
+if(_duav_import EQUAL 0 AND _duav_package STREQUAL _duav_here)
+  file(GLOB _duav_lcm_sources "${PROJECT_SOURCE_DIR}/lcmtypes/*.lcm")
+  foreach(source ${_duav_lcm_sources})
+    get_filename_component(_duav_type ${source} NAME_WE)
+    set(_duav_module "${_duav_here}/${_duav_type}.py")
+    if(NOT EXISTS "${_duav_module}" OR "${source}" IS_NEWER_THAN "${_duav_module}")
+      message(WARNING "duav: ${_duav_module} is missing or older than ${source}: reinstall the "
+        "duav Python package (`bash scripts/setup.sh`, or `${DUAV_VENV}/bin/python -m pip install "
+        "--no-build-isolation -e ${PROJECT_SOURCE_DIR}`) so that Python sees the LCM types.")
+    endif()
+  endforeach()
+endif()
