@@ -53,8 +53,12 @@ def plot_columns(runs: Sequence[Run], names: Sequence[str],
                 raise ValueError(f"{run.source} has no column {name!r}")
             groups.setdefault(_unit(run, name), []).append((run, name))
     labels = [run.label for run in runs]
-    if len(set(labels)) < len(labels):  # e.g. two PID runs: say which folder each came from
-        labels = [f"{run.label} ({run.source.parent.name})" for run in runs]
+    # Two PID runs: say which folder each came from; one run's log and CSV: which file.
+    for where in (lambda r: r.source.parent.name,
+                  lambda r: f"{r.source.parent.name}/{r.source.name}"):
+        if len(set(labels)) == len(labels):
+            break
+        labels = [f"{run.label} ({where(run)})" for run in runs]
     fig = Figure(figsize=(width_in, 1.0 + 3.0 * len(groups)), layout="constrained")
     axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (unit, members) in zip(axes, groups.items()):

@@ -219,6 +219,16 @@ def test_columns_of_several_runs_overlay_with_units(short_compare, tmp_path):
         assert np.array_equal(line.get_ydata(), run_[column], equal_nan=True)
 
 
+def test_columns_of_one_run_from_its_log_and_its_csv_coincide(short_compare):
+    log = load_run(short_compare / "sim_smc")
+    table = load_run(short_compare / "sim_smc" / "timeseries.csv")
+    (ax,) = plot_columns([log, table], ["e_mm"]).axes
+    a, b = ax.get_lines()
+    assert (a.get_label(), b.get_label()) == ("SMC (sim_smc/run.lcmlog): e_mm",
+                                              "SMC (sim_smc/timeseries.csv): e_mm")
+    assert np.array_equal(a.get_ydata(), b.get_ydata())  # the CSV round-trips the log's doubles
+
+
 def test_columns_whose_unit_depends_on_the_controller_get_an_axes_each(runs):
     pid, smc, fsmfc = runs
     fig = plot_columns([smc, fsmfc], ["k", "mu_k_1"], span=(10.0, 20.0))
