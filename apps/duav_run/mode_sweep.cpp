@@ -14,6 +14,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "duav/config.hpp"
 #include "duav/error.hpp"
 #include "duav/sweep.hpp"
 #include "mode.hpp"
@@ -134,6 +135,23 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
       return kExitBadInput;
     }
     if (n < plan.runs.size()) plan.runs.resize(n);
+  }
+  if (duration_s) {
+    // --duration against each run's sample time before anything runs (every job checks it again):
+    // the first run of each config, and every run that sets run.sample_time_s itself.
+    std::vector<bool> arm_checked(plan.arms.size(), false);
+    for (const SweepRun& r : plan.runs) {
+      bool sets_dt = false;
+      for (const auto& o : r.overrides) sets_dt = sets_dt || o.rfind("run.sample_time_s=", 0) == 0;
+      if (arm_checked[r.arm] && !sets_dt) continue;
+      arm_checked[r.arm] = true;
+      const SweepArm& arm = plan.arms[r.arm];
+      const double dt =
+          parse_config(arm.config_text, arm.config_path, r.overrides).run.sample_time_s;
+      if (const auto problem = run_duration_problem(*duration_s, dt)) {
+        throw ConfigError("--duration", "", 0, *problem);
+      }
+    }
   }
   const std::string out_dir = common.output.empty() ? "out/" + plan.spec.name : common.output;
 

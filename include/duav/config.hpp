@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -82,6 +83,17 @@ ExperimentConfig load_config(const std::string& path, const std::vector<std::str
 /// The same from YAML text; `source_name` is used in error messages.
 ExperimentConfig parse_config(const std::string& yaml_text, const std::string& source_name,
                               const std::vector<std::string>& overrides);
+
+/// The most control ticks one run may hold: 10^9, i.e. 11.6 days at 1 kHz. Longer is no
+/// experiment this tool runs, and the bound keeps every tick count and time far inside the
+/// range where they are exact.
+constexpr double kMaxRunTicks = 1e9;
+
+/// Why a run of `duration_s` cannot be run at `sample_time_s` (> 0): not a positive finite
+/// number, shorter than one control tick, or more than kMaxRunTicks ticks; nothing when it can.
+/// Used for run.duration_s and for every duration given on the command line (--duration), so
+/// that the experiment loop only sees runs it can count.
+std::optional<std::string> run_duration_problem(double duration_s, double sample_time_s);
 
 const char* to_string(ControllerParams::Kind kind);
 

@@ -4,6 +4,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cstddef>
 #include <limits>
 #include <map>
 #include <memory>
@@ -33,6 +34,16 @@ struct ConfigOrigin {
   std::set<std::string> overridden_keys;  ///< dotted keys set by --set
 };
 
+/// Most nodes a configuration document may hold, an alias counted each time it is used: the
+/// configs are a few hundred nodes, and a document of aliases of aliases would otherwise expand
+/// exponentially in every walk of the tree (the duplicate-key check, the effective-config echo).
+constexpr std::size_t kMaxYamlNodes = 100000;
+
+/// Parses YAML text into a tree. Throws ConfigError naming `source` (and the line) for a syntax
+/// error, for a key given twice in one mapping at any depth (yaml-cpp would silently keep the
+/// first; the error names the key and both lines), and for more than kMaxYamlNodes nodes.
+YAML::Node load_yaml(const std::string& text, const std::string& source);
+
 class ConfigSection {
  public:
   ConfigSection(YAML::Node node, std::shared_ptr<const ConfigOrigin> origin, std::string path);
@@ -43,6 +54,10 @@ class ConfigSection {
                        std::int64_t max);
   bool boolean(const std::string& key, bool fallback);
   std::string string(const std::string& key, const std::string& fallback);
+  /// A string that names one folder (run and sweep names become output folders): non-empty, not
+  /// "." or "..", at most 200 characters, no '/', '\\' or control characters, so that it can
+  /// never reach outside the folder it is put in.
+  std::string folder_name(const std::string& key, const std::string& fallback);
   std::vector<double> numbers(const std::string& key, const std::vector<double>& fallback);
   template <typename Enum>
   Enum choice(const std::string& key, Enum fallback,

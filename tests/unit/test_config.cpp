@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <limits>
 #include <string>
 
 #include "duav/config.hpp"
@@ -205,6 +206,148 @@ TEST(Config, ReferencesAreBuiltFromTheirSections) {
   EXPECT_DOUBLE_EQ(ref->at(1.0).z_mm, 100.0);
   EXPECT_DOUBLE_EQ(ref->at(3.0).z_mm, 150.0);
   EXPECT_DOUBLE_EQ(ref->end_time_s(), 20.0);
+}
+
+// ---- duplicate keys (yaml-cpp keeps the first one silently) ------------------------------------
+
+TEST(Config, DuplicateKeyInASectionNamesBothLines) {
+  const ConfigError e = expect_config_error(
+      "controller: {type: pid}\nrun:\n  sample_time_s: 0.01\n  duration_s: 300\n"
+      "  sample_time_s: 0.5\n");
+  EXPECT_EQ(e.file(), "test.yaml");
+  EXPECT_EQ(e.key(), "run.sample_time_s");
+  EXPECT_EQ(e.line(), 5);
+  EXPECT_NE(std::string(e.what()).find("duplicate key: given on line 3 and again on line 5"),
+            std::string::npos)
+      << e.what();
+}
+
+TEST(Config, DuplicateSectionIsAnError) {
+  const ConfigError e =
+      expect_config_error("run:\n  duration_s: 300\ncontroller: {type: pid}\nrun:\n  seed: 4\n");
+  EXPECT_EQ(e.key(), "run");
+  EXPECT_EQ(e.line(), 4);
+  EXPECT_NE(std::string(e.what()).find("line 1 and again on line 4"), std::string::npos);
+}
+
+TEST(Config, DuplicateKeyDeepInAListAndInFlowStyle) {
+  const ConfigError in_list = expect_config_error(
+      "controller: {type: pid}\ndisturbance:\n  - {type: sine, amplitude_mm_s2: 1}\n"
+      "  - type: constant\n    amplitude_mm_s2: 1\n    type: sine\n");
+  EXPECT_EQ(in_list.key(), "disturbance[1].type");
+  EXPECT_EQ(in_list.line(), 6);
+  const ConfigError flow = expect_config_error("controller: {type: pid, type: smc}\n");
+  EXPECT_EQ(flow.key(), "controller.type");
+  EXPECT_EQ(flow.line(), 1);
+  // The hardware section is read by the rig, but the document is checked whole.
+  EXPECT_EQ(expect_config_error("controller: {type: pid}\nhardware:\n  baud: 1\n  baud: 2\n").key(),
+            "hardware.baud");
+}
+
+TEST(Config, SameKeyInDifferentSectionsIsFine) {
+  const ExperimentConfig c = parse_config(
+      "controller: {type: pid}\nplant: {tau_esc0_us: 1580}\nactuator: {tau_esc0_us: 1580}\n",
+      "inline", {});
+  EXPECT_DOUBLE_EQ(c.actuator.tau_esc0_us, 1580.0);
+}
+
+TEST(Config, AliasBombIsRefusedNotExpanded) {
+  // Each level doubles: 2^20 uses of the scalar once aliases are followed.
+  std::string yaml = "a0: &a0 [x, x]\n";
+  for (int i = 1; i <= 20; ++i) {
+    yaml += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [*a" + std::to_string(i - 1) +
+            ", *a" + std::to_string(i - 1) + "]\n";
+  }
+  const ConfigError e = expect_config_error(yaml);
+  EXPECT_NE(std::string(e.what()).find("more than 100000 nodes"), std::string::npos) << e.what();
+}
+
+// ---- durations the loop could not count
+// ----------------------------------------------------------
+
+TEST(Config, ImpossibleDurationsAreRejected) {
+  const std::string base = "controller: {type: pid}\nreference: {type: hold, z_mm: 10}\n";
+  for (const char* d : {"1e300", "1e17", ".inf", "1e-9"}) {
+    const ConfigError e = expect_config_error(base + "run:\n  duration_s: " + d + "\n");
+    EXPECT_EQ(e.key(), "run.duration_s") << d;
+    EXPECT_EQ(e.line(), 4) << d;
+  }
+  // 1e-9 s is shorter than a tick; 1e17 s at 1 ms is 1e20 ticks (llround would overflow).
+  EXPECT_NE(std::string(expect_config_error(base + "run: {duration_s: 1e-9}\n").what())
+                .find("shorter than one control tick"),
+            std::string::npos);
+  EXPECT_NE(std::string(expect_config_error(base + "run: {duration_s: 1e17}\n").what())
+                .find("at most 1e+09 ticks"),
+            std::string::npos);
+  // The bound itself: 10^9 ticks of 1 ms is a run; one tick more is not.
+  EXPECT_NO_THROW(parse_config(base + "run: {duration_s: 1e6, sample_time_s: 0.001}\n", "t", {}));
+  expect_config_error(base + "run: {duration_s: 1000000.001, sample_time_s: 0.001}\n");
+  // One whole tick is the shortest run.
+  EXPECT_NO_THROW(parse_config(base + "run: {duration_s: 0.01, sample_time_s: 0.01}\n", "t", {}));
+}
+
+TEST(Config, RunDurationProblemCoversTheCommandLine) {
+  EXPECT_FALSE(run_duration_problem(280.0, 0.001));
+  EXPECT_TRUE(run_duration_problem(std::numeric_limits<double>::infinity(), 0.001));
+  EXPECT_TRUE(run_duration_problem(std::numeric_limits<double>::quiet_NaN(), 0.001));
+  EXPECT_TRUE(run_duration_problem(-1.0, 0.001));
+  EXPECT_TRUE(run_duration_problem(0.0, 0.001));
+  EXPECT_TRUE(run_duration_problem(0.0009, 0.001));
+  EXPECT_TRUE(run_duration_problem(1e17, 0.001));
+  EXPECT_FALSE(run_duration_problem(0.001, 0.001));
+}
+
+// ---- --set and names ---------------------------------------------------------------------------
+
+TEST(Config, HugeListIndexIsPastTheEnd) {
+  const std::string yaml = "controller: {type: pid}\ndisturbance: [{type: constant}]\n";
+  const ConfigError e = expect_config_error(yaml, {"disturbance.99999999999999999999.x=3"});
+  EXPECT_EQ(e.key(), "disturbance.99999999999999999999.x");
+  EXPECT_NE(std::string(e.what()).find("past the end of the list, which has 1 entry"),
+            std::string::npos)
+      << e.what();
+  EXPECT_NE(std::string(expect_config_error(yaml, {"disturbance.1=3"}).what()).find("past the end"),
+            std::string::npos);
+}
+
+TEST(Config, EmptyOverrideValueIsAnError) {
+  for (const char* o : {"noise.std_mm=", "noise.std_mm=  "}) {
+    const ConfigError e = expect_config_error("controller: {type: pid}\n", {o});
+    EXPECT_EQ(e.key(), "noise.std_mm");
+    EXPECT_NE(std::string(e.what()).find("has no value"), std::string::npos) << e.what();
+  }
+  // An explicit null is the way to say "the default".
+  EXPECT_NO_THROW(parse_config("controller: {type: pid}\n", "t", {"noise.std_mm=~"}));
+}
+
+TEST(Config, DuplicateKeyInAnOverrideValue) {
+  const ConfigError e =
+      expect_config_error("controller: {type: pid}\n", {"noise={std_mm: 1, std_mm: 2}"});
+  EXPECT_EQ(e.key(), "noise");
+  EXPECT_NE(std::string(e.what()).find("duplicate key"), std::string::npos);
+}
+
+TEST(Config, RunNameIsOneFolderName) {
+  for (const char* name : {"../../x", "a/b", "..", ".", "a\\\\b", "''"}) {
+    const ConfigError e =
+        expect_config_error("controller: {type: pid}\n", {std::string("name=") + name});
+    EXPECT_EQ(e.key(), "name") << name;
+    EXPECT_EQ(e.line(), 0) << name;
+  }
+  const ConfigError in_file = expect_config_error("controller: {type: pid}\nname: ../up\n");
+  EXPECT_EQ(in_file.line(), 2);
+  EXPECT_EQ(parse_config("controller: {type: pid}\nname: fsmfc_run-2.b\n", "t", {}).run.name,
+            "fsmfc_run-2.b");
+}
+
+TEST(Config, DirectoryAsConfigSaysSo) {
+  try {
+    load_config(DUAV_SOURCE_DIR "/configs", {});
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), DUAV_SOURCE_DIR "/configs");
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -23,12 +23,7 @@ struct Common {
 };
 
 YAML::Node load_root(const std::string& text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(source, "", e.mark.line + 1, "YAML syntax error: " + e.msg);
-  }
+  YAML::Node root = load_yaml(text, source);
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap()) throw ConfigError(source, "", 1, "the top level must be a mapping");
   return root;

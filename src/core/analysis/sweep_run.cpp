@@ -45,6 +45,11 @@ SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
       config.run.sample_time_s, config.noise, config.run.seed);
   ExperimentOptions options;
   options.duration_s = duration_s.value_or(config.run.duration_s);
+  if (duration_s) {
+    if (const auto problem = run_duration_problem(*duration_s, config.run.sample_time_s)) {
+      throw ConfigError("--duration", "", 0, *problem);
+    }
+  }
   options.realtime_factor = 0.0;  // a sweep never paces (expand_sweep also sets it to 0)
   if (config.plant.lag.placement == LagPlacement::kReference) {
     options.reference_prefilter_time_constant_s = config.plant.lag.time_constant_s;

@@ -175,12 +175,7 @@ SweepParameter parse_parameter(ConfigSection& s, SweepSpec::Mode mode) {
 
 SweepSpec parse_sweep(const std::string& yaml_text, const std::string& source_name,
                       const std::string& base_dir) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(source_name, "", e.mark.line + 1, "YAML syntax error: " + e.msg);
-  }
+  const YAML::Node root = load_yaml(yaml_text, source_name);
   if (!root.IsMap()) throw ConfigError(source_name, "", 1, "a sweep file is a mapping of keys");
   auto origin = std::make_shared<ConfigOrigin>();
   origin->file = source_name;
@@ -188,10 +183,7 @@ SweepSpec parse_sweep(const std::string& yaml_text, const std::string& source_na
 
   SweepSpec spec;
   spec.source_file = source_name;
-  spec.name = top.string("name", "sweep");
-  if (spec.name.empty() || spec.name.find('/') != std::string::npos) {
-    top.fail("name", "must be a non-empty name without '/'");
-  }
+  spec.name = top.folder_name("name", "sweep");
   {
     const YAML::Node configs = top.raw("configs");
     if (!configs.IsDefined() || !configs.IsSequence() || configs.size() == 0) {

@@ -2,9 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
+#include <system_error>
 
 #include "duav/config_reader.hpp"
 #include "duav/error.hpp"
@@ -17,6 +21,20 @@ namespace {
 
 bool is_index(const std::string& part) {
   return !part.empty() && part.find_first_not_of("0123456789") == std::string::npos;
+}
+
+/// The list entry `part` names (is_index(part)), or throws when the list has no such entry; an
+/// index too long for any integer type is past the end of every list too.
+std::size_t list_index(const YAML::Node& list, const std::string& part, const std::string& key,
+                       const std::string& source) {
+  std::size_t idx = 0;
+  const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), idx);
+  if (ec != std::errc() || end != part.data() + part.size() || idx >= list.size()) {
+    throw ConfigError(source + " (--set " + key + ")", key, 0,
+                      "index " + part + " is past the end of the list, which has " +
+                          std::to_string(list.size()) + (list.size() == 1 ? " entry" : " entries"));
+  }
+  return idx;
 }
 
 std::vector<std::string> split_key(const std::string& key) {
@@ -37,11 +55,19 @@ std::string apply_override(YAML::Node& root, const std::string& assignment,
   }
   const std::string key = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
+  if (text.find_first_not_of(" \t") == std::string::npos) {
+    // YAML reads an empty value as null, i.e. the default: almost always a forgotten value.
+    throw ConfigError(source + " (--set " + key + ")", key, 0,
+                      "has no value: give --set " + key +
+                          "=VALUE (to keep the default, leave the --set out; an explicit null "
+                          "is written ~)");
+  }
   YAML::Node value;
   try {
-    value = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError("--set", key, 0, "value is not valid YAML: " + e.msg);
+    value = load_yaml(text, "--set " + key);
+  } catch (const ConfigError& e) {
+    throw ConfigError(source + " (--set " + key + ")", key, 0,
+                      std::string("value is not valid YAML: ") + e.what());
   }
   const auto parts = split_key(key);
   if (parts.empty()) throw ConfigError("--set", key, 0, "empty key");
@@ -52,12 +78,7 @@ std::string apply_override(YAML::Node& root, const std::string& assignment,
     const std::string& p = parts[i];
     YAML::Node next;
     if (cur.IsSequence() && is_index(p)) {
-      const std::size_t idx = std::stoul(p);
-      if (idx >= cur.size()) {
-        throw ConfigError(source + " (--set " + key + ")", key, 0,
-                          "index " + p + " is past the end of the list");
-      }
-      next.reset(cur[idx]);
+      next.reset(cur[list_index(cur, p, key, source)]);
       dotted += "[" + p + "]";
     } else {
       if (!cur[p].IsDefined() || cur[p].IsNull()) cur[p] = YAML::Node(YAML::NodeType::Map);
@@ -68,12 +89,7 @@ std::string apply_override(YAML::Node& root, const std::string& assignment,
   }
   const std::string& last = parts.back();
   if (cur.IsSequence() && is_index(last)) {
-    const std::size_t idx = std::stoul(last);
-    if (idx >= cur.size()) {
-      throw ConfigError(source + " (--set " + key + ")", key, 0,
-                        "index " + last + " is past the end of the list");
-    }
-    cur[idx] = value;
+    cur[list_index(cur, last, key, source)] = value;
     dotted += "[" + last + "]";
   } else {
     if (!cur.IsMap() && !cur.IsNull()) {
@@ -336,7 +352,7 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
   cfg.effective_yaml = text_after_overrides;
   ConfigSection top(root, origin, "");
 
-  cfg.run.name = top.string("name", "run");
+  cfg.run.name = top.folder_name("name", "run");
   {
     ConfigSection s = top.section("run");
     cfg.run.duration_s = s.number("duration_s", cfg.run.duration_s, NumberRange::positive());
@@ -344,8 +360,8 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
         s.number("sample_time_s", cfg.run.sample_time_s, NumberRange{0.0, 1.0, true, false});
     cfg.run.seed = static_cast<std::uint64_t>(s.integer("seed", 1, 0, INT64_MAX));
     cfg.run.realtime_factor = s.number("realtime_factor", 0.0, NumberRange::non_negative());
-    if (cfg.run.sample_time_s > cfg.run.duration_s) {
-      s.fail("sample_time_s", "is longer than run.duration_s");
+    if (const auto problem = run_duration_problem(cfg.run.duration_s, cfg.run.sample_time_s)) {
+      s.fail("duration_s", *problem);
     }
     s.finish();
   }
@@ -501,12 +517,7 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
 
 ExperimentConfig parse_config(const std::string& yaml_text, const std::string& source_name,
                               const std::vector<std::string>& overrides) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(source_name, "", e.mark.line + 1, "YAML syntax error: " + e.msg);
-  }
+  YAML::Node root = load_yaml(yaml_text, source_name);
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap()) {
     throw ConfigError(source_name, "", 1, "the top level must be a mapping of sections");
@@ -522,12 +533,37 @@ ExperimentConfig parse_config(const std::string& yaml_text, const std::string& s
 }
 
 ExperimentConfig load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw ConfigError(path, "", 0, "is a directory, not a config file");
+  }
   std::ifstream in(path);
   if (!in) throw ConfigError(path, "", 0, "cannot read the file");
   std::stringstream buf;
   buf << in.rdbuf();
   if (in.bad()) throw ConfigError(path, "", 0, "cannot read the file");
   return parse_config(buf.str(), path, overrides);
+}
+
+std::optional<std::string> run_duration_problem(double duration_s, double sample_time_s) {
+  std::ostringstream os;
+  if (!std::isfinite(duration_s) || !(duration_s > 0.0)) {
+    os << "must be a positive finite number of seconds, got " << duration_s;
+    return os.str();
+  }
+  // Both are positive and finite here, so the quotient is a number (possibly inf).
+  const double ticks = duration_s / sample_time_s;
+  if (duration_s < sample_time_s) {
+    os << duration_s << " s is shorter than one control tick (run.sample_time_s = " << sample_time_s
+       << " s)";
+    return os.str();
+  }
+  if (!(ticks <= kMaxRunTicks)) {
+    os << duration_s << " s is " << ticks << " control ticks of " << sample_time_s
+       << " s; a run holds at most " << kMaxRunTicks << " ticks";
+    return os.str();
+  }
+  return std::nullopt;
 }
 
 const char* to_string(ControllerParams::Kind kind) {

@@ -1,9 +1,65 @@
 #include "duav/config_reader.hpp"
 
 #include <cmath>
+#include <map>
 #include <sstream>
 
 namespace duav {
+
+namespace {
+
+int line_of_mark(const YAML::Node& node) {
+  return node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
+}
+
+/// Walks the tree once: every mapping's keys must be distinct. Keys are compared as their
+/// scalar text; a non-scalar key is left to the section that reads the mapping (it is never a
+/// known key). `path` is the dotted key of `node`, as the readers report it.
+void check_tree(const YAML::Node& node, const std::string& source, const std::string& path,
+                std::size_t& visited) {
+  if (++visited > kMaxYamlNodes) {
+    throw ConfigError(source, path, line_of_mark(node),
+                      "the document holds more than " + std::to_string(kMaxYamlNodes) +
+                          " nodes (aliases counted where they are used)");
+  }
+  if (node.IsMap()) {
+    std::map<std::string, int> first_line;
+    for (const auto& kv : node) {
+      if (!kv.first.IsScalar()) continue;
+      const std::string& key = kv.first.Scalar();
+      const std::string dotted = path.empty() ? key : path + "." + key;
+      const int line = line_of_mark(kv.first);
+      const auto [it, inserted] = first_line.emplace(key, line);
+      if (!inserted) {
+        throw ConfigError(source, dotted, line,
+                          "duplicate key: given on line " + std::to_string(it->second) +
+                              " and again on line " + std::to_string(line) +
+                              " (YAML keeps only one; remove or merge them)");
+      }
+      check_tree(kv.second, source, dotted, visited);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      check_tree(node[i], source, path + "[" + std::to_string(i) + "]", visited);
+    }
+  }
+}
+
+}  // namespace
+
+YAML::Node load_yaml(const std::string& text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(source, "", e.mark.line + 1, "YAML syntax error: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(source, "", e.mark.line >= 0 ? e.mark.line + 1 : 0, "YAML error: " + e.msg);
+  }
+  std::size_t visited = 0;
+  check_tree(root, source, "", visited);
+  return root;
+}
 
 ConfigSection::ConfigSection(YAML::Node node, std::shared_ptr<const ConfigOrigin> origin,
                              std::string path)
@@ -117,6 +173,24 @@ std::string ConfigSection::string(const std::string& key, const std::string& fal
   if (!n.IsDefined() || n.IsNull()) return fallback;
   if (!n.IsScalar()) fail(key, "expected a string");
   return n.Scalar();
+}
+
+std::string ConfigSection::folder_name(const std::string& key, const std::string& fallback) {
+  const std::string name = string(key, fallback);
+  if (name.empty()) fail(key, "must not be empty (it names the output folder)");
+  if (name == "." || name == "..") {
+    fail(key, "must not be '" + name + "': it names a folder inside the output root");
+  }
+  if (name.size() > 200) fail(key, "must be at most 200 characters (it names a folder)");
+  for (const char c : name) {
+    if (c == '/' || c == '\\') {
+      fail(key, "'" + name + "' must be one folder name, without '/' or '\\'");
+    }
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      fail(key, "must not hold control characters (it names a folder)");
+    }
+  }
+  return name;
 }
 
 std::vector<double> ConfigSection::numbers(const std::string& key,
