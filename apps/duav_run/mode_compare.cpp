@@ -23,6 +23,7 @@
 #include "duav/config.hpp"
 #include "duav/error.hpp"
 #include "duav/output.hpp"
+#include "duav/output_folder.hpp"
 #include "duav/runner.hpp"
 #include "mode.hpp"
 
@@ -323,6 +324,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
               << runs.front().config_path << "\n";
   }
 
+  // The comparison folder is this command's while it runs: its runs' folders, the table and the
+  // figures all come from one comparison (each run also claims its own folder).
+  const OutputFolder folder = OutputFolder::claim(out_dir.string());
   install_signal_handlers();
   bool any_aborted = false;
   for (auto& r : runs) {

@@ -17,6 +17,7 @@
 #include "duav/error.hpp"
 #include "duav/experiment.hpp"
 #include "duav/identification.hpp"
+#include "duav/output_folder.hpp"
 #include "duav/version.hpp"
 #include "mode.hpp"
 
@@ -74,6 +75,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   }
   const std::string out_dir =
       common.output.empty() ? "out/identify-" + config.run.name : common.output;
+  // Created and locked before the experiment: a bad folder is refused (exit 2) before any
+  // flight, and a second run into it while this one writes is refused too.
+  const OutputFolder folder = OutputFolder::claim(out_dir);
 
   bool is_rig = false;
   auto process = analysis::make_process(config, vm, &is_rig);

@@ -16,6 +16,7 @@
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
+#include "duav/output_folder.hpp"
 #include "duav/sweep.hpp"
 #include "mode.hpp"
 
@@ -173,6 +174,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     return kExitOk;
   }
 
+  // Created and locked before the first run: a bad folder is refused (exit 2) before hours of
+  // runs, and a second sweep into it while this one writes is refused too.
+  const OutputFolder folder = OutputFolder::claim(out_dir);
   std::vector<SweepResult> results;
   bool interrupted = false;
   if (vm.count("merge")) {

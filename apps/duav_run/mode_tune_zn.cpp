@@ -11,6 +11,7 @@
 #include "analysis_common.hpp"
 #include "duav/error.hpp"
 #include "duav/experiment.hpp"
+#include "duav/output_folder.hpp"
 #include "duav/tuning.hpp"
 #include "duav/version.hpp"
 #include "mode.hpp"
@@ -65,6 +66,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   }
   const std::string out_dir =
       common.output.empty() ? "out/tune_zn-" + config.run.name : common.output;
+  // Created and locked before the experiment: a bad folder is refused (exit 2) before any
+  // flight, and a second run into it while this one writes is refused too.
+  const OutputFolder folder = OutputFolder::claim(out_dir);
 
   bool is_rig = false;
   auto process = analysis::make_process(config, vm, &is_rig);

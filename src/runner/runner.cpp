@@ -9,6 +9,7 @@
 #include "duav/error.hpp"
 #include "duav/lcm_sinks.hpp"
 #include "duav/output.hpp"
+#include "duav/output_folder.hpp"
 #include "duav/pacer.hpp"
 #include "duav/version.hpp"
 
@@ -24,6 +25,13 @@ ExperimentOptions make_experiment_options(const ExperimentConfig& config,
                                           const RunSettings& settings) {
   ExperimentOptions o;
   o.duration_s = settings.duration_s.value_or(config.run.duration_s);
+  if (settings.duration_s) {
+    // run.duration_s was checked when the config was parsed; --duration is checked here, against
+    // the config's sample time, before any output exists.
+    if (const auto problem = run_duration_problem(o.duration_s, config.run.sample_time_s)) {
+      throw ConfigError("--duration", "", 0, *problem);
+    }
+  }
   o.realtime_factor = settings.realtime_factor.value_or(config.run.realtime_factor);
   if (config.plant.lag.placement == LagPlacement::kReference) {
     o.reference_prefilter_time_constant_s = config.plant.lag.time_constant_s;
@@ -61,10 +69,7 @@ ExperimentResult run_experiment(const ExperimentConfig& config, Process& process
                                 const RunSettings& settings, std::ostream& log,
                                 const std::atomic<bool>* stop_requested) {
   namespace fs = std::filesystem;
-  std::error_code ec;
-  fs::create_directories(settings.output_dir, ec);
-  if (ec) throw Error("cannot create output folder " + settings.output_dir + ": " + ec.message());
-
+  // Everything that can be refused is checked before the folder is touched.
   const ExperimentOptions options = make_experiment_options(config, settings);
   auto controller = make_controller(config.controller);
   auto reference = make_reference(config.reference);
@@ -74,15 +79,31 @@ ExperimentResult run_experiment(const ExperimentConfig& config, Process& process
   TelemetryParams telemetry = config.telemetry;
   if (settings.lcm_url) telemetry.lcm_url = *settings.lcm_url;
 
+  // The folder is this run's until it returns: a second run into it is refused, and what an
+  // earlier run left is gone (or, for a flight, moved aside) before the first file is created.
+  const OutputFolder folder = OutputFolder::claim(settings.output_dir);
+  if (!folder.moved_to().empty() && !settings.quiet) {
+    log << "duav: the earlier run's record in " << settings.output_dir << " was moved to "
+        << folder.moved_to() << "\n";
+  }
   const fs::path dir(settings.output_dir);
   std::vector<std::unique_ptr<TelemetrySink>> sinks;
-  if (config.output.csv) {
-    sinks.push_back(
-        std::make_unique<CsvSink>((dir / "timeseries.csv").string(), config.output.csv_decimation));
+  try {
+    if (config.output.csv) {
+      sinks.push_back(std::make_unique<CsvSink>((dir / "timeseries.csv").string(),
+                                                config.output.csv_decimation));
+    }
+    sinks.push_back(make_lcm_log_writer((dir / "run.lcmlog").string(), telemetry));
+  } catch (const Error& e) {
+    // An output that cannot be created is an output-path error, and leaves nothing behind.
+    sinks.clear();
+    std::error_code ec;
+    for (const auto& f : run_output_files()) fs::remove(dir / f, ec);
+    throw ConfigError(settings.output_dir, "", 0, e.what());
   }
-  sinks.push_back(make_lcm_log_writer((dir / "run.lcmlog").string(), telemetry));
   if (telemetry.publish) sinks.push_back(make_lcm_publisher(telemetry, log));
-  // summary.json last, so that it exists only when every other output has been closed.
+  // summary.json last, so that it exists only when every other output has been closed. A run
+  // that fails still writes it, with "error: ..." as its outcome (Experiment::run).
   sinks.push_back(std::make_unique<SummaryJsonSink>((dir / "summary.json").string()));
   for (auto& s : sinks) experiment.add_sink(s.get());
 

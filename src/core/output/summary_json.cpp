@@ -32,6 +32,9 @@ std::string summary_to_json(const RunInfo& info, const RunSummary& s) {
   j["controller"] = info.controller;
   j["version"] = info.version;
   j["seed"] = info.seed;
+  // Whether the record can be recreated (a simulation, from config and seed) or not (a flight):
+  // a later run into the same folder removes the one and moves the other aside (OutputFolder).
+  j["process"] = info.utime_is_wall_clock ? "rig" : "simulation";
   j["sample_time_s"] = info.sample_time_s;
   j["outcome"] = s.outcome;
   j["ticks"] = s.ticks;
