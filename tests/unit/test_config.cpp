@@ -310,6 +310,20 @@ TEST(Config, HugeListIndexIsPastTheEnd) {
             std::string::npos);
 }
 
+TEST(Config, OverrideThroughAValueOrAListByNameIsAnError) {
+  // Found by fuzz/fuzz_config.cpp: both reached yaml-cpp's BadSubscript ("internal error").
+  const std::string yaml = "controller: {type: pid}\nrun: {duration_s: 300}\ndisturbance: []\n";
+  const ConfigError scalar = expect_config_error(yaml, {"run.duration_s.x=3"});
+  EXPECT_EQ(scalar.key(), "run.duration_s.x");
+  EXPECT_NE(std::string(scalar.what()).find("'run.duration_s' is a single value"),
+            std::string::npos)
+      << scalar.what();
+  const ConfigError list = expect_config_error(yaml, {"disturbance.type=sine"});
+  EXPECT_NE(std::string(list.what()).find("'disturbance' is a list: give an index"),
+            std::string::npos)
+      << list.what();
+}
+
 TEST(Config, EmptyOverrideValueIsAnError) {
   for (const char* o : {"noise.std_mm=", "noise.std_mm=  "}) {
     const ConfigError e = expect_config_error("controller: {type: pid}\n", {o});

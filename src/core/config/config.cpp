@@ -71,33 +71,40 @@ std::string apply_override(YAML::Node& root, const std::string& assignment,
   }
   const auto parts = split_key(key);
   if (parts.empty()) throw ConfigError("--set", key, 0, "empty key");
+  // Walks to the parent of the last part: a list takes an index, a mapping (or nothing yet)
+  // takes a key, and a scalar takes neither.
   YAML::Node cur;
   cur.reset(root);
   std::string dotted;
-  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+  const auto fail_at = [&](const std::string& why) -> ConfigError {
+    return ConfigError(source + " (--set " + key + ")", key, 0,
+                       "'" + (dotted.empty() ? std::string("the top level") : dotted) + "' " + why);
+  };
+  for (std::size_t i = 0; i < parts.size(); ++i) {
     const std::string& p = parts[i];
-    YAML::Node next;
-    if (cur.IsSequence() && is_index(p)) {
-      next.reset(cur[list_index(cur, p, key, source)]);
+    const bool last = i + 1 == parts.size();
+    if (cur.IsSequence()) {
+      if (!is_index(p)) throw fail_at("is a list: give an index (0, 1, ...), not '" + p + "'");
+      const std::size_t idx = list_index(cur, p, key, source);
       dotted += "[" + p + "]";
-    } else {
-      if (!cur[p].IsDefined() || cur[p].IsNull()) cur[p] = YAML::Node(YAML::NodeType::Map);
-      next.reset(cur[p]);
+      if (last) {
+        cur[idx] = value;
+      } else {
+        YAML::Node next = cur[idx];
+        cur.reset(next);
+      }
+    } else if (cur.IsMap() || cur.IsNull()) {
       dotted += (dotted.empty() ? "" : ".") + p;
+      if (last) {
+        cur[p] = value;
+      } else {
+        if (!cur[p].IsDefined() || cur[p].IsNull()) cur[p] = YAML::Node(YAML::NodeType::Map);
+        YAML::Node next = cur[p];
+        cur.reset(next);
+      }
+    } else {
+      throw fail_at("is a single value, not a mapping with '" + p + "' in it");
     }
-    cur.reset(next);
-  }
-  const std::string& last = parts.back();
-  if (cur.IsSequence() && is_index(last)) {
-    cur[list_index(cur, last, key, source)] = value;
-    dotted += "[" + last + "]";
-  } else {
-    if (!cur.IsMap() && !cur.IsNull()) {
-      throw ConfigError(source + " (--set " + key + ")", key, 0,
-                        "'" + dotted + "' is not a mapping");
-    }
-    cur[last] = value;
-    dotted += (dotted.empty() ? "" : ".") + last;
   }
   return dotted;
 }
