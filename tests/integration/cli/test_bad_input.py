@@ -1,4 +1,7 @@
-"""Bad input to duav_run: one clear error line naming file, key and line; exit code 2; no files."""
+"""Bad input to duav_run: one clear error line naming file, key and line; exit code 2; no files.
+
+Also the inputs of issue 14 that used to get through: impossible durations, duplicate keys,
+--set with a huge index, an empty value or a path as the run name, and a directory as --config."""
 import pathlib
 import subprocess
 
@@ -81,3 +84,75 @@ def test_help_and_version(duav_run, tmp_path):
     assert r.returncode == 0 and "--config" in r.stdout
     r = run(duav_run, "--version", cwd=tmp_path)
     assert r.returncode == 0 and r.stdout.startswith("duav ")
+
+
+# ---- issue 14: inputs that used to get through (items 6, 7 and 9) ------------------------------
+
+def assert_refused(r, tmp_path, *phrases, keep=("bad.yaml",)):
+    """Exit 2, one error line holding every phrase, and nothing written."""
+    assert r.returncode == 2, r.stderr
+    lines = [l for l in r.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1, r.stderr
+    for phrase in phrases:
+        assert phrase in lines[0], lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(keep)
+
+
+@pytest.mark.parametrize("duration,phrase", [
+    ("inf", "must be a positive finite number of seconds, got inf"),
+    ("1e17", "1e+17 s is 1e+19 control ticks of 0.01 s; a run holds at most 1e+09 ticks"),
+    ("1e-9", "1e-09 s is shorter than one control tick (run.sample_time_s = 0.01 s)"),
+])
+def test_impossible_duration_on_the_command_line(duav_run, tmp_path, duration, phrase):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(GOOD)
+    r = run(duav_run, "--config", str(cfg), "--output", str(tmp_path / "out"),
+            "--duration", duration, cwd=tmp_path)
+    assert_refused(r, tmp_path, "duav_run: --duration: " + phrase)
+
+
+def test_impossible_duration_in_the_config(duav_run, tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(GOOD.replace("duration_s: 5", "duration_s: 1e300"))
+    r = run(duav_run, "--config", str(cfg), "--output", str(tmp_path / "out"), cwd=tmp_path)
+    assert_refused(r, tmp_path, f"{cfg}:2: key 'run.duration_s': 1e+300 s is 1e+302 control ticks")
+
+
+def test_duplicate_key_names_both_lines(duav_run, tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("name: t\nrun:\n  duration_s: 5\n  sample_time_s: 0.01\n  sample_time_s: 0.5\n"
+                   "reference: {type: hold, z_mm: 100}\ncontroller: {type: pid}\n")
+    r = run(duav_run, "--config", str(cfg), "--output", str(tmp_path / "out"), cwd=tmp_path)
+    assert_refused(r, tmp_path, f"{cfg}:5: key 'run.sample_time_s': duplicate key: given on line "
+                                "4 and again on line 5")
+
+
+def test_duplicate_section_names_both_lines(duav_run, tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(GOOD + "run:\n  seed: 3\n")
+    r = run(duav_run, "--config", str(cfg), "--output", str(tmp_path / "out"), cwd=tmp_path)
+    assert_refused(r, tmp_path, f"{cfg}:6: key 'run': duplicate key: given on line 2 and again "
+                                "on line 6")
+
+
+@pytest.mark.parametrize("assignment,key,phrase", [
+    ("disturbance.99999999999999999999.x=3", "disturbance.99999999999999999999.x",
+     "index 99999999999999999999 is past the end of the list, which has 1 entry"),
+    ("noise.std_mm=", "noise.std_mm", "has no value"),
+    ("name=../../x", "name", "'../../x' must be one folder name, without '/'"),
+    ("name=..", "name", "must not be '..'"),
+    ("run.duration_s.x=3", "run.duration_s.x", "'run.duration_s' is a single value"),
+])
+def test_bad_set(duav_run, tmp_path, assignment, key, phrase):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(GOOD + "disturbance: [{type: constant, amplitude_mm_s2: 0.1}]\n")
+    # No --output: name=../../x would have written outside out/ (tmp_path/out).
+    r = run(duav_run, "--config", str(cfg), "--set", assignment, cwd=tmp_path)
+    assert_refused(r, tmp_path, f"{cfg} (--set ", f"key '{key}'", phrase)
+
+
+def test_directory_as_config(duav_run, tmp_path):
+    (tmp_path / "configs").mkdir()
+    r = run(duav_run, "--config", "configs", "--output", str(tmp_path / "out"), cwd=tmp_path)
+    assert_refused(r, tmp_path, "duav_run: configs: is a directory, not a config file",
+                   keep=("configs",))
