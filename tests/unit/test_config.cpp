@@ -286,6 +286,16 @@ TEST(Config, ImpossibleDurationsAreRejected) {
   EXPECT_NO_THROW(parse_config(base + "run: {duration_s: 0.01, sample_time_s: 0.01}\n", "t", {}));
 }
 
+TEST(Config, LandingTimeoutTheDescentCannotCount) {
+  const ConfigError e =
+      expect_config_error("controller: {type: pid}\nlanding:\n  max_duration_s: 1e300\n");
+  EXPECT_EQ(e.key(), "landing.max_duration_s");
+  EXPECT_EQ(e.line(), 3);
+  // Shorter than a tick is fine for a timeout: the descent gets one tick.
+  EXPECT_NO_THROW(
+      parse_config("controller: {type: pid}\nlanding: {max_duration_s: 1e-6}\n", "t", {}));
+}
+
 TEST(Config, RunDurationProblemCoversTheCommandLine) {
   EXPECT_FALSE(run_duration_problem(280.0, 0.001));
   EXPECT_TRUE(run_duration_problem(std::numeric_limits<double>::infinity(), 0.001));

@@ -470,6 +470,13 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
         s.number("pwm_ramp_us_per_s", cfg.landing.pwm_ramp_us_per_s, NumberRange::positive());
     cfg.landing.max_duration_s =
         s.number("max_duration_s", cfg.landing.max_duration_s, NumberRange::positive());
+    // The descent counts its ticks as the run does (a ceil that would overflow at 1e300 s).
+    if (cfg.landing.max_duration_s / cfg.run.sample_time_s > kMaxRunTicks) {
+      if (const auto problem =
+              run_duration_problem(cfg.landing.max_duration_s, cfg.run.sample_time_s)) {
+        s.fail("max_duration_s", *problem);
+      }
+    }
     s.finish();
   }
   {
