@@ -158,3 +158,20 @@ def test_output_path_that_cannot_be_used_is_bad_input(duav_run, tmp_path, source
         assert r.stderr.startswith(f"duav_run: {out}: cannot create the output folder")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
     assert (tmp_path / "a_file").read_text() == "x"
+
+
+def test_every_mode_refuses_an_unusable_output_path_before_running(duav_run, tmp_path,
+                                                                   source_dir):
+    (tmp_path / "a_file").write_text("x")
+    sweep = str(source_dir / "configs/sweeps/sample_time.yaml")
+    for args in (["--compare", str(source_dir / "configs/sim_pid.yaml"), "--no-plots"],
+                 ["--sweep", sweep, "--max-runs", "1"],
+                 ["--tune-zn", "--config", str(source_dir / "configs/sim_pid.yaml")]):
+        r = run(duav_run, *args, "--output", "a_file/x", "--quiet", cwd=tmp_path)
+        assert r.returncode == 2, (args, r.stderr)
+        assert r.stderr == "duav_run: a_file/x: cannot create the output folder: Not a directory\n"
+    # And a sweep's --duration is checked against its runs' sample time before any runs.
+    r = run(duav_run, "--sweep", sweep, "--duration", "1e17", "--output", "sw", cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.startswith("duav_run: --duration: 1e+17 s is ")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
