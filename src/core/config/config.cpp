@@ -71,8 +71,9 @@ std::string apply_override(YAML::Node& root, const std::string& assignment,
   }
   const auto parts = split_key(key);
   if (parts.empty()) throw ConfigError("--set", key, 0, "empty key");
-  // Walks to the parent of the last part: a list takes an index, a mapping (or nothing yet)
-  // takes a key, and a scalar takes neither.
+  // Walks the parts, assigning at the last: a list takes an index, a mapping (or nothing yet) a
+  // key, and a single value neither (yaml-cpp would throw BadSubscript, or turn a list into a
+  // mapping).
   YAML::Node cur;
   cur.reset(root);
   std::string dotted;
