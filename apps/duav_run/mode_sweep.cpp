@@ -14,7 +14,9 @@
 #include <iostream>
 #include <sstream>
 
+#include "duav/config.hpp"
 #include "duav/error.hpp"
+#include "duav/output_folder.hpp"
 #include "duav/sweep.hpp"
 #include "mode.hpp"
 
@@ -135,6 +137,23 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     }
     if (n < plan.runs.size()) plan.runs.resize(n);
   }
+  if (duration_s) {
+    // --duration against each run's sample time before anything runs (every job checks it again):
+    // the first run of each config, and every run that sets run.sample_time_s itself.
+    std::vector<bool> arm_checked(plan.arms.size(), false);
+    for (const SweepRun& r : plan.runs) {
+      bool sets_dt = false;
+      for (const auto& o : r.overrides) sets_dt = sets_dt || o.rfind("run.sample_time_s=", 0) == 0;
+      if (arm_checked[r.arm] && !sets_dt) continue;
+      arm_checked[r.arm] = true;
+      const SweepArm& arm = plan.arms[r.arm];
+      const double dt =
+          parse_config(arm.config_text, arm.config_path, r.overrides).run.sample_time_s;
+      if (const auto problem = run_duration_problem(*duration_s, dt)) {
+        throw ConfigError("--duration", "", 0, *problem);
+      }
+    }
+  }
   const std::string out_dir = common.output.empty() ? "out/" + plan.spec.name : common.output;
 
   if (vm.count("emit-jobs")) {
@@ -155,6 +174,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     return kExitOk;
   }
 
+  // Created and locked before the first run: a bad folder is refused (exit 2) before hours of
+  // runs, and a second sweep into it while this one writes is refused too.
+  const OutputFolder folder = OutputFolder::claim(out_dir);
   std::vector<SweepResult> results;
   bool interrupted = false;
   if (vm.count("merge")) {
