@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "duav/error.hpp"
+#include "duav/lcm_controller_link.hpp"
 #include "duav/version.hpp"
 #include "mode.hpp"
 
@@ -109,6 +110,8 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   common.quiet = vm.count("quiet") > 0;
+  // controller.type: external over LCM in every mode (a sweep builds its controllers in the core).
+  duav::enable_external_controllers();
 
   const Mode* selected = nullptr;
   for (const Mode* mode : kModes) {

@@ -67,6 +67,8 @@ const char* display_name(ControllerParams::Kind kind) {
       return "SMC";
     case ControllerParams::Kind::kFsmfc:
       return "F-SMFC";
+    case ControllerParams::Kind::kExternal:
+      return "external";
   }
   return "?";
 }

@@ -10,6 +10,7 @@
 #include "duav/command_chain.hpp"
 #include "duav/controller.hpp"
 #include "duav/experiment.hpp"
+#include "duav/external_controller.hpp"
 #include "duav/plant.hpp"
 #include "duav/process.hpp"
 #include "duav/reference.hpp"
@@ -47,11 +48,12 @@ struct ReferenceParams {
 };
 
 struct ControllerParams {
-  enum class Kind { kPid, kSmc, kFsmfc };
+  enum class Kind { kPid, kSmc, kFsmfc, kExternal };
   Kind kind = Kind::kFsmfc;
   PidParams pid;
   SmcParams smc;
   FsmfcParams fsmfc;
+  ExternalControllerParams external;  ///< controller.external (docs/offboard.md)
 };
 
 struct ExperimentConfig {
@@ -86,6 +88,8 @@ ExperimentConfig parse_config(const std::string& yaml_text, const std::string& s
 const char* to_string(ControllerParams::Kind kind);
 
 std::unique_ptr<Reference> make_reference(const ReferenceParams& params);
+/// kExternal needs the transport installed by duav::telemetry (enable_external_controllers());
+/// without it, throws duav::Error.
 std::unique_ptr<Controller> make_controller(const ControllerParams& params);
 
 }  // namespace duav

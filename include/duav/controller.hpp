@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "duav/counters.hpp"
 #include "duav/fuzzy.hpp"
 #include "duav/reference.hpp"
 
@@ -45,13 +46,19 @@ struct ControllerModel {
 class Controller {
  public:
   virtual ~Controller() = default;
-  virtual const char* name() const = 0;  ///< "pid", "smc" or "fsmfc"
+  virtual const char* name() const = 0;  ///< "pid", "smc", "fsmfc" or "external"
   virtual void reset() = 0;
   /// One control sample. Returns tau_u [us].
   virtual double update(const ControllerInput& in) = 0;
   /// The tau_u the actuator chain actually applied after the last update (for anti-windup).
   virtual void on_applied(double /*tau_u_applied_us*/) {}
   virtual const ControllerTelemetry& telemetry() const = 0;
+  /// Counters for summary.json (an external controller's missed and rejected replies).
+  virtual Counters counters() const { return {}; }
+  /// True once the controller can no longer command the vehicle (an external controller that
+  /// stopped answering); the loop then aborts into the failsafe landing with fault() as reason.
+  virtual bool faulted() const { return false; }
+  virtual std::string fault() const { return {}; }
 };
 
 // ---------------------------------------------------------------------------------------------

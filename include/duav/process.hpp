@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "duav/counters.hpp"
 #include "duav/plant.hpp"
 
 namespace duav {
@@ -28,8 +29,6 @@ struct Measurement {
   double applied_pwm_us = 0.0;  ///< PWM the actuator is applying now
   SampleStatus status = SampleStatus::kOk;
 };
-
-using Counters = std::vector<std::pair<std::string, std::int64_t>>;
 
 class Process {
  public:

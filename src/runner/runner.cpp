@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "duav/error.hpp"
+#include "duav/lcm_controller_link.hpp"
 #include "duav/lcm_sinks.hpp"
 #include "duav/output.hpp"
 #include "duav/pacer.hpp"
@@ -66,7 +67,16 @@ ExperimentResult run_experiment(const ExperimentConfig& config, Process& process
   if (ec) throw Error("cannot create output folder " + settings.output_dir + ": " + ec.message());
 
   const ExperimentOptions options = make_experiment_options(config, settings);
-  auto controller = make_controller(config.controller);
+  ControllerParams controller_params = config.controller;
+  if (controller_params.kind == ControllerParams::Kind::kExternal) {
+    enable_external_controllers();
+    // An external controller keeps the rig's clock; in simulation the run waits for it.
+    using Timing = ExternalControllerParams::Timing;
+    Timing& timing = controller_params.external.timing;
+    if (timing == Timing::kAuto)
+      timing = process.is_realtime() ? Timing::kDeadline : Timing::kLockstep;
+  }
+  auto controller = make_controller(controller_params);
   auto reference = make_reference(config.reference);
   Experiment experiment(process, *controller, *reference, CommandChain(config.actuator),
                         VelocityEstimator(config.estimator), options);

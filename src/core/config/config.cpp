@@ -249,6 +249,49 @@ FsmfcParams parse_fsmfc(ConfigSection s, const ControllerModel& model) {
   return p;
 }
 
+ExternalControllerParams parse_external(ConfigSection s, const ActuatorLimits& actuator) {
+  ExternalControllerParams p;
+  const YAML::Node cmd = s.raw("command");
+  if (cmd.IsDefined() && !cmd.IsNull()) {
+    if (!cmd.IsSequence() || cmd.size() == 0) {
+      s.fail("command",
+             "expected the program and its arguments as a list, e.g. [python3, "
+             "examples/offboard_pid.py]");
+    }
+    for (const auto& a : cmd) {
+      if (!a.IsScalar() || a.Scalar().empty()) s.fail("command", "every entry must be a string");
+      p.command.push_back(a.Scalar());
+    }
+  }
+  p.lcm_url = s.string("lcm_url", "");
+  if (p.lcm_url.rfind("udpm://", 0) == 0) {
+    // Control traffic never leaves the machine (docs/offboard.md): ttl=0, given or implied.
+    const auto at = p.lcm_url.find("ttl=");
+    if (at != std::string::npos) {
+      const auto end = p.lcm_url.find('&', at);
+      const std::string ttl =
+          p.lcm_url.substr(at + 4, end == std::string::npos ? end : end - at - 4);
+      if (ttl != "0") {
+        s.fail("lcm_url", "a udpm URL must keep ttl=0: control traffic never leaves the machine");
+      }
+    }
+  }
+  p.channel = s.string("channel", p.channel);
+  if (p.channel.empty()) s.fail("channel", "must not be empty");
+  using T = ExternalControllerParams::Timing;
+  p.timing =
+      s.choice<T>("timing", p.timing,
+                  {{"auto", T::kAuto}, {"lockstep", T::kLockstep}, {"deadline", T::kDeadline}});
+  p.timeout_s = s.number("timeout_s", p.timeout_s, NumberRange::positive());
+  p.deadline_s = s.number("deadline_s", p.deadline_s, NumberRange::non_negative());
+  p.hold_ticks = static_cast<int>(s.integer("hold_ticks", p.hold_ticks, 0, 1000000));
+  p.max_abs_tau_u_us = s.number("max_abs_tau_u_us", actuator.pwm_max_us - actuator.pwm_min_us,
+                                NumberRange::positive());
+  p.initial_hold_tau_u_us = actuator.pwm_min_us - actuator.tau_esc0_us;
+  s.finish();
+  return p;
+}
+
 ReferenceParams parse_reference(ConfigSection s, double duration_s) {
   ReferenceParams r;
   using K = ReferenceParams::Kind;
@@ -463,13 +506,15 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
   {
     ConfigSection s = top.section("controller");
     using K = ControllerParams::Kind;
-    if (!s.has("type")) s.fail("type", "missing; expected one of pid, smc, fsmfc");
-    cfg.controller.kind =
-        s.choice<K>("type", K::kFsmfc, {{"pid", K::kPid}, {"smc", K::kSmc}, {"fsmfc", K::kFsmfc}});
+    if (!s.has("type")) s.fail("type", "missing; expected one of pid, smc, fsmfc, external");
+    cfg.controller.kind = s.choice<K>(
+        "type", K::kFsmfc,
+        {{"pid", K::kPid}, {"smc", K::kSmc}, {"fsmfc", K::kFsmfc}, {"external", K::kExternal}});
     const ControllerModel model = parse_model(s.section("model"), cfg.plant);
     cfg.controller.pid = parse_pid(s.section("pid"), model);
     cfg.controller.smc = parse_smc(s.section("smc"), model);
     cfg.controller.fsmfc = parse_fsmfc(s.section("fsmfc"), model);
+    cfg.controller.external = parse_external(s.section("external"), cfg.actuator);
     s.finish();
   }
   {
@@ -538,6 +583,8 @@ const char* to_string(ControllerParams::Kind kind) {
       return "smc";
     case ControllerParams::Kind::kFsmfc:
       return "fsmfc";
+    case ControllerParams::Kind::kExternal:
+      return "external";
   }
   return "?";
 }
@@ -569,6 +616,13 @@ std::unique_ptr<Controller> make_controller(const ControllerParams& c) {
       return make_smc(c.smc);
     case ControllerParams::Kind::kFsmfc:
       return make_fsmfc(c.fsmfc);
+    case ControllerParams::Kind::kExternal:
+      if (const ExternalControllerFactory factory = external_controller_factory()) {
+        return factory(c.external);
+      }
+      throw Error(
+          "controller.type external needs the LCM transport: link duav::telemetry and call "
+          "duav::enable_external_controllers()");
   }
   throw Error("unknown controller kind");
 }

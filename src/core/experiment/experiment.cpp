@@ -139,6 +139,7 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     summary.overall = metrics.overall();
     summary.segments = metrics.per_segment();
     summary.counters = process_.counters();
+    for (auto& c : controller_.counters()) summary.counters.push_back(std::move(c));
     if (pace) summary.counters.emplace_back("missed_deadlines", pacer.missed_deadlines());
     summary.ticks = tick;
     summary.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns) * 1e-9;
@@ -194,7 +195,11 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         for (auto* s : sinks_) s->on_tick(rec);
       }
 
-      if (cmd.status == CommandStatus::kNonFinite) {
+      if (controller_.faulted()) {
+        // An external controller that stopped answering: its last command was held as long as
+        // allowed (controller.external.hold_ticks).
+        abort = {true, controller_.fault(), RunPhase::kFailsafe};
+      } else if (cmd.status == CommandStatus::kNonFinite) {
         abort = {true, "controller returned a non-finite command", RunPhase::kLanding};
       } else if (m.status == SampleStatus::kFailsafe) {
         abort = {true, "device reports failsafe", RunPhase::kFailsafe};
