@@ -36,8 +36,8 @@ struct ExternalControllerParams {
   /// Consecutive ticks without a valid reply that hold the last applied command; one more ends
   /// the run in the failsafe landing.
   int hold_ticks = 10;
-  /// Replies with |tau_u| above this are rejected as out of range (set by the config reader to
-  /// pwm_max - pwm_min unless given: no in-range command can need more).
+  /// Replies with |tau_u| above this are rejected as out of range: a guard against garbage, not
+  /// saturation (the config reader's default is 100 (pwm_max - pwm_min), docs/offboard.md).
   double max_abs_tau_u_us = 1000.0;
   /// tau_u held while no valid reply has arrived yet (the config reader sets pwm_min - tau_ESC0:
   /// the ESC at its minimum).

@@ -474,7 +474,7 @@ TEST(ExternalControllerConfig, KeysAreValidatedOnceWithTheirDefaultsFromTheActua
   EXPECT_EQ(cfg.controller.kind, ControllerParams::Kind::kExternal);
   const ExternalControllerParams& p = cfg.controller.external;
   EXPECT_EQ(p.command, (std::vector<std::string>{"python3", "examples/offboard_pid.py"}));
-  EXPECT_EQ(p.max_abs_tau_u_us, 800.0);
+  EXPECT_EQ(p.max_abs_tau_u_us, 80000.0);
   EXPECT_EQ(p.initial_hold_tau_u_us, 1100.0 - 1580.0);
   EXPECT_EQ(p.hold_ticks, 10);
   EXPECT_EQ(p.timing, ExternalControllerParams::Timing::kAuto);

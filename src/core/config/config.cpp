@@ -285,8 +285,13 @@ ExternalControllerParams parse_external(ConfigSection s, const ActuatorLimits& a
   p.timeout_s = s.number("timeout_s", p.timeout_s, NumberRange::positive());
   p.deadline_s = s.number("deadline_s", p.deadline_s, NumberRange::non_negative());
   p.hold_ticks = static_cast<int>(s.integer("hold_ticks", p.hold_ticks, 0, 1000000));
-  p.max_abs_tau_u_us = s.number("max_abs_tau_u_us", actuator.pwm_max_us - actuator.pwm_min_us,
-                                NumberRange::positive());
+  // Not saturation (the command chain clips any request to the PWM range): a guard against
+  // garbage and unit mistakes. A noisy difference-estimated z' makes the built-in PID ask for
+  // several times the PWM span (0.5 mm of noise at 1 ms: |K_D e'| ~ 5000 us), so the default
+  // is a hundred spans: far beyond any law's request, far below a unit slip of 1e3 or 1e6.
+  p.max_abs_tau_u_us =
+      s.number("max_abs_tau_u_us", 100.0 * (actuator.pwm_max_us - actuator.pwm_min_us),
+               NumberRange::positive());
   p.initial_hold_tau_u_us = actuator.pwm_min_us - actuator.tau_esc0_us;
   s.finish();
   return p;

@@ -1,0 +1,164 @@
+"""controller.type: external through real processes (docs/offboard.md): the Python PID of
+examples/offboard_pid.py in lockstep against the built-in PID, parallel runs on private buses,
+--compare and --sweep, misbehaving controllers in simulation, and a controller killed mid-flight
+on the rig (duav_emulator)."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import BUS_URL, CONFIGS, EXAMPLES, HERE
+
+PID_EXAMPLE = [sys.executable, str(EXAMPLES / "offboard_pid.py")]
+
+
+def command_set(argv) -> str:
+    return "controller.external.command=[" + ", ".join(str(a) for a in argv) + "]"
+
+
+def run(ns, duav_run, python_path, out, *args, config=CONFIGS / "sim_offboard_pid.yaml",
+        sets=(), timeout=300, popen=False):
+    cmd = ns.cmd([duav_run, "--config", config, "--output", out, "--quiet",
+                  "--set", "telemetry.publish=false", *[a for s in sets for a in ("--set", s)],
+                  *args])
+    env = dict(os.environ, PYTHONPATH=python_path)
+    if popen:
+        return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def summary(out: pathlib.Path) -> dict:
+    return json.loads((out / "summary.json").read_text())
+
+
+def rows(out: pathlib.Path):
+    with open(out / "timeseries.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def test_python_pid_reproduces_the_builtin_pid(ns, duav_run, python_path, tmp_path):
+    # configs/sim_pid.yaml for its first 40 s (both ramps' corners and the hold); the whole 280 s
+    # is the benchmark of docs/performance.md, with the same result.
+    builtin = run(ns, duav_run, python_path, tmp_path / "builtin", "--duration", "40",
+                  config=CONFIGS / "sim_pid.yaml")
+    assert builtin.returncode == 0, builtin.stderr
+    external = run(ns, duav_run, python_path, tmp_path / "external", "--duration", "40",
+                   sets=[command_set(PID_EXAMPLE)])
+    assert external.returncode == 0, external.stderr
+    a, b = summary(tmp_path / "builtin"), summary(tmp_path / "external")
+    assert b["controller"] == "external" and b["outcome"] == "completed"
+    assert b["ticks"] == a["ticks"] == 40000
+    assert a["metrics"]["rmse_mm"] > 1.0
+    assert math.isclose(b["metrics"]["rmse_mm"], a["metrics"]["rmse_mm"], rel_tol=1e-9, abs_tol=0)
+    for key in ("external_missed_ticks", "external_late_replies", "external_rejected_replies"):
+        assert b["counters"][key] == 0
+    # The example's telemetry reaches the CSV as the built-in PID's does.
+    ra, rb = rows(tmp_path / "builtin"), rows(tmp_path / "external")
+    assert [r["integral"] for r in rb] == [r["integral"] for r in ra]
+    assert rb[0]["kp"] == ra[0]["kp"]
+
+
+def test_parallel_runs_use_private_buses(ns, duav_run, python_path, tmp_path):
+    # Two runs at once in one namespace, each with its own noise seed: each flies exactly its own
+    # built-in twin, so that no reply of one reached the other.
+    sets = lambda seed: ["noise.std_mm=0.5", f"run.seed={seed}"]
+    procs = [run(ns, duav_run, python_path, tmp_path / f"ext{seed}", "--duration", "5",
+                 sets=sets(seed) + [command_set(PID_EXAMPLE)], popen=True) for seed in (1, 2)]
+    for p in procs:
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err
+    for seed in (1, 2):
+        twin = run(ns, duav_run, python_path, tmp_path / f"pid{seed}", "--duration", "5",
+                   config=CONFIGS / "sim_pid.yaml", sets=sets(seed))
+        assert twin.returncode == 0, twin.stderr
+        assert (summary(tmp_path / f"ext{seed}")["metrics"]["rmse_mm"]
+                == summary(tmp_path / f"pid{seed}")["metrics"]["rmse_mm"])
+    assert (summary(tmp_path / "ext1")["metrics"]["rmse_mm"]
+            != summary(tmp_path / "ext2")["metrics"]["rmse_mm"])
+
+
+def test_compare_and_sweep_run_external_controllers(ns, duav_run, python_path, tmp_path):
+    env = dict(os.environ, PYTHONPATH=python_path)
+    out = tmp_path / "compare"
+    r = subprocess.run(ns.cmd([duav_run, "--compare", CONFIGS / "sim_pid.yaml",
+                               CONFIGS / "sim_offboard_pid.yaml", "--no-plots", "--quiet",
+                               "--duration", "3", "--output", out, "--set", "telemetry.publish=false",
+                               "--set", command_set(PID_EXAMPLE)]),
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    by_controller = {summary(d)["controller"]: summary(d) for d in out.iterdir()
+                     if (d / "summary.json").exists()}
+    assert by_controller["external"]["metrics"]["rmse_mm"] == by_controller["pid"]["metrics"]["rmse_mm"]
+
+    # An in-memory sweep on two threads: every run starts its own controller on its own bus.
+    spec = tmp_path / "sweep.yaml"
+    spec.write_text(
+        "name: offboard\n"
+        f"configs: [{CONFIGS / 'sim_pid.yaml'}, {CONFIGS / 'sim_offboard_pid.yaml'}]\n"
+        "set:\n  - integrator.method=rk4\n  - noise.std_mm=0.5\n"
+        f"  - \"{command_set(PID_EXAMPLE)}\"\n"
+        "mode: grid\nseeds: [1, 2]\nparameters: []\n")
+    r = subprocess.run(ns.cmd([duav_run, "--sweep", spec, "--threads", "2", "--duration", "2",
+                               "--quiet", "--output", tmp_path / "sweep"]),
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    runs = json.loads((tmp_path / "sweep" / "runs.json").read_text())
+    runs = runs["runs"] if isinstance(runs, dict) else runs
+    rmse = {(x["controller"], x["seed"]): x["metrics"]["rmse_mm"] for x in runs}
+    assert len(rmse) == 4
+    for seed in (1, 2):
+        assert rmse[("external", seed)] == rmse[("pid", seed)]
+
+
+def test_bad_replies_are_counted_and_never_applied(ns, duav_run, python_path, tmp_path):
+    out = tmp_path / "bad"
+    r = run(ns, duav_run, python_path, out, "--duration", "1",
+            sets=[command_set([sys.executable, HERE / "misbehaving_controller.py", "bad"]),
+                  "output.csv_decimation=1"])
+    assert r.returncode == 0, r.stderr
+    c = summary(out)["counters"]
+    # Tick 100 (a reply for tick 105), 200 (a status_t), 300 (NaN), 400 (1e7), 500 (inf).
+    assert c["external_rejected_replies"] == 5
+    assert c["external_missed_ticks"] == 3  # 300, 400, 500: answered, rejected, held
+    assert c["external_late_replies"] == 0
+    for tick in (100, 200, 300, 400, 500):
+        assert f"tick {tick}: rejected" in r.stderr
+    ts = rows(out)
+    for k, row in enumerate(ts):
+        assert math.isfinite(float(row["tau_u_req_us"])) and abs(float(row["tau_u_req_us"])) < 1000
+        if k in (300, 400, 500):  # held: the command applied on the tick before
+            assert row["tau_u_req_us"] == ts[k - 1]["tau_u_us"]
+        else:
+            assert float(row["tau_u_req_us"]) == -2.0 * (float(row["z_meas_mm"]) - float(row["z_cmd_mm"]))
+
+
+@pytest.mark.parametrize("mode, message", [
+    ("silent", "no reply for tick 500"),
+    ("exit", "exited with status 3"),
+])
+def test_a_controller_that_stops_answering_ends_a_lockstep_run(ns, duav_run, python_path, tmp_path,
+                                                               mode, message):
+    out = tmp_path / mode
+    t0 = time.monotonic()
+    r = run(ns, duav_run, python_path, out, "--duration", "2",
+            sets=[command_set([sys.executable, HERE / "misbehaving_controller.py", mode, "500"]),
+                  "controller.external.timeout_s=2"])
+    took = time.monotonic() - t0
+    assert r.returncode == 1, r.stderr
+    assert message in r.stderr
+    s = summary(out)
+    assert s["outcome"].startswith("error: external controller") and message in s["outcome"]
+    assert s["ticks"] == 500  # the outputs up to that tick are kept
+    assert float(rows(out)[-1]["t_s"]) == pytest.approx(0.49)
+    if mode == "exit":
+        assert took < 2.0  # at once, not after timeout_s
