@@ -26,6 +26,7 @@ sys.path.insert(0, str(SOURCE_DIR / "tests" / "integration" / "rig"))  # rigtest
 def _load(name: str, path: pathlib.Path):
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
@@ -33,6 +34,8 @@ def _load(name: str, path: pathlib.Path):
 # The telemetry tests' namespace: only lo, multicast routed over it.
 _telemetry = _load("telemetry_conftest", SOURCE_DIR / "tests" / "integration" / "telemetry" / "conftest.py")
 BUS_URL = _telemetry.BUS_URL
+# The rig tests' settings (100 Hz, quick landing, no telemetry bus) and device processes.
+rig = _load("rig_conftest", SOURCE_DIR / "tests" / "integration" / "rig" / "conftest.py")
 
 
 def _existing(env_name: str, default: pathlib.Path) -> pathlib.Path:

@@ -162,3 +162,60 @@ def test_a_controller_that_stops_answering_ends_a_lockstep_run(ns, duav_run, pyt
     assert float(rows(out)[-1]["t_s"]) == pytest.approx(0.49)
     if mode == "exit":
         assert took < 2.0  # at once, not after timeout_s
+
+
+def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, emulator_exe, python_path,
+                                                       tmp_path):
+    """The Python PID flies duav_emulator in deadline timing, attached by hand on the namespace's
+    bus; killed mid-flight, its last command is held for hold_ticks ticks, then the failsafe
+    landing brings the vehicle down and disarms it: exit 1, outcome "aborted: external
+    controller: ...", the misses counted."""
+    import rigtest
+    from conftest import rig
+
+    trace_path = tmp_path / "trace.csv"
+    emu, device = rigtest.spawn_device(
+        [str(emulator_exe), "--config", str(CONFIGS / "hw_pid.yaml"), "--trace", str(trace_path),
+         "--esc-arming-s", str(rig.EMULATOR_ESC_ARMING_S), "--realtime-priority",
+         str(rigtest.RT_PRIORITY)] + rigtest.set_args(rig.BASE_SETS), "duav_emulator")
+    env = dict(os.environ, PYTHONPATH=python_path, DUAV_CONTROLLER_LCM_URL=BUS_URL,
+               DUAV_CONTROLLER_CHANNEL="DUAV_CONTROL")
+    controller = subprocess.Popen(ns.cmd(PID_EXAMPLE), env=env)
+    out = tmp_path / "hw"
+    try:
+        sets = rig.BASE_SETS + rigtest.BRIEF + [
+            "controller.type=external", f"controller.external.lcm_url={BUS_URL}",
+            "output.csv_decimation=1", "landing.pwm_ramp_us_per_s=400"]
+        proc = subprocess.Popen(
+            ns.cmd([duav_run, "--config", CONFIGS / "hw_pid.yaml", "--output", out, "--quiet",
+                    "--hw", device, *rigtest.set_args(sets)]),
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(5.0)  # armed after 0.6 s, then climbing toward 60 mm
+        controller.send_signal(signal.SIGKILL)
+        controller.wait()
+        _, stderr = proc.communicate(timeout=60)
+        emu.send_signal(signal.SIGTERM)  # it writes its trace on the way out
+        emu.communicate(timeout=30)
+    finally:
+        rigtest.kill_leftovers([controller, emu])
+    trace = rigtest.read_trace(trace_path)
+
+    assert proc.returncode == 1, stderr
+    s = summary(out)
+    assert s["outcome"].startswith("aborted: external controller: no valid reply for 11 "
+                                   "consecutive ticks"), s["outcome"]
+    c = s["counters"]
+    assert c["external_missed_ticks"] >= 11 and c["external_rejected_replies"] == 0
+    ts = rows(out)
+    running = [r for r in ts if r["phase"] == "running"]
+    landing = [r for r in ts if r["phase"] == "landing"]
+    assert float(running[-1]["t_s"]) > 3.0 and landing
+    # The last 11 running ticks held the command applied before them, which the vehicle flew on.
+    held = running[-11:]
+    for before, row in zip(running[-12:-1], held):
+        assert row["tau_u_req_us"] == before["tau_u_us"]
+    assert float(held[0]["z_meas_mm"]) > 5.0  # in the air when the controller died
+    # Then the descent to the ESC minimum, and the device disarmed.
+    pwm = [float(r["tau_esc_us"]) for r in landing]
+    assert all(b <= a + 1e-9 for a, b in zip(pwm, pwm[1:])) and pwm[-1] == pytest.approx(1000.0)
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
