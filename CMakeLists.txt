@@ -48,6 +48,7 @@ configure_file(include/duav/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generate
 add_subdirectory(lcmtypes)
 add_subdirectory(src)
 add_subdirectory(apps)
+add_subdirectory(examples)
 
 if(DUAV_BUILD_TESTS)
   enable_testing()
