@@ -59,6 +59,8 @@ double round_trip(duav::ControllerLink& link, std::int64_t tick, double timeout_
       }
       if (got == duav::ControllerLink::Received::kNothing) break;
     }
+    const std::string gone = link.peer_failure();
+    if (!gone.empty()) throw duav::Error(gone);
     if (link.now_ns() >= give_up) throw duav::Error("no reply from " + link.describe());
   }
 }

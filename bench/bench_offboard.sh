@@ -11,7 +11,7 @@
 #   bench/bench_offboard.sh [BUILD_DIR] [PAIRS (default 3)]
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build="${1:-$repo/build}"
+build="$(cd "${1:-$repo/build}" && pwd)"
 pairs="${2:-3}"
 for exe in bench/bench_offboard examples/offboard_pid apps/duav_run; do
   [[ -x "$build/$exe" ]] || { echo "no $build/$exe: cmake --build $build --target $(basename $exe)" >&2; exit 1; }

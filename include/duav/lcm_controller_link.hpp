@@ -11,11 +11,13 @@
 
 namespace duav {
 
-/// The ControllerLink over LCM at `url`. `command` (argv, may be empty) is started once the
-/// link is listening, with DUAV_CONTROLLER_LCM_URL and DUAV_CONTROLLER_CHANNEL in its
-/// environment, and stopped (SIGTERM, then SIGKILL after 2 s) when the link is destroyed; a
-/// started process that exits makes peer_failure() say so. Throws duav::Error when the bus
-/// cannot be reached or the program cannot be started.
+/// The ControllerLink over LCM at `url`. It connects at its first send (the ping, after the
+/// process has started: on the rig at real-time priority, which LCM's receive thread and the
+/// started program then inherit). `command` (argv, may be empty) is started once the link is
+/// listening, with DUAV_CONTROLLER_LCM_URL and DUAV_CONTROLLER_CHANNEL in its environment, and
+/// stopped (SIGTERM, then SIGKILL after 2 s, by its pid) when the link is destroyed; a started
+/// process that exits makes peer_failure() say so. send() throws duav::Error when the bus cannot
+/// be reached or the program cannot be started.
 std::unique_ptr<ControllerLink> make_lcm_controller_link(const std::string& url,
                                                          const std::string& channel,
                                                          const std::vector<std::string>& command);

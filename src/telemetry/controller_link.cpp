@@ -4,6 +4,7 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -45,6 +46,8 @@ class ChildProcess {
     pid_ = fork();
     if (pid_ < 0) throw Error(std::string("external controller: fork: ") + std::strerror(errno));
     if (pid_ == 0) {
+      // A duav_run that dies without its destructors (SIGKILL) takes the controller along.
+      prctl(PR_SET_PDEATHSIG, SIGTERM);
       setenv("DUAV_CONTROLLER_LCM_URL", url.c_str(), 1);
       setenv("DUAV_CONTROLLER_CHANNEL", channel.c_str(), 1);
       // Ctrl-C in the terminal reaches the whole process group: duav_run lands by itself and
@@ -107,25 +110,17 @@ class LcmControllerLink final : public ControllerLink {
  public:
   LcmControllerLink(const std::string& url, const std::string& channel,
                     const std::vector<std::string>& command)
-      : url_(url), channel_(channel), reply_channel_(channel + "_REPLY") {
-    lcm_ = lcm_create(url.c_str());
-    if (lcm_ == nullptr) {
-      throw Error("external controller: cannot reach the LCM bus " + url +
-                  " (for udpm on a machine without a network: sudo ip link set lo multicast on; "
-                  "sudo ip route add 224.0.0.0/4 dev lo; see docs/offboard.md)");
-    }
-    subscription_ =
-        lcm_subscribe(lcm_, reply_channel_.c_str(), &LcmControllerLink::on_message, this);
-    // Started only now, so that its first reply finds a subscriber.
-    if (!command.empty()) child_ = std::make_unique<ChildProcess>(command, url, channel);
-  }
+      : url_(url), channel_(channel), reply_channel_(channel + "_REPLY"), command_(command) {}
   ~LcmControllerLink() override {
     child_.reset();  // the controller first, while the bus it talks on still exists
-    lcm_unsubscribe(lcm_, subscription_);
-    lcm_destroy(lcm_);
+    if (lcm_ != nullptr) {
+      lcm_unsubscribe(lcm_, subscription_);
+      lcm_destroy(lcm_);
+    }
   }
 
   void send(const ControllerRequest& r) override {
+    if (lcm_ == nullptr) open();
     controller_input_t msg;
     msg.utime = static_cast<std::int64_t>(std::llround(r.input.t_s * 1e6));
     msg.tick = r.tick;
@@ -145,6 +140,7 @@ class LcmControllerLink final : public ControllerLink {
   }
 
   Received receive(std::int64_t deadline_ns, ControllerReply& reply) override {
+    if (lcm_ == nullptr) open();
     const int fd = lcm_get_fileno(lcm_);
     for (;;) {
       if (pending_ != Received::kNothing) {
@@ -176,6 +172,23 @@ class LcmControllerLink final : public ControllerLink {
   std::string peer_failure() override { return child_ ? child_->failure() : std::string(); }
 
  private:
+  /// The bus, its receive thread and the controller process, at the first send (the ping of
+  /// reset(), once the process has started): on the rig the loop thread is SCHED_FIFO by then
+  /// (hardware.realtime_priority), and LCM's receive thread and the started controller inherit
+  /// its scheduling.
+  void open() {
+    lcm_ = lcm_create(url_.c_str());
+    if (lcm_ == nullptr) {
+      throw Error("external controller: cannot reach the LCM bus " + url_ +
+                  " (for udpm on a machine without a network: sudo ip link set lo multicast on; "
+                  "sudo ip route add 224.0.0.0/4 dev lo; see docs/offboard.md)");
+    }
+    subscription_ =
+        lcm_subscribe(lcm_, reply_channel_.c_str(), &LcmControllerLink::on_message, this);
+    // Started only now, so that its first reply finds a subscriber.
+    if (!command_.empty()) child_ = std::make_unique<ChildProcess>(command_, url_, channel_);
+  }
+
   static void on_message(const lcm_recv_buf_t* rbuf, const char* /*channel*/, void* user) {
     auto* self = static_cast<LcmControllerLink*>(user);
     controller_output_t msg;
@@ -203,6 +216,7 @@ class LcmControllerLink final : public ControllerLink {
   }
 
   std::string url_, channel_, reply_channel_;
+  std::vector<std::string> command_;
   lcm_t* lcm_ = nullptr;
   lcm_subscription_t* subscription_ = nullptr;
   std::unique_ptr<ChildProcess> child_;

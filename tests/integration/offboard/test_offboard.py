@@ -180,7 +180,9 @@ def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, emulator_ex
          str(rigtest.RT_PRIORITY)] + rigtest.set_args(rig.BASE_SETS), "duav_emulator")
     env = dict(os.environ, PYTHONPATH=python_path, DUAV_CONTROLLER_LCM_URL=BUS_URL,
                DUAV_CONTROLLER_CHANNEL="DUAV_CONTROL")
-    controller = subprocess.Popen(ns.cmd(PID_EXAMPLE), env=env)
+    # At the rig's real-time priority, as docs/offboard.md asks of a controller started by hand.
+    chrt = ["chrt", "-f", str(rigtest.RT_PRIORITY)] if rigtest.RT_PRIORITY > 0 else []
+    controller = subprocess.Popen(ns.cmd(chrt + PID_EXAMPLE), env=env)
     out = tmp_path / "hw"
     try:
         sets = rig.BASE_SETS + rigtest.BRIEF + [

@@ -14,7 +14,7 @@ public class JarCheck {
   public static void main(String[] args) throws Exception {
     lcm.spy.LCMTypeDatabase db = new lcm.spy.LCMTypeDatabase();
     for (String name : new String[] {"state_t", "command_t", "gains_t", "status_t", "run_info_t",
-                                     "summary_t"}) {
+                                     "summary_t", "controller_input_t", "controller_output_t"}) {
       Class<?> cls = Class.forName("duav." + name);
       long fingerprint = cls.getField("LCM_FINGERPRINT").getLong(null);
       if (db.getClassByFingerprint(fingerprint) != cls) {

@@ -15,7 +15,8 @@ import duav_lcm
 
 HERE = pathlib.Path(__file__).resolve().parent
 duav = duav_lcm.load_types()
-TYPE_NAMES = ("state_t", "command_t", "gains_t", "status_t", "run_info_t", "summary_t")
+TYPE_NAMES = ("state_t", "command_t", "gains_t", "status_t", "run_info_t", "summary_t",
+              "controller_input_t", "controller_output_t")
 
 
 def run_jar_check(lcm_jar, types_jar, log_path):
@@ -68,11 +69,16 @@ def test_spy_decodes_a_python_encoded_message_of_every_type(lcm_jar, types_jar, 
                  "segment_time_saturated_s"):
         setattr(summary, name, [30.0])
     summary.segment_samples = [30000]
+    control = duav.controller_input_t()  # controller.type: external (docs/offboard.md)
+    control.tick, control.z_d_mm = 7, 12.5
+    reply = duav.controller_output_t()
+    reply.tick, reply.tau_u_us, reply.mu_k = 7, -3.5, [math.nan] * 3
     path = tmp_path / "types.lcmlog"
     log = lcm.EventLog(str(path), "w", overwrite=True)
     for channel, msg in (("DUAV_STATE", state), ("DUAV_COMMAND", command), ("DUAV_GAINS", gains),
                          ("DUAV_STATUS", status), ("DUAV_RUN_INFO", info),
-                         ("DUAV_SUMMARY", summary)):
+                         ("DUAV_SUMMARY", summary), ("DUAV_CONTROL", control),
+                         ("DUAV_CONTROL_REPLY", reply)):
         log.write_event(0, channel, msg.encode())
     log.close()
 
@@ -81,7 +87,8 @@ def test_spy_decodes_a_python_encoded_message_of_every_type(lcm_jar, types_jar, 
     assert {c: cls for c, (cls, _) in by_channel.items()} == {
         "DUAV_STATE": "duav.state_t", "DUAV_COMMAND": "duav.command_t",
         "DUAV_GAINS": "duav.gains_t", "DUAV_STATUS": "duav.status_t",
-        "DUAV_RUN_INFO": "duav.run_info_t", "DUAV_SUMMARY": "duav.summary_t"}
+        "DUAV_RUN_INFO": "duav.run_info_t", "DUAV_SUMMARY": "duav.summary_t",
+        "DUAV_CONTROL": "duav.controller_input_t", "DUAV_CONTROL_REPLY": "duav.controller_output_t"}
     s = by_channel["DUAV_STATE"][1]
     assert (s["utime"], s["tick"], s["t_s"], s["z_d_mm"], s["error_mm"], s["z_mm"]) == (
         "1234000", "1234", "1.234", "12.34", "-0.5", "NaN")
@@ -92,6 +99,8 @@ def test_spy_decodes_a_python_encoded_message_of_every_type(lcm_jar, types_jar, 
     assert by_channel["DUAV_RUN_INFO"][1]["config_yaml"] == "a:\\s1\\nb:\\s2\\n"
     assert by_channel["DUAV_SUMMARY"][1]["rmse_mm"] == "12.72049"
     assert by_channel["DUAV_SUMMARY"][1]["segment_kind"] == "[ramp]"
+    assert by_channel["DUAV_CONTROL"][1]["z_d_mm"] == "12.5"
+    assert by_channel["DUAV_CONTROL_REPLY"][1]["tau_u_us"] == "-3.5"
 
 
 def test_spy_decodes_every_event_duav_run_writes(lcm_jar, types_jar, duav_run, sim_config,
