@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import pathlib
+import signal
 import sys
 from typing import Iterator
 
@@ -36,6 +37,8 @@ _telemetry = _load("telemetry_conftest", SOURCE_DIR / "tests" / "integration" / 
 BUS_URL = _telemetry.BUS_URL
 # The rig tests' settings (100 Hz, quick landing, no telemetry bus) and device processes.
 rig = _load("rig_conftest", SOURCE_DIR / "tests" / "integration" / "rig" / "conftest.py")
+firmware = _load("firmware_conftest",
+                 SOURCE_DIR / "tests" / "integration" / "firmware" / "conftest.py")
 
 
 def _existing(env_name: str, default: pathlib.Path) -> pathlib.Path:
@@ -51,11 +54,6 @@ def duav_run() -> pathlib.Path:
 
 
 @pytest.fixture(scope="session")
-def emulator_exe() -> pathlib.Path:
-    return _existing("DUAV_EMULATOR", SOURCE_DIR / "build" / "apps" / "duav_emulator")
-
-
-@pytest.fixture(scope="session")
 def python_path(tmp_path_factory) -> str:
     """PYTHONPATH under which `duav` holds both the generated LCM types and python/duav/*.py,
     as the installed package does (issue 16): one folder of links to both."""
@@ -68,6 +66,48 @@ def python_path(tmp_path_factory) -> str:
         if not link.exists():
             link.symlink_to(source)
     return str(root)
+
+
+class Device:
+    """duav_emulator or duav_hil behind its pseudo-terminal, with its suite's base settings."""
+
+    def __init__(self, kind: str, exe: pathlib.Path, tmp_path: pathlib.Path):
+        import rigtest
+        self.kind = kind
+        self.trace = tmp_path / f"{kind}_trace.csv"
+        self.summary = tmp_path / f"{kind}_summary.json"
+        if kind == "emulator":
+            self.base_sets = rig.BASE_SETS
+            args = [str(exe), "--config", str(CONFIGS / "hw_pid.yaml"), "--trace", str(self.trace),
+                    "--esc-arming-s", str(rig.EMULATOR_ESC_ARMING_S)]
+        else:
+            self.base_sets = firmware.BASE_SETS
+            args = [str(exe), "--config", str(CONFIGS / "hw_pid.yaml"), "--trace", str(self.trace),
+                    "--summary", str(self.summary), "--esc-arming-s", str(firmware.HIL_ESC_ARMING_S)]
+            if os.environ.get("DUAV_FIRMWARE_ELF"):
+                args += ["--firmware", os.environ["DUAV_FIRMWARE_ELF"]]
+        args += ["--realtime-priority", str(rigtest.RT_PRIORITY)] + rigtest.set_args(self.base_sets)
+        self.proc, self.device = rigtest.spawn_device(args, exe.name)
+
+    def stop(self) -> float:
+        """Stops the device (SIGTERM: it writes its trace) and returns the PWM its last trace row
+        shows at the ESC."""
+        import rigtest
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        self.proc.communicate(timeout=30)
+        last = rigtest.read_trace(self.trace)[-1]
+        return last["device_pwm_us"] if self.kind == "emulator" else last["pulse_us"]
+
+
+def device(kind: str, tmp_path: pathlib.Path) -> Device:
+    """The device `kind` started; duav_hil, which needs the AVR toolchain, is skipped where
+    CMake did not build it (tests/offboard.cmake then sets no DUAV_HIL)."""
+    env_name = {"emulator": "DUAV_EMULATOR", "hil": "DUAV_HIL"}[kind]
+    default = SOURCE_DIR / "build" / "apps" / f"duav_{kind}"
+    if kind == "hil" and not os.environ.get(env_name) and not default.exists():
+        pytest.skip("duav_hil is not built (no AVR toolchain: docs/firmware.md)")
+    return Device(kind, _existing(env_name, default), tmp_path)
 
 
 @pytest.fixture()

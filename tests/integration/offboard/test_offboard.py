@@ -164,20 +164,17 @@ def test_a_controller_that_stops_answering_ends_a_lockstep_run(ns, duav_run, pyt
         assert took < 2.0  # at once, not after timeout_s
 
 
-def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, emulator_exe, python_path,
+@pytest.mark.parametrize("device_kind", ["emulator", "hil"])
+def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, device_kind, python_path,
                                                        tmp_path):
-    """The Python PID flies duav_emulator in deadline timing, attached by hand on the namespace's
-    bus; killed mid-flight, its last command is held for hold_ticks ticks, then the failsafe
-    landing brings the vehicle down and disarms it: exit 1, outcome "aborted: external
-    controller: ...", the misses counted."""
+    """The Python PID flies duav_emulator, or the real firmware in simavr (duav_hil), in deadline
+    timing, attached by hand on the namespace's bus; killed mid-flight, its last command is held
+    for hold_ticks ticks, then the failsafe landing brings the vehicle down and disarms it: exit
+    1, outcome "aborted: external controller: ...", the misses counted."""
     import rigtest
-    from conftest import rig
+    from conftest import device
 
-    trace_path = tmp_path / "trace.csv"
-    emu, device = rigtest.spawn_device(
-        [str(emulator_exe), "--config", str(CONFIGS / "hw_pid.yaml"), "--trace", str(trace_path),
-         "--esc-arming-s", str(rig.EMULATOR_ESC_ARMING_S), "--realtime-priority",
-         str(rigtest.RT_PRIORITY)] + rigtest.set_args(rig.BASE_SETS), "duav_emulator")
+    board = device(device_kind, tmp_path)
     env = dict(os.environ, PYTHONPATH=python_path, DUAV_CONTROLLER_LCM_URL=BUS_URL,
                DUAV_CONTROLLER_CHANNEL="DUAV_CONTROL")
     # At the rig's real-time priority, as docs/offboard.md asks of a controller started by hand.
@@ -185,22 +182,20 @@ def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, emulator_ex
     controller = subprocess.Popen(ns.cmd(chrt + PID_EXAMPLE), env=env)
     out = tmp_path / "hw"
     try:
-        sets = rig.BASE_SETS + rigtest.BRIEF + [
+        sets = board.base_sets + rigtest.BRIEF + [
             "controller.type=external", f"controller.external.lcm_url={BUS_URL}",
             "output.csv_decimation=1", "landing.pwm_ramp_us_per_s=400"]
         proc = subprocess.Popen(
             ns.cmd([duav_run, "--config", CONFIGS / "hw_pid.yaml", "--output", out, "--quiet",
-                    "--hw", device, *rigtest.set_args(sets)]),
+                    "--hw", board.device, *rigtest.set_args(sets)]),
             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(5.0)  # armed after 0.6 s, then climbing toward 60 mm
         controller.send_signal(signal.SIGKILL)
         controller.wait()
         _, stderr = proc.communicate(timeout=60)
-        emu.send_signal(signal.SIGTERM)  # it writes its trace on the way out
-        emu.communicate(timeout=30)
+        final_pwm_us = board.stop()
     finally:
-        rigtest.kill_leftovers([controller, emu])
-    trace = rigtest.read_trace(trace_path)
+        rigtest.kill_leftovers([controller, board.proc])
 
     assert proc.returncode == 1, stderr
     s = summary(out)
@@ -220,4 +215,5 @@ def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, emulator_ex
     # Then the descent to the ESC minimum, and the device disarmed.
     pwm = [float(r["tau_esc_us"]) for r in landing]
     assert all(b <= a + 1e-9 for a, b in zip(pwm, pwm[1:])) and pwm[-1] == pytest.approx(1000.0)
-    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+    assert c["rig_disarmed"] == 1
+    assert final_pwm_us == pytest.approx(1000.0, abs=0.5)
