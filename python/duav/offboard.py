@@ -71,10 +71,11 @@ def _encode(tick: int, reply: Union[float, Reply]) -> bytes:
 
 class Server:
     """Answers duav's controller_input_t with update(inp). controller: a callable, or an object
-    with update(inp) and optionally reset()."""
+    with update(inp) and optionally reset(). bus: an lcm.LCM of the caller's (e.g. memq:// in a
+    test) instead of one at lcm_url."""
 
     def __init__(self, controller, lcm_url: Optional[str] = None,
-                 channel: Optional[str] = None):
+                 channel: Optional[str] = None, bus: Optional[lcm.LCM] = None):
         if callable(controller) and not hasattr(controller, "update"):
             self._update: Callable = controller
             self._reset: Optional[Callable] = None
@@ -84,7 +85,7 @@ class Server:
         url = lcm_url or os.environ.get("DUAV_CONTROLLER_LCM_URL") or None
         self.channel = channel or os.environ.get("DUAV_CONTROLLER_CHANNEL") or DEFAULT_CHANNEL
         self.reply_channel = self.channel + "_REPLY"
-        self._lcm = lcm.LCM(url) if url else lcm.LCM()
+        self._lcm = bus if bus is not None else (lcm.LCM(url) if url else lcm.LCM())
         self._last_tick: Optional[int] = None
         self._last_reply = b""
         self.ticks = 0  # update() calls so far
