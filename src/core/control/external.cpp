@@ -57,6 +57,7 @@ class ExternalController final : public Controller {
     last_requested_us_ = 0.0;
     last_applied_us_ = p_.initial_hold_tau_u_us;
     last_applied_known_ = false;
+    last_accepted_tick_ = -2;
     telemetry_ = ControllerTelemetry{};
     // First contact before tick 0, in either timing: a controller that is not there yet (a
     // starting process) must not turn the first ticks into misses.
