@@ -30,10 +30,7 @@ ip netns exec "$ns" ip link set lo up
 ip netns exec "$ns" ip link set lo multicast on
 ip netns exec "$ns" ip route add 224.0.0.0/4 dev lo
 
-# The package duav as installed (issue 16): the generated types and python/duav/ in one folder.
-mkdir -p "$work/py/duav"
-ln -s "$build"/lcmtypes/python/duav/*.py "$repo"/python/duav/*.py "$work/py/duav/" 2>/dev/null || true
-export PYTHONPATH="$work/py"
+# The Python client is the duav package that scripts/setup.sh installs into .venv.
 cd "$repo"
 
 clients=("C++=$build/examples/offboard_pid" "Python=$python,$repo/examples/offboard_pid.py")

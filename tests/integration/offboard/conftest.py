@@ -4,7 +4,8 @@ tests make it.
 
 Paths come from the environment CTest sets (tests/offboard.cmake); run by hand, set them too:
     DUAV_RUN=build/apps/duav_run DUAV_EMULATOR=build/apps/duav_emulator \
-    DUAV_LCMTYPES_PYTHON=build/lcmtypes/python .venv/bin/python -m pytest tests/integration/offboard
+    .venv/bin/python -m pytest tests/integration/offboard
+(the duav package, with duav.offboard, comes installed in .venv by scripts/setup.sh)
 """
 from __future__ import annotations
 
@@ -51,21 +52,6 @@ def _existing(env_name: str, default: pathlib.Path) -> pathlib.Path:
 @pytest.fixture(scope="session")
 def duav_run() -> pathlib.Path:
     return _existing("DUAV_RUN", SOURCE_DIR / "build" / "apps" / "duav_run")
-
-
-@pytest.fixture(scope="session")
-def python_path(tmp_path_factory) -> str:
-    """PYTHONPATH under which `duav` holds both the generated LCM types and python/duav/*.py,
-    as the installed package does (issue 16): one folder of links to both."""
-    generated = _existing("DUAV_LCMTYPES_PYTHON", SOURCE_DIR / "build" / "lcmtypes" / "python")
-    root = tmp_path_factory.mktemp("pythonpath")
-    package = root / "duav"
-    package.mkdir()
-    for source in list((generated / "duav").glob("*.py")) + list((SOURCE_DIR / "python" / "duav").glob("*.py")):
-        link = package / source.name
-        if not link.exists():
-            link.symlink_to(source)
-    return str(root)
 
 
 class Device:

@@ -3,17 +3,13 @@ so that update() never sees them (docs/offboard.md, "Protocol")."""
 from __future__ import annotations
 
 import math
-import sys
 
 import lcm
 import pytest
 
 
 @pytest.fixture()
-def offboard(python_path, monkeypatch):
-    monkeypatch.syspath_prepend(python_path)
-    for name in [m for m in sys.modules if m == "duav" or m.startswith("duav.")]:
-        monkeypatch.delitem(sys.modules, name)
+def offboard():
     import duav.offboard
     return duav.offboard
 

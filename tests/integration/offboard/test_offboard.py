@@ -25,12 +25,12 @@ def command_set(argv) -> str:
     return "controller.external.command=[" + ", ".join(str(a) for a in argv) + "]"
 
 
-def run(ns, duav_run, python_path, out, *args, config=CONFIGS / "sim_offboard_pid.yaml",
+def run(ns, duav_run, out, *args, config=CONFIGS / "sim_offboard_pid.yaml",
         sets=(), timeout=300, popen=False):
     cmd = ns.cmd([duav_run, "--config", config, "--output", out, "--quiet",
                   "--set", "telemetry.publish=false", *[a for s in sets for a in ("--set", s)],
                   *args])
-    env = dict(os.environ, PYTHONPATH=python_path)
+    env = dict(os.environ)
     if popen:
         return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
@@ -46,13 +46,13 @@ def rows(out: pathlib.Path):
         return list(csv.DictReader(f))
 
 
-def test_python_pid_reproduces_the_builtin_pid(ns, duav_run, python_path, tmp_path):
+def test_python_pid_reproduces_the_builtin_pid(ns, duav_run, tmp_path):
     # configs/sim_pid.yaml for its first 40 s (both ramps' corners and the hold); the whole 280 s
     # is the benchmark of docs/performance.md, with the same result.
-    builtin = run(ns, duav_run, python_path, tmp_path / "builtin", "--duration", "40",
+    builtin = run(ns, duav_run, tmp_path / "builtin", "--duration", "40",
                   config=CONFIGS / "sim_pid.yaml")
     assert builtin.returncode == 0, builtin.stderr
-    external = run(ns, duav_run, python_path, tmp_path / "external", "--duration", "40",
+    external = run(ns, duav_run, tmp_path / "external", "--duration", "40",
                    sets=[command_set(PID_EXAMPLE)])
     assert external.returncode == 0, external.stderr
     a, b = summary(tmp_path / "builtin"), summary(tmp_path / "external")
@@ -68,17 +68,17 @@ def test_python_pid_reproduces_the_builtin_pid(ns, duav_run, python_path, tmp_pa
     assert rb[0]["kp"] == ra[0]["kp"]
 
 
-def test_parallel_runs_use_private_buses(ns, duav_run, python_path, tmp_path):
+def test_parallel_runs_use_private_buses(ns, duav_run, tmp_path):
     # Two runs at once in one namespace, each with its own noise seed: each flies exactly its own
     # built-in twin, so that no reply of one reached the other.
     sets = lambda seed: ["noise.std_mm=0.5", f"run.seed={seed}"]
-    procs = [run(ns, duav_run, python_path, tmp_path / f"ext{seed}", "--duration", "5",
+    procs = [run(ns, duav_run, tmp_path / f"ext{seed}", "--duration", "5",
                  sets=sets(seed) + [command_set(PID_EXAMPLE)], popen=True) for seed in (1, 2)]
     for p in procs:
         _, err = p.communicate(timeout=120)
         assert p.returncode == 0, err
     for seed in (1, 2):
-        twin = run(ns, duav_run, python_path, tmp_path / f"pid{seed}", "--duration", "5",
+        twin = run(ns, duav_run, tmp_path / f"pid{seed}", "--duration", "5",
                    config=CONFIGS / "sim_pid.yaml", sets=sets(seed))
         assert twin.returncode == 0, twin.stderr
         assert (summary(tmp_path / f"ext{seed}")["metrics"]["rmse_mm"]
@@ -87,8 +87,8 @@ def test_parallel_runs_use_private_buses(ns, duav_run, python_path, tmp_path):
             != summary(tmp_path / "ext2")["metrics"]["rmse_mm"])
 
 
-def test_compare_and_sweep_run_external_controllers(ns, duav_run, python_path, tmp_path):
-    env = dict(os.environ, PYTHONPATH=python_path)
+def test_compare_and_sweep_run_external_controllers(ns, duav_run, tmp_path):
+    env = dict(os.environ)
     out = tmp_path / "compare"
     r = subprocess.run(ns.cmd([duav_run, "--compare", CONFIGS / "sim_pid.yaml",
                                CONFIGS / "sim_offboard_pid.yaml", "--no-plots", "--quiet",
@@ -120,9 +120,9 @@ def test_compare_and_sweep_run_external_controllers(ns, duav_run, python_path, t
         assert rmse[("external", seed)] == rmse[("pid", seed)]
 
 
-def test_bad_replies_are_counted_and_never_applied(ns, duav_run, python_path, tmp_path):
+def test_bad_replies_are_counted_and_never_applied(ns, duav_run, tmp_path):
     out = tmp_path / "bad"
-    r = run(ns, duav_run, python_path, out, "--duration", "1",
+    r = run(ns, duav_run, out, "--duration", "1",
             sets=[command_set([sys.executable, HERE / "misbehaving_controller.py", "bad"]),
                   "output.csv_decimation=1"])
     assert r.returncode == 0, r.stderr
@@ -146,11 +146,11 @@ def test_bad_replies_are_counted_and_never_applied(ns, duav_run, python_path, tm
     ("silent", "no reply for tick 500"),
     ("exit", "exited with status 3"),
 ])
-def test_a_controller_that_stops_answering_ends_a_lockstep_run(ns, duav_run, python_path, tmp_path,
+def test_a_controller_that_stops_answering_ends_a_lockstep_run(ns, duav_run, tmp_path,
                                                                mode, message):
     out = tmp_path / mode
     t0 = time.monotonic()
-    r = run(ns, duav_run, python_path, out, "--duration", "2",
+    r = run(ns, duav_run, out, "--duration", "2",
             sets=[command_set([sys.executable, HERE / "misbehaving_controller.py", mode, "500"]),
                   "controller.external.timeout_s=2"])
     took = time.monotonic() - t0
@@ -165,7 +165,7 @@ def test_a_controller_that_stops_answering_ends_a_lockstep_run(ns, duav_run, pyt
 
 
 @pytest.mark.parametrize("device_kind", ["emulator", "hil"])
-def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, device_kind, python_path,
+def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, device_kind,
                                                        tmp_path):
     """The Python PID flies duav_emulator, or the real firmware in simavr (duav_hil), in deadline
     timing, attached by hand on the namespace's bus; killed mid-flight, its last command is held
@@ -175,7 +175,7 @@ def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, device_kind
     from conftest import device
 
     board = device(device_kind, tmp_path)
-    env = dict(os.environ, PYTHONPATH=python_path, DUAV_CONTROLLER_LCM_URL=BUS_URL,
+    env = dict(os.environ, DUAV_CONTROLLER_LCM_URL=BUS_URL,
                DUAV_CONTROLLER_CHANNEL="DUAV_CONTROL")
     # At the rig's real-time priority, as docs/offboard.md asks of a controller started by hand.
     chrt = ["chrt", "-f", str(rigtest.RT_PRIORITY)] if rigtest.RT_PRIORITY > 0 else []
