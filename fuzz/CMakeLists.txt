@@ -22,17 +22,13 @@ add_compile_options(-g -O1 -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,add
 add_link_options(-fsanitize=fuzzer,address,undefined)
 
 # What parse_config reaches: the config reader and loader, and the controllers and references it
-# builds and validates.
-add_executable(fuzz_config fuzz_config.cpp
-  ${DUAV_SOURCE}/src/core/config/config.cpp
-  ${DUAV_SOURCE}/src/core/config/config_reader.cpp
-  ${DUAV_SOURCE}/src/core/control/fsmfc.cpp
-  ${DUAV_SOURCE}/src/core/control/paper_fsmfc_params.cpp
-  ${DUAV_SOURCE}/src/core/control/pid.cpp
-  ${DUAV_SOURCE}/src/core/control/smc.cpp
-  ${DUAV_SOURCE}/src/core/control/ziegler_nichols.cpp
-  ${DUAV_SOURCE}/src/core/fuzzy/sugeno.cpp
-  ${DUAV_SOURCE}/src/core/reference/reference.cpp)
+# builds and validates (whole folders, so that a new controller or reader file needs no edit here).
+file(GLOB _duav_fuzz_config_sources CONFIGURE_DEPENDS
+  ${DUAV_SOURCE}/src/core/config/*.cpp
+  ${DUAV_SOURCE}/src/core/control/*.cpp
+  ${DUAV_SOURCE}/src/core/fuzzy/*.cpp
+  ${DUAV_SOURCE}/src/core/reference/*.cpp)
+add_executable(fuzz_config fuzz_config.cpp ${_duav_fuzz_config_sources})
 target_include_directories(fuzz_config PRIVATE ${DUAV_SOURCE}/include)
 target_link_libraries(fuzz_config PRIVATE yaml-cpp Eigen3::Eigen)
 
