@@ -1,7 +1,8 @@
 // duav_run: runs altitude-control experiments for a ducted-fan UAV. It parses the command line,
 // picks a mode and maps errors to exit codes; the work lives in the libraries.
 //
-// Exit codes: 0 success, 1 runtime failure (solver, serial, aborted run), 2 bad input.
+// Exit codes: 0 success, 1 runtime failure (solver, serial, aborted run), 2 bad input, 128 + N
+// for a run stopped by signal N (130 SIGINT, 143 SIGTERM) after it landed and wrote its outputs.
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -12,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -28,15 +30,23 @@ std::atomic<bool>& stop_flag() {
   return flag;
 }
 
-namespace {
-extern "C" void on_signal(int) {
-  stop_flag().store(true);
+std::atomic<int>& stop_signal() {
+  static std::atomic<int> signal{0};
+  return signal;
 }
 
-// Modes with a trigger option come first; the simulation mode runs when none is given.
-const Mode* const kModes[] = {&kIdentifyMode, &kTuneZnMode,  &kSweepMode,
-                              &kRigMode,      &kCompareMode, &kSimulationMode};
+namespace {
+extern "C" void on_signal(int signal) {
+  int none = 0;
+  stop_signal().compare_exchange_strong(none, signal);
+  stop_flag().store(true);
+}
 }  // namespace
+
+// The first mode whose trigger option is given runs (the simulation mode when none is): the
+// rig's --hw comes last, so that --identify --hw DEVICE identifies on the rig.
+const Mode* const kModes[] = {&kSimulationMode, &kCompareMode, &kSweepMode, &kIdentifyMode,
+                              &kTuneZnMode,     &kRigMode,     nullptr};
 
 void install_signal_handlers() {
   struct sigaction sa {};
@@ -48,8 +58,9 @@ void install_signal_handlers() {
 
 std::vector<std::string> overrides_from(const CommonOptions& common, const po::variables_map& vm) {
   std::vector<std::string> overrides = common.sets;
-  if (vm.count("seed"))
-    overrides.push_back("run.seed=" + std::to_string(vm["seed"].as<std::uint64_t>()));
+  if (vm.count("seed")) {
+    overrides.push_back("run.seed=" + std::to_string(vm["seed"].as<SeedOption>().value));
+  }
   return overrides;
 }
 
@@ -73,36 +84,123 @@ int run_program(const std::vector<std::string>& argv) {
   return WEXITSTATUS(status) == 127 ? -1 : WEXITSTATUS(status);
 }
 
+namespace {
+
+bool is_trigger(const Mode& mode, const std::string& token) {
+  const std::string option = std::string("--") + mode.trigger;
+  return mode.trigger[0] != '\0' &&
+         (token == option || token.compare(0, option.size() + 1, option + "=") == 0);
+}
+
+/// Help is looked for before parsing, so that `--sweep --help` is help on the sweep mode rather
+/// than --help taken as the sweep's FILE. Returns whether help was asked for; `mode` is the mode
+/// asked about: named after --help, or the first trigger option given, or the simulation mode
+/// when --config is given alone (nullptr: the overview). `unknown` names a topic that is no mode.
+bool help_requested(const std::vector<std::string>& args, const Mode*& mode, std::string& unknown) {
+  bool help = false;
+  const Mode* named = nullptr;
+  const Mode* triggered = nullptr;
+  bool config = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--") break;
+    std::string topic;
+    if (a == "--help" || a == "-h") {
+      help = true;
+      if (i + 1 < args.size() && args[i + 1].compare(0, 1, "-") != 0) topic = args[++i];
+    } else if (a.compare(0, 7, "--help=") == 0) {
+      help = true;
+      topic = a.substr(7);
+    }
+    if (!topic.empty()) {
+      for (const Mode* const* m = kModes; *m; ++m) {
+        if (topic == (*m)->name || topic == (*m)->trigger) named = *m;
+      }
+      if (!named) unknown = topic;
+    }
+    for (const Mode* const* m = kModes; *m; ++m) {
+      if (!triggered && is_trigger(**m, a)) triggered = *m;
+    }
+    if (a == "--config" || a == "-c" || a.compare(0, 9, "--config=") == 0) config = true;
+  }
+  mode = named ? named : triggered ? triggered : config ? &kSimulationMode : nullptr;
+  return help;
+}
+
+/// The long names of the options a mode takes: its own, those of the modes it shares, and the
+/// common ones.
+std::set<std::string> accepted_options(const Mode& mode, const po::options_description& common) {
+  std::set<std::string> names;
+  auto add = [&names](const po::options_description& d) {
+    for (const auto& o : d.options()) names.insert(o->long_name());
+  };
+  add(common);
+  for (const Mode* m : {&mode, mode.also[0], mode.also[1]}) {
+    if (!m) continue;
+    po::options_description own;
+    m->add_options(own);
+    add(own);
+  }
+  return names;
+}
+
+/// The mode that declares option `name`.
+const Mode* owner_of(const std::string& name) {
+  for (const Mode* const* m = kModes; *m; ++m) {
+    po::options_description own;
+    (*m)->add_options(own);
+    if (own.find_nothrow(name, false)) return *m;
+  }
+  return nullptr;
+}
+
+std::string mode_flag(const Mode& mode) {
+  return mode.trigger[0] ? std::string("--") + mode.trigger : std::string("a simulation");
+}
+
+}  // namespace
+
 }  // namespace duav::cli
 
 int main(int argc, char** argv) {
   using namespace duav::cli;
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  {
+    const Mode* topic = nullptr;
+    std::string unknown;
+    if (help_requested(args, topic, unknown)) {
+      if (!unknown.empty()) {
+        std::cerr << "duav_run: --help " << unknown << ": no such mode (see duav_run --help)\n";
+        return kExitBadInput;
+      }
+      if (topic) {
+        print_mode_help(std::cout, *topic);
+      } else {
+        print_overview(std::cout);
+      }
+      return kExitOk;
+    }
+  }
+
   CommonOptions common;
-  po::options_description opts("duav_run: altitude-control experiments for a ducted-fan UAV");
-  // clang-format off
-  opts.add_options()
-    ("help,h", "show this help")
-    ("version", "print the duav version")
-    ("config,c", po::value<std::string>(&common.config), "experiment config (YAML)")
-    ("output,o", po::value<std::string>(&common.output), "output folder (default out/<name>)")
-    ("set,s", po::value<std::vector<std::string>>(&common.sets)->composing(),
-        "override a config key: --set controller.smc.k1_per_s=0.2 (repeatable)")
-    ("seed", po::value<std::uint64_t>(), "random seed (overrides run.seed)")
-    ("quiet,q", "print nothing but errors and warnings");
-  // clang-format on
-  for (const Mode* mode : kModes) mode->add_options(opts);
+  po::options_description common_opts;
+  add_common_options(common_opts, common);
+  po::options_description opts;
+  opts.add(common_opts);
+  for (const Mode* const* m = kModes; *m; ++m) (*m)->add_options(opts);
 
   po::variables_map vm;
   try {
-    po::store(po::parse_command_line(argc, argv, opts), vm);
+    // No positional arguments: a stray word is an error, not silently ignored.
+    po::store(po::command_line_parser(argc, argv)
+                  .options(opts)
+                  .positional(po::positional_options_description())
+                  .run(),
+              vm);
     po::notify(vm);
   } catch (const po::error& e) {
     std::cerr << "duav_run: " << e.what() << "\n(see duav_run --help)\n";
     return kExitBadInput;
-  }
-  if (vm.count("help")) {
-    std::cout << opts << "\nExample: duav_run --config configs/sim_fsmfc.yaml\n";
-    return kExitOk;
   }
   if (vm.count("version")) {
     std::cout << "duav " << duav::kVersion << "\n";
@@ -110,26 +208,44 @@ int main(int argc, char** argv) {
   }
   common.quiet = vm.count("quiet") > 0;
 
-  const Mode* selected = nullptr;
-  for (const Mode* mode : kModes) {
-    if (mode->trigger[0] == '\0' || vm.count(mode->trigger)) {
-      selected = mode;
+  const Mode* selected = &kSimulationMode;
+  for (const Mode* const* m = kModes; *m; ++m) {
+    if ((*m)->trigger[0] != '\0' && vm.count((*m)->trigger)) {
+      selected = *m;
       break;
     }
   }
+  // An option of another mode is a mistake (--threads without --sweep would do nothing).
+  const std::set<std::string> accepted = accepted_options(*selected, common_opts);
+  for (const auto& [name, value] : vm) {
+    if (value.defaulted() || accepted.count(name)) continue;
+    const Mode* owner = owner_of(name);
+    std::cerr << "duav_run: --" << name << " does not apply to " << mode_flag(*selected);
+    if (owner) std::cerr << " (it is an option of " << mode_flag(*owner) << ")";
+    std::cerr << "\n(see duav_run --help " << selected->name << ")\n";
+    return kExitBadInput;
+  }
+
+  int rc = kExitOk;
   try {
-    return selected->run(common, vm);
+    rc = selected->run(common, vm);
   } catch (const duav::ConfigError& e) {
     std::cerr << "duav_run: " << e.what() << "\n";
     return kExitBadInput;
   } catch (const duav::SolverError& e) {
     std::cerr << "duav_run: solver failure: " << e.what() << "\n";
-    return kExitFailure;
+    rc = kExitFailure;
   } catch (const duav::Error& e) {
     std::cerr << "duav_run: " << e.what() << "\n";
-    return kExitFailure;
+    rc = kExitFailure;
   } catch (const std::exception& e) {
     std::cerr << "duav_run: internal error: " << e.what() << "\n";
-    return kExitFailure;
+    rc = kExitFailure;
   }
+  // A run that a signal stopped (it has landed and written its outputs) says so in its exit
+  // code, as a shell would for a process the signal killed; bad input stays 2.
+  if (const int signal = stop_signal().load(); signal != 0 && rc != kExitBadInput) {
+    return kExitSignalBase + signal;
+  }
+  return rc;
 }

@@ -43,11 +43,11 @@ namespace {
 void add_options(po::options_description& opts) {
   // clang-format off
   opts.add_options()
-    ("compare", po::value<std::vector<std::string>>()->multitoken(),
-        "run every CONFIG on the same scenario (--set, --seed and --duration apply to all) and "
-        "write comparison.md, comparison.csv and the figures into --output (default out/compare)")
-    ("no-plots", "with --compare: write the runs and the table only")
-    ("pdf", "with --compare: write every figure as PDF as well as PNG");
+    ("compare", po::value<std::vector<std::string>>()->multitoken()->value_name("FILE"),
+        "run every config FILE on the same scenario (--set, --seed and --duration apply to "
+        "all of them)")
+    ("no-plots", "write the runs and the table only, no figures")
+    ("pdf", "write every figure as PDF as well as PNG");
   // clang-format on
 }
 
@@ -363,6 +363,24 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 
 }  // namespace
 
-const Mode kCompareMode{"compare", "compare", add_options, run};
+const Mode kCompareMode{
+    "compare",
+    "compare",
+    "several controllers on one scenario: Table 4 and Figs. 9-16",
+    "--compare FILE... [--no-plots] [--pdf] [options]",
+    "Runs every config FILE (typically one per controller) on the same scenario, seed and "
+    "disturbance, and writes into --output (default out/compare): one folder per config "
+    "(<run.name>/summary.json, timeseries.csv, run.lcmlog), comparison.md and comparison.csv "
+    "(every metric, one column per run, like the paper's Table 4) and figures/*.png (Figs. "
+    "9-16, by scripts/duav_plot.py). Configs that differ in more than controller, output, "
+    "telemetry, run.name and integrator get a warning: they are not the same scenario.",
+    "--compare configs/sim_{pid,smc,fsmfc}.yaml\n"
+    "the paper's comparison (the shell expands the braces); table and figures in out/compare\n"
+    "--compare configs/sim_{smc,fsmfc}.yaml -s noise.std_mm=1 -o out/noisy\n"
+    "SMC against F-SMFC with 1 mm of measurement noise\n",
+    "Compare options",
+    add_options,
+    run,
+    {&kSimulationMode, nullptr}};
 
 }  // namespace duav::cli

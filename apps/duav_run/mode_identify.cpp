@@ -28,10 +28,9 @@ namespace {
 void add_options(po::options_description& opts) {
   // clang-format off
   opts.add_options()
-    ("identify", po::value<std::string>()->implicit_value(""),
-        "identify b, c and fbar_b of eq. (1)-(2) from an experiment: --identify=FILE "
-        "(configs/experiments/identify_*.yaml) or --identify with --config (built-in "
-        "experiment); simulation, or the rig with --hw");
+    ("identify", po::value<std::string>()->implicit_value("", "")->value_name("FILE"),
+        "the identification experiment FILE (configs/experiments/identify_*.yaml: its config, "
+        "excitation and fit); without FILE the built-in experiment on --config");
   // clang-format on
 }
 
@@ -159,6 +158,25 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 
 }  // namespace
 
-const Mode kIdentifyMode{"identify", "identify", add_options, run};
+const Mode kIdentifyMode{
+    "identify",
+    "identify",
+    "estimate b, c and fbar_b of eq. (1)-(2) from an experiment",
+    "--identify[=FILE] [--config FILE] [--hw DEVICE] [options]",
+    "Flies the identification experiment (lift-off under a light stabiliser, then a PRBS "
+    "and/or steps in tau_u), in simulation or on the rig with --hw, fits b, c and fbar_b of "
+    "eq. (1)-(2) by least squares and writes identification.json (estimates, standard errors, "
+    "covariance, fit quality; in simulation the true values too), identification.csv, "
+    "plant_identified.yaml (a plant: section for configs) and identification.png into "
+    "--output (default out/identify-<run.name>). --config replaces the experiment file's "
+    "config:; --duration must exceed the lift time.",
+    "--identify=configs/experiments/identify_sim.yaml\n"
+    "identify the simulated plant and compare with its true values\n"
+    "--identify=configs/experiments/identify_hw.yaml --hw /dev/ttyACM0\n"
+    "identify the rig\n",
+    "Identification options",
+    add_options,
+    run,
+    {&kRigMode, nullptr}};
 
 }  // namespace duav::cli

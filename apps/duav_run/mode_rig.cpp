@@ -17,9 +17,11 @@ namespace {
 void add_options(po::options_description& opts) {
   // clang-format off
   opts.add_options()
-    ("hw", po::value<std::string>(), "fly the rig at DEVICE (e.g. /dev/ttyACM0) instead of simulating")
-    ("baud", po::value<int>(), "serial baud rate for --hw (default hardware.baud)")
-    ("dry-run", "with --hw: talk to the device but never arm it; the ESC stays at minimum");
+    ("hw", po::value<std::string>()->value_name("DEVICE"),
+        "fly the rig through the Arduino (or duav_emulator) at the serial DEVICE, e.g. "
+        "/dev/ttyACM0, instead of simulating")
+    ("baud", po::value<int>()->value_name("N"), "serial baud rate (default hardware.baud)")
+    ("dry-run", "talk to the device but never arm it: the ESC stays at minimum");
   // clang-format on
 }
 
@@ -74,6 +76,25 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 
 }  // namespace
 
-const Mode kRigMode{"rig", "hw", add_options, run};
+const Mode kRigMode{
+    "rig",
+    "hw",
+    "fly the experiment on the rig (Arduino, ESC, laser altimeter)",
+    "--hw DEVICE --config FILE [--baud N] [--dry-run] [options]",
+    "Flies the experiment of the config FILE (configs/hw_*.yaml, with a hardware: section) on "
+    "the rig at DEVICE, in real time, with the safety limits of the config; read docs/rig.md "
+    "before a first flight. However the run ends (completed, a limit, a lost link, SIGINT or "
+    "SIGTERM) the vehicle descends and is disarmed before the outputs are closed: "
+    "summary.json, timeseries.csv and run.lcmlog as in a simulation, in --output (default "
+    "out/<run.name>). Live telemetry is published on the LCM bus.\n\n"
+    "--identify and --tune-zn take --hw DEVICE too, to run their experiment on the rig.",
+    "--hw /dev/ttyACM0 --config configs/hw_fsmfc.yaml\n"
+    "fly the paper's scenario with F-SMFC\n"
+    "--hw /dev/ttyACM0 -c configs/hw_pid.yaml --dry-run --duration 10\n"
+    "check the link and the sensors for 10 s without arming the ESC\n",
+    "Rig options",
+    add_options,
+    run,
+    {&kSimulationMode, nullptr}};
 
 }  // namespace duav::cli

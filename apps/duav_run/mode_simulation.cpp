@@ -15,11 +15,12 @@ namespace {
 void add_options(po::options_description& opts) {
   // clang-format off
   opts.add_options()
-    ("duration", po::value<double>(), "stop after this many seconds of experiment time")
-    ("realtime", po::value<double>()->implicit_value(1.0),
-        "pace the simulation to wall-clock time, optionally FACTOR times faster")
-    ("lcm-url", po::value<std::string>(),
-        "LCM URL (default $LCM_DEFAULT_URL, else LCM's default)");
+    ("realtime", po::value<double>()->implicit_value(1.0, "")->value_name("FACTOR"),
+        "pace the simulation to the wall clock, FACTOR times faster (default 1), and publish "
+        "live on the LCM bus (simulation only: the rig always runs in real time)")
+    ("lcm-url", po::value<std::string>()->value_name("URL"),
+        "publish live on this LCM bus (default telemetry.lcm_url, else $LCM_DEFAULT_URL, else "
+        "udpm://239.255.76.67:7667?ttl=0), even when the run is not paced");
   // clang-format on
 }
 
@@ -74,6 +75,27 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 
 }  // namespace
 
-const Mode kSimulationMode{"simulation", "", add_options, run};
+const Mode kSimulationMode{
+    "simulation",
+    "",
+    "one simulated experiment from a config (the default mode)",
+    "--config FILE [--realtime [FACTOR]] [--lcm-url URL] [options]",
+    "Simulates the experiment of the config FILE (plant, controller, reference, disturbance, "
+    "noise) and writes summary.json (every metric, the effective config, seed, version), "
+    "timeseries.csv (one row per output.csv_decimation ticks) and run.lcmlog (every event as "
+    "LCM messages) into --output, default out/<run.name>. It prints the summary table.\n\n"
+    "Unpaced, a simulation runs as fast as the CPU allows and records everything in "
+    "run.lcmlog; it publishes live on the LCM bus only when asked: --realtime, --lcm-url or "
+    "telemetry.publish: true (docs/telemetry.md).",
+    "--config configs/sim_fsmfc.yaml\n"
+    "the paper's scenario with F-SMFC; outputs in out/sim_fsmfc\n"
+    "-c configs/sim_pid.yaml --set noise.std_mm=0.5 --seed 7 -o out/noisy\n"
+    "PID with 0.5 mm of measurement noise, seed 7\n"
+    "--config configs/sim_smc.yaml --duration 30 --realtime\n"
+    "the first 30 s at wall-clock pace, live on the LCM bus (watch it with scripts/lcm-spy)\n",
+    "Simulation options",
+    add_options,
+    run,
+    {nullptr, nullptr}};
 
 }  // namespace duav::cli

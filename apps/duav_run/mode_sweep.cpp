@@ -27,17 +27,19 @@ namespace {
 void add_options(po::options_description& opts) {
   // clang-format off
   opts.add_options()
-    ("sweep", po::value<std::string>(),
-        "run the sweep FILE (grid or random over config keys and seeds, configs/sweeps/) and "
-        "write runs.csv/json and stats.csv/json into --output (default out/<sweep name>)")
-    ("threads", po::value<unsigned>(), "with --sweep: worker threads (default: all cores)")
-    ("emit-jobs", "with --sweep: print one duav_run command per run instead of running them "
-        "(for GNU parallel or a job array); each writes <output>/jobs/job-NNNNNN/")
-    ("merge", po::value<std::vector<std::string>>()->multitoken(),
-        "with --sweep: combine the summaries of emitted jobs found in DIR... (DIR/job-* or "
-        "DIR/jobs/job-*) into the sweep's outputs")
-    ("max-runs", po::value<std::size_t>(),
-        "with --sweep: keep only the first N runs of the plan (a quick trial)");
+    ("sweep", po::value<std::string>()->value_name("FILE"),
+        "the sweep file FILE: its configs (the arms), a grid or random sample over config "
+        "keys, and seeds (configs/sweeps/*.yaml)")
+    ("threads", po::value<Unsigned<unsigned>>()->value_name("N"),
+        "worker threads (default: every core)")
+    ("max-runs", po::value<Unsigned<std::size_t>>()->value_name("N"),
+        "a quick trial: N runs sampled evenly from each arm's runs, so that every arm "
+        "(controller) is covered; says how it chose")
+    ("emit-jobs", "print one duav_run command per run instead of running them (for GNU "
+        "parallel or a job array); each writes DIR/jobs/job-NNNNNN/ under --output DIR")
+    ("merge", po::value<std::vector<std::string>>()->multitoken()->value_name("DIR"),
+        "combine the summaries of emitted jobs found in each DIR (DIR/job-* or DIR/jobs/job-*) "
+        "into the sweep's outputs");
   // clang-format on
 }
 
@@ -112,7 +114,7 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   }
   unsigned threads = 0;
   if (vm.count("threads")) {
-    threads = vm["threads"].as<unsigned>();
+    threads = vm["threads"].as<Unsigned<unsigned>>().value;
     if (threads == 0) {
       std::cerr << "duav_run: --threads must be at least 1\n";
       return kExitBadInput;
@@ -128,7 +130,7 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   spec.overrides.insert(spec.overrides.end(), common.sets.begin(), common.sets.end());
   SweepPlan plan = expand_sweep(spec);
   if (vm.count("max-runs")) {
-    const std::size_t n = vm["max-runs"].as<std::size_t>();
+    const std::size_t n = vm["max-runs"].as<Unsigned<std::size_t>>().value;
     if (n == 0) {
       std::cerr << "duav_run: --max-runs must be at least 1\n";
       return kExitBadInput;
@@ -214,6 +216,31 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 
 }  // namespace
 
-const Mode kSweepMode{"sweep", "sweep", add_options, run};
+const Mode kSweepMode{
+    "sweep",
+    "sweep",
+    "parameter sweeps and Monte Carlo studies over configs and seeds",
+    "--sweep FILE [--threads N] [--max-runs N] [options]\n"
+    "--sweep FILE --emit-jobs [--max-runs N] [options]\n"
+    "--sweep FILE --merge DIR... [options]",
+    "Runs every run of the sweep FILE in memory on a thread pool (no per-run files) and writes "
+    "runs.csv and runs.json (one row per run), stats.csv and stats.json (per arm and per point: "
+    "mean, std, percentiles of every metric) and sweep.json into --output (default "
+    "out/<sweep name>). --set applies to every run after the sweep's own set:, --duration "
+    "shortens every run; --config and --seed do not apply (the file names the configs and the "
+    "seeds). Interrupted, it writes the runs finished so far.\n\n"
+    "--emit-jobs prints the same runs as one duav_run command each; --merge then combines "
+    "their summaries into exactly the outputs of an in-memory sweep.",
+    "--sweep configs/sweeps/robustness_b.yaml\n"
+    "every run of the study on every core; tables in out/robustness_b\n"
+    "--sweep configs/sweeps/robustness_b.yaml --max-runs 30 --duration 60\n"
+    "a quick trial: 10 runs of each controller, 60 s each\n"
+    "--sweep configs/sweeps/sample_time.yaml --emit-jobs -o st | parallel\n"
+    "one process per run (GNU parallel); then --sweep configs/sweeps/sample_time.yaml --merge "
+    "st/jobs -o st writes the tables\n",
+    "Sweep options",
+    add_options,
+    run,
+    {nullptr, nullptr}};
 
 }  // namespace duav::cli

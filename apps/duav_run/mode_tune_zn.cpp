@@ -23,10 +23,9 @@ namespace {
 void add_options(po::options_description& opts) {
   // clang-format off
   opts.add_options()
-    ("tune-zn", po::value<std::string>()->implicit_value(""),
-        "reaction-curve tuning: a step test, FOPDT fit (tangent and least squares), PID "
-        "configs by Table 1 and by the classic Ziegler-Nichols table: --tune-zn=FILE "
-        "(configs/experiments/tune_zn_*.yaml) or --tune-zn with --config; simulation or --hw");
+    ("tune-zn", po::value<std::string>()->implicit_value("", "")->value_name("FILE"),
+        "the step test FILE (configs/experiments/tune_zn_*.yaml: its config and step_test:); "
+        "without FILE the built-in step test on --config");
   // clang-format on
 }
 
@@ -120,6 +119,24 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 
 }  // namespace
 
-const Mode kTuneZnMode{"tune-zn", "tune-zn", add_options, run};
+const Mode kTuneZnMode{
+    "tune-zn",
+    "tune-zn",
+    "reaction-curve tuning: PID gains by Table 1 and by Ziegler-Nichols",
+    "--tune-zn[=FILE] [--config FILE] [--hw DEVICE] [options]",
+    "Steps tau_u on the lightly stabilised vehicle (in simulation, or on the rig with --hw), "
+    "fits a first-order-plus-dead-time model by the tangent method and by least squares, and "
+    "writes the PID gains of Table 1's formula and of the classic Ziegler-Nichols table as "
+    "runnable configs: tune_zn.json, step_response.csv, pid_table1.yaml, pid_zn_classic.yaml "
+    "and step_response.png into --output (default out/tune_zn-<run.name>). The step test's "
+    "length is step_test.duration_s: --duration does not apply.",
+    "--tune-zn=configs/experiments/tune_zn_sim.yaml\n"
+    "tune on the simulated plant; then run out/tune_zn-sim_pid/pid_table1.yaml with --config\n"
+    "--tune-zn --config configs/hw_pid.yaml --hw /dev/ttyACM0\n"
+    "the built-in step test on the rig\n",
+    "Tuning options",
+    add_options,
+    run,
+    {&kRigMode, nullptr}};
 
 }  // namespace duav::cli

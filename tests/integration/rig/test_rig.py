@@ -205,7 +205,7 @@ def test_sigint_lands_and_disarms(duav_run, emulator, tmp_path):
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     trace = emu.stop()
-    assert proc.returncode == 1
+    assert proc.returncode == 130  # 128 + SIGINT, after the landing (docs/cli.md)
     r = Run(proc.returncode, "", stderr, tmp_path / "hw")
     assert "stop requested" in r.summary["outcome"]
     rows = r.rows()
