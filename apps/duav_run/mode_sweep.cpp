@@ -70,6 +70,8 @@ void print_table(std::ostream& out, const SweepPlan& plan,
       << std::setw(10) << "max"
       << "  [mm]\n";
   for (const auto& g : groups) {
+    // A point that --max-runs left out has no row.
+    if (g.point && g.runs == 0) continue;
     const Statistics& s = g.metrics[rmse];
     // Per-point groups show their values instead of the point number.
     std::string label = g.group;
@@ -131,11 +133,18 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   SweepPlan plan = expand_sweep(spec);
   if (vm.count("max-runs")) {
     const std::size_t n = vm["max-runs"].as<Unsigned<std::size_t>>().value;
-    if (n == 0) {
-      std::cerr << "duav_run: --max-runs must be at least 1\n";
+    if (n < plan.arms.size()) {
+      std::cerr << "duav_run: --max-runs " << n << " cannot cover the " << plan.arms.size()
+                << " configs of sweep " << plan.spec.name << ": give at least " << plan.arms.size()
+                << "\n";
       return kExitBadInput;
     }
-    if (n < plan.runs.size()) plan.runs.resize(n);
+    plan = sample_sweep(plan, n);
+    // Said even with --emit-jobs, whose standard output is the commands.
+    if (!common.quiet && !plan.sample.empty()) {
+      std::cerr << "sweep " << plan.spec.name << ": --max-runs " << n << " samples " << plan.sample
+                << "\n";
+    }
   }
   const std::string out_dir = common.output.empty() ? "out/" + plan.spec.name : common.output;
 
@@ -173,7 +182,8 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     std::size_t last_decile = 0;
     if (!common.quiet) {
       std::cerr << "sweep " << plan.spec.name << ": " << plan.runs.size() << " runs ("
-                << plan.arms.size() << " configs x " << plan.points.size() << " points"
+                << (plan.sample.empty() ? "" : "a sample of ") << plan.arms.size() << " configs x "
+                << plan.points.size() << " points"
                 << (plan.spec.mode == SweepSpec::Mode::kGrid
                         ? " x " + std::to_string(plan.spec.seeds.size()) + " seeds"
                         : std::string(", one seed each"))

@@ -104,6 +104,8 @@ struct SweepPlan {
   std::vector<SweepArm> arms;
   std::vector<SweepPoint> points;
   std::vector<SweepRun> runs;  ///< arm-major, then point, then seed
+  /// How sample_sweep chose the runs ("" when the plan holds every run of the spec).
+  std::string sample;
 };
 
 /// The points of a spec, before `relative` scaling: the grid in order (last parameter fastest),
@@ -114,6 +116,17 @@ std::vector<SweepPoint> sweep_points(const SweepSpec& spec);
 /// combination is parsed once here, so that a bad key or an out-of-range draw is reported before
 /// anything runs (ConfigError names the point).
 SweepPlan expand_sweep(const SweepSpec& spec);
+
+/// At most max_runs runs of the plan that cover every arm (duav_run --sweep --max-runs): the
+/// runs are shared out among the arms as evenly as they go (the first arms get one more when
+/// max_runs is not a multiple of the arm count), and each arm's share is spread evenly over its
+/// runs in plan order, run floor(j * m / q) for j = 0..q-1 of an arm with m runs and a share of q,
+/// so that the sample spans the arm's points and seeds rather than taking its first ones. The
+/// chosen runs keep their order and are numbered 0, 1, ... (their job ids), and plan.sample says
+/// how they were chosen. The same plan and max_runs always give the same sample, so --emit-jobs
+/// and --merge agree. A max_runs of at least the plan's size returns it unchanged. Throws
+/// std::invalid_argument when max_runs is smaller than the arm count (no sample covers them).
+SweepPlan sample_sweep(const SweepPlan& plan, std::size_t max_runs);
 
 /// "key=value" with the value printed so that it parses back to the same double.
 std::string format_override(const std::string& key, double value);

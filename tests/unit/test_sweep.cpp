@@ -103,6 +103,86 @@ parameters:
   EXPECT_EQ(cfg.run.realtime_factor, 0.0);
 }
 
+// --max-runs: shares as even as they go, spread over each arm's runs, renumbered as jobs.
+TEST(SweepSample, CoversEveryArmAndSpreadsEachShare) {
+  const SweepPlan plan = expand_sweep(spec_from(R"(
+name: sample
+configs: [sim_pid.yaml, sim_smc.yaml, sim_fsmfc.yaml]
+mode: random
+samples: 10
+parameters:
+  - {key: plant.b_mm_s2_per_us, uniform: [0.8, 1.2], relative: true}
+)"));
+  ASSERT_EQ(plan.runs.size(), 30u);
+  // 7 = 3 + 2 + 2; of 10 runs per arm, floor(j * 10 / 3) = 0, 3, 6 and floor(j * 10 / 2) = 0, 5.
+  const SweepPlan seven = sample_sweep(plan, 7);
+  ASSERT_EQ(seven.runs.size(), 7u);
+  const std::vector<std::pair<std::size_t, std::size_t>> expected = {{0, 0}, {0, 3}, {0, 6}, {1, 0},
+                                                                     {1, 5}, {2, 0}, {2, 5}};
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(seven.runs[i].index, i);
+    EXPECT_EQ(seven.runs[i].arm, expected[i].first);
+    EXPECT_EQ(seven.runs[i].point, expected[i].second);
+    // Random draw i runs with seed i + 1: the run is the plan's own, unchanged but for its index.
+    const SweepRun& original = plan.runs[expected[i].first * 10 + expected[i].second];
+    EXPECT_EQ(seven.runs[i].seed, original.seed);
+    EXPECT_EQ(seven.runs[i].overrides, original.overrides);
+  }
+  EXPECT_EQ(seven.sample,
+            "7 of the 30 runs: per arm (sim_pid 3, sim_smc 2, sim_fsmfc 2), spread evenly over "
+            "each arm's runs (run floor(j m / q) of m, j < q) (points, then seeds, in plan order)");
+  // The job a sample's run i becomes carries that run.
+  EXPECT_NE(job_command(seven, 4, "duav_run", "/tmp/j", std::nullopt).find("job-000004"),
+            std::string::npos);
+
+  const SweepPlan six = sample_sweep(plan, 6);
+  EXPECT_EQ(six.sample,
+            "6 of the 30 runs: 2 of each of the 3 arms (sim_pid, sim_smc, sim_fsmfc), runs 0, 5 "
+            "of each arm's 10 (points, then seeds, in plan order)");
+  // 12 = 4 per arm does not divide 10: runs 0, 2, 5, 7 of each arm.
+  EXPECT_NE(sample_sweep(plan, 12).sample.find("spread evenly"), std::string::npos);
+  EXPECT_EQ(sample_sweep(plan, 12).runs[2].point, 5u);
+  EXPECT_NE(sample_sweep(plan, 15).sample.find("runs 0, 2, ..., 8 of each arm's 10"),
+            std::string::npos);
+  EXPECT_EQ(sample_sweep(plan, 3).runs.size(), 3u);
+  EXPECT_NE(sample_sweep(plan, 3).sample.find("run 0 of each arm's 10"), std::string::npos);
+  EXPECT_THROW(sample_sweep(plan, 2), std::invalid_argument);
+  // As many runs as the plan has, or more: the plan itself.
+  EXPECT_EQ(sample_sweep(plan, 30).runs.size(), 30u);
+  EXPECT_TRUE(sample_sweep(plan, 31).sample.empty());
+}
+
+TEST(SweepSample, AGridSampleReachesEveryPoint) {
+  // 2 arms x 6 points x 2 seeds: 6 runs of each arm's 12, every 2nd, are the 6 points at seed 3.
+  const SweepPlan plan = expand_sweep(spec_from(R"(
+name: grid
+configs: [sim_pid.yaml, sim_smc.yaml]
+seeds: [3, 4]
+parameters:
+  - {key: plant.c_mm_s2, values: [-0.5, -0.4]}
+  - {key: noise.std_mm, linspace: [0, 1, 3]}
+)"));
+  const SweepPlan sample = sample_sweep(plan, 12);
+  ASSERT_EQ(sample.runs.size(), 12u);
+  for (std::size_t i = 0; i < 12; ++i) {
+    EXPECT_EQ(sample.runs[i].arm, i / 6);
+    EXPECT_EQ(sample.runs[i].point, i % 6);
+    EXPECT_EQ(sample.runs[i].seed, 3u);
+  }
+  // Statistics: per arm 6 runs, per point one.
+  std::vector<SweepResult> results;
+  for (const SweepRun& r : sample.runs) {
+    SweepResult res;
+    res.index = r.index;
+    res.completed = true;
+    res.outcome = "completed";
+    results.push_back(res);
+  }
+  for (const GroupStatistics& g : sweep_statistics(sample, results)) {
+    EXPECT_EQ(g.runs, g.point ? 1u : 6u) << g.group;
+  }
+}
+
 TEST(SweepFile, NominalModelKeepsTheControllerOnTheUnperturbedPlant) {
   const char* text = R"(
 configs: [sim_smc.yaml]

@@ -488,6 +488,7 @@ void write_sweep_outputs(const std::string& dir, const SweepPlan& plan,
             {"parameters", ps},
             {"points", plan.points.size()},
             {"runs_planned", plan.runs.size()},
+            {"sample", plan.sample.empty() ? nlohmann::json(nullptr) : nlohmann::json(plan.sample)},
             {"runs_reported", results.size()}}
                 .dump(2) +
             "\n");

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 #include "duav/config.hpp"
 #include "duav/config_reader.hpp"
@@ -442,6 +444,71 @@ SweepPlan expand_sweep(const SweepSpec& spec) {
     }
   }
   return plan;
+}
+
+SweepPlan sample_sweep(const SweepPlan& plan, std::size_t max_runs) {
+  if (max_runs >= plan.runs.size()) return plan;
+  const std::size_t arms = plan.arms.size();
+  if (max_runs < arms) {
+    throw std::invalid_argument("a sample of " + std::to_string(max_runs) +
+                                " runs cannot cover the " + std::to_string(arms) + " arms");
+  }
+  std::vector<std::vector<std::size_t>> of_arm(arms);
+  for (const SweepRun& r : plan.runs) of_arm[r.arm].push_back(r.index);
+  // Shares as even as they go; an arm with fewer runs than its share passes the rest on.
+  std::vector<std::size_t> share(arms, 0);
+  for (std::size_t left = max_runs; left > 0;) {
+    bool any = false;
+    for (std::size_t a = 0; a < arms && left > 0; ++a) {
+      if (share[a] < of_arm[a].size()) {
+        ++share[a];
+        --left;
+        any = true;
+      }
+    }
+    if (!any) break;
+  }
+  std::vector<bool> chosen(plan.runs.size(), false);
+  for (std::size_t a = 0; a < arms; ++a) {
+    const std::size_t m = of_arm[a].size(), q = share[a];
+    for (std::size_t j = 0; j < q; ++j) chosen[of_arm[a][j * m / q]] = true;
+  }
+  SweepPlan sample = plan;
+  sample.runs.clear();
+  for (const SweepRun& r : plan.runs) {
+    if (!chosen[r.index]) continue;
+    sample.runs.push_back(r);
+    sample.runs.back().index = sample.runs.size() - 1;
+  }
+
+  std::ostringstream how;
+  how << max_runs << " of the " << plan.runs.size() << " runs: ";
+  const bool equal_shares =
+      std::all_of(share.begin(), share.end(), [&](std::size_t q) { return q == share[0]; });
+  if (equal_shares) {
+    how << share[0] << " of each of the " << arms << " arms (";
+  } else {
+    how << "per arm (";
+  }
+  for (std::size_t a = 0; a < arms; ++a) {
+    how << (a ? ", " : "") << plan.arms[a].name;
+    if (!equal_shares) how << " " << share[a];
+  }
+  how << ")";
+  const std::size_t m0 = of_arm[0].size();
+  const bool equal_runs =
+      std::all_of(of_arm.begin(), of_arm.end(), [&](const auto& v) { return v.size() == m0; });
+  if (equal_shares && equal_runs && m0 % share[0] == 0) {
+    const std::size_t q = share[0], k = m0 / q;
+    how << (q == 1 ? ", run 0" : ", runs 0, " + std::to_string(k));
+    if (q > 2) how << ", ..., " << (q - 1) * k;
+    how << " of each arm's " << m0;
+  } else {
+    how << ", spread evenly over each arm's runs (run floor(j m / q) of m, j < q)";
+  }
+  how << " (points, then seeds, in plan order)";
+  sample.sample = how.str();
+  return sample;
 }
 
 }  // namespace duav
