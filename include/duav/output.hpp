@@ -28,6 +28,7 @@ class CsvSink final : public TelemetrySink {
   std::ofstream out_;
   std::string path_;
   int decimation_;
+  std::string line_;  ///< one row, reused so that a row does not allocate
 };
 
 /// Writes summary.json at the end of the run.

@@ -4,12 +4,16 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -22,6 +26,7 @@
 #include "duav/error.hpp"
 #include "duav/gains_t.hpp"
 #include "duav/lcm_sinks.hpp"
+#include "duav/output.hpp"
 #include "duav/run_info_t.hpp"
 #include "duav/runner.hpp"
 #include "duav/state_t.hpp"
@@ -644,6 +649,104 @@ std::vector<double> times_of(const std::vector<std::int64_t>& ticks) {
   std::vector<double> t;
   for (std::int64_t k : ticks) t.push_back(0.001 * static_cast<double>(k));
   return t;
+}
+
+// timeseries.csv holds the shortest text of each double that parses back to it (std::to_chars):
+// every value, from the smallest subnormal to the largest double, NaN and -0 included, reads back
+// bit for bit, and 0.1 is written "0.1".
+TEST(CsvSink, ValuesRoundTripToTheSameDoubles) {
+  std::vector<double> values = {0.1,
+                                1.0 / 3.0,
+                                -0.0,
+                                0.0,
+                                2.809,
+                                1e-300,
+                                std::numeric_limits<double>::denorm_min(),
+                                std::numeric_limits<double>::min(),
+                                -std::numeric_limits<double>::max(),
+                                std::numeric_limits<double>::epsilon(),
+                                123456789.125,
+                                std::numeric_limits<double>::infinity(),
+                                -std::numeric_limits<double>::infinity(),
+                                std::nan("")};
+  // Random bit patterns: every exponent and mantissa, reproducibly.
+  std::mt19937_64 bits(20211);
+  while (values.size() < 30 * 300) {
+    const std::uint64_t b = bits();
+    double v;
+    std::memcpy(&v, &b, sizeof v);
+    values.push_back(v);
+  }
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("duav_csv_roundtrip_" + std::to_string(getpid()) + ".csv");
+  const std::size_t per_row = 30;  // t_s, 16 state and command values, 13 gains
+  {
+    CsvSink sink(path.string(), 1);
+    for (std::size_t row = 0; row * per_row < values.size(); ++row) {
+      const double* v = &values[row * per_row];
+      TickRecord r;
+      r.tick = static_cast<std::int64_t>(row);
+      r.t_s = v[0];
+      r.ref = {v[1], v[2], v[3]};
+      r.tracked = {v[4], v[5], v[6]};
+      r.meas.z_true_mm = v[7];
+      r.meas.zdot_true_mm_s = v[8];
+      r.meas.z_mm = v[9];
+      r.zdot_estimate_mm_s = v[10];
+      r.error_mm = v[11];
+      r.control_error_mm = v[12];
+      r.command.tau_u_requested_us = v[13];
+      r.command.tau_u_applied_us = v[14];
+      r.command.pwm_us = v[15];
+      r.meas.applied_pwm_us = v[16];
+      ControllerTelemetry& g = r.gains;
+      double* const fields[] = {&g.sigma,   &g.k,           &g.delta,      &g.kp,      &g.ki,
+                                &g.kd,      &g.integral,    &g.tau_v,      &g.mu_k[0], &g.mu_k[1],
+                                &g.mu_k[2], &g.mu_delta[0], &g.mu_delta[1]};
+      for (std::size_t f = 0; f < std::size(fields); ++f) *fields[f] = v[17 + f];
+      g.mu_delta[2] = 0.5;
+      sink.on_tick(r);
+    }
+    sink.on_run_end(RunSummary{});
+  }
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);  // header
+  std::size_t row = 0;
+  const std::size_t skip[] = {1, 18, 19};  // phase, saturated, rate_limited
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    ASSERT_EQ(cells.size(), csv_columns().size()) << line;
+    std::size_t i = row * per_row;
+    for (std::size_t col = 0; col + 1 < cells.size(); ++col) {
+      if (std::find(std::begin(skip), std::end(skip), col) != std::end(skip)) continue;
+      const double expected = values[i++];
+      char* end = nullptr;
+      const double parsed = std::strtod(cells[col].c_str(), &end);
+      ASSERT_EQ(*end, '\0') << cells[col];
+      if (std::isnan(expected)) {
+        EXPECT_TRUE(std::isnan(parsed)) << cells[col];
+      } else {
+        std::uint64_t a, b;
+        std::memcpy(&a, &expected, sizeof a);
+        std::memcpy(&b, &parsed, sizeof b);
+        EXPECT_EQ(a, b) << "column " << csv_columns()[col] << ": " << cells[col];
+      }
+    }
+    if (row == 0) {
+      EXPECT_EQ(cells[0], "0.1");  // t_s
+      EXPECT_EQ(cells[2], "0.3333333333333333");
+      EXPECT_EQ(cells[3], "-0");
+      EXPECT_EQ(cells[7], "5e-324");  // zddot_cmd_mm_s2: the smallest subnormal
+      EXPECT_EQ(cells[8], "2.2250738585072014e-308");
+      EXPECT_EQ(cells[12], "inf");  // e_mm
+    }
+    ++row;
+  }
+  EXPECT_EQ(row, values.size() / per_row);
+  std::filesystem::remove(path);
 }
 
 TEST(CsvDecimation, CountsControlTicksWhateverTheTelemetryRate) {

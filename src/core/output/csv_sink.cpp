@@ -1,3 +1,4 @@
+#include <charconv>
 #include <cstdio>
 #include <limits>
 
@@ -30,11 +31,14 @@ CsvSink::CsvSink(const std::string& path, int decimation)
 }
 
 namespace {
-// %.17g round-trips doubles, so the CSV and the LCM log hold the same values.
+// The shortest text that parses back to the same double (std::to_chars without a format), so the
+// CSV and the LCM log hold the same values: 0.1 is "0.1", not %.17g's "0.10000000000000001".
+// Formatting is most of the writer's time; docs/performance.md has its cost per row.
 void put(std::string& line, double v) {
+  // 32 characters hold any double: the longest shortest form has 24 (-2.2250738585072014e-308).
   char buf[32];
-  std::snprintf(buf, sizeof buf, ",%.17g", v);
-  line += buf;
+  const auto result = std::to_chars(buf, buf + sizeof buf, v);
+  line.append(buf, result.ptr);
 }
 }  // namespace
 
@@ -42,11 +46,9 @@ void CsvSink::on_tick(const TickRecord& r) {
   // By the tick's own index: the rows are every Nth control tick whichever ticks the loop hands
   // on (telemetry.rate_hz does not thin the CSV).
   if (r.tick % decimation_ != 0) return;
-  std::string line;
-  line.reserve(512);
-  char head[40];
-  std::snprintf(head, sizeof head, "%.17g", r.t_s);
-  line += head;
+  std::string& line = line_;
+  line.clear();
+  put(line, r.t_s);
   line += ',';
   line += to_string(r.phase);
   const ReferenceSample& ref = r.ref;
@@ -55,6 +57,7 @@ void CsvSink::on_tick(const TickRecord& r) {
         r.tracked.zddot_mm_s2, r.meas.z_true_mm, r.meas.zdot_true_mm_s, r.meas.z_mm,
         r.zdot_estimate_mm_s, r.error_mm, r.control_error_mm, r.command.tau_u_requested_us,
         r.command.tau_u_applied_us, r.command.pwm_us, r.meas.applied_pwm_us}) {
+    line += ',';
     put(line, v);
   }
   line += r.command.saturated ? ",1" : ",0";
@@ -62,6 +65,7 @@ void CsvSink::on_tick(const TickRecord& r) {
   const ControllerTelemetry& g = r.gains;
   for (double v : {g.sigma, g.k, g.delta, g.kp, g.ki, g.kd, g.integral, g.tau_v, g.mu_k[0],
                    g.mu_k[1], g.mu_k[2], g.mu_delta[0], g.mu_delta[1], g.mu_delta[2]}) {
+    line += ',';
     put(line, v);
   }
   line += '\n';
