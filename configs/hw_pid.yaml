@@ -113,4 +113,4 @@ telemetry:
   rate_hz: 100             # LCM messages (and run.lcmlog events) per second; 0 = every tick
   channel_prefix: ""       # "" gives DUAV_STATE, DUAV_COMMAND, ...
   lcm_url: ""              # "" = $LCM_DEFAULT_URL, else LCM's default
-  publish: true
+  publish: auto            # live only when paced (--realtime, the rig) or a bus is named (docs/telemetry.md)

@@ -38,8 +38,9 @@ std::string resolve_lcm_url(const TelemetryParams& params);
 /// reached it writes ONE warning to `warnings` saying how to fix it (the multicast route on lo:
 /// `sudo ip route add 224.0.0.0/4 dev lo` / `?ttl=0`) and then silently drops messages; never
 /// throws for that. `warnings` must outlive the sink: a bus that fails later in the run (e.g. the
-/// route is removed) gets its one warning then. With params.publish == false the sink publishes
-/// nothing.
+/// route is removed) gets its one warning then. With params.publish == kNever the sink publishes
+/// nothing; kAuto is the caller's to resolve (run_experiment asks publishes_live), here it
+/// publishes.
 std::unique_ptr<TelemetrySink> make_lcm_publisher(const TelemetryParams& params,
                                                   std::ostream& warnings);
 

@@ -30,6 +30,16 @@ std::unique_ptr<Process> make_simulated_process(const ExperimentConfig& config);
 ExperimentOptions make_experiment_options(const ExperimentConfig& config,
                                           const RunSettings& settings);
 
+/// Whether a run publishes live on the LCM bus. telemetry.publish true or false decides; auto
+/// (the default) publishes only when someone can watch the run: when it is paced to the wall
+/// clock (`realtime_factor` > 0: --realtime or run.realtime_factor, or a real-time process such
+/// as the rig) or when a bus is named (telemetry.lcm_url, which --lcm-url sets). An unpaced
+/// simulation runs hundreds of times faster than real time: no one can follow it live and the bus
+/// could carry only a few per cent of its messages, so by default it only writes run.lcmlog, which
+/// has them all (docs/telemetry.md, "When a run publishes").
+bool publishes_live(const TelemetryParams& telemetry, double realtime_factor,
+                    bool realtime_process);
+
 /// Runs the experiment against `process`, writing every output into settings.output_dir.
 /// `log` receives warnings (e.g. an unreachable LCM bus). Throws duav::Error on failure.
 ExperimentResult run_experiment(const ExperimentConfig& config, Process& process,

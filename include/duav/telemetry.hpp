@@ -55,7 +55,13 @@ struct TelemetryParams {
   double rate_hz = 0.0;        ///< publish (and log) rate; 0 = every control tick
   std::string channel_prefix;  ///< prepended to every channel: "" gives DUAV_STATE, ...
   std::string lcm_url;         ///< empty: $LCM_DEFAULT_URL, else LCM's default
-  bool publish = true;         ///< false: log file only, no bus
+  /// telemetry.publish: when a run publishes live on the LCM bus (run.lcmlog is always written).
+  enum class Publish {
+    kAuto,    ///< "auto": only when someone can watch it (see publishes_live in runner.hpp)
+    kAlways,  ///< "true": every run, an unpaced one too (it drops what the bus cannot take)
+    kNever,   ///< "false": the log file only
+  };
+  Publish publish = Publish::kAuto;
 };
 
 /// Every how many control ticks telemetry.rate_hz publishes (and logs): tick k is sent when

@@ -39,6 +39,19 @@ ExperimentOptions make_experiment_options(const ExperimentConfig& config,
   return o;
 }
 
+bool publishes_live(const TelemetryParams& telemetry, double realtime_factor,
+                    bool realtime_process) {
+  switch (telemetry.publish) {
+    case TelemetryParams::Publish::kAlways:
+      return true;
+    case TelemetryParams::Publish::kNever:
+      return false;
+    case TelemetryParams::Publish::kAuto:
+      break;
+  }
+  return realtime_factor > 0.0 || realtime_process || !telemetry.lcm_url.empty();
+}
+
 std::string default_output_dir(const ExperimentConfig& config) {
   return "out/" + config.run.name;
 }
@@ -81,7 +94,9 @@ ExperimentResult run_experiment(const ExperimentConfig& config, Process& process
         std::make_unique<CsvSink>((dir / "timeseries.csv").string(), config.output.csv_decimation));
   }
   sinks.push_back(make_lcm_log_writer((dir / "run.lcmlog").string(), telemetry));
-  if (telemetry.publish) sinks.push_back(make_lcm_publisher(telemetry, log));
+  if (publishes_live(telemetry, options.realtime_factor, process.is_realtime())) {
+    sinks.push_back(make_lcm_publisher(telemetry, log));
+  }
   // summary.json last, so that it exists only when every other output has been closed.
   sinks.push_back(std::make_unique<SummaryJsonSink>((dir / "summary.json").string()));
   for (auto& s : sinks) experiment.add_sink(s.get());

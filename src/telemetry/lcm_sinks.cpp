@@ -716,7 +716,7 @@ std::unique_ptr<TelemetrySink> make_lcm_publisher(const TelemetryParams& params,
   auto inert = [&params] {
     return std::make_unique<LcmSink>(params, nullptr, LcmSink::WhenFull::kDropTicks, 0, "");
   };
-  if (!params.publish) return inert();
+  if (params.publish == TelemetryParams::Publish::kNever) return inert();
   const std::string url = resolve_lcm_url(params);
   lcm_t* lcm = nullptr;
   const std::string route_problem = udpm_route_problem(url);

@@ -370,7 +370,7 @@ TEST(LcmPublisher, UnreachableBusWarnsOnceWithTheFixAndDropsSilently) {
 
 TEST(LcmPublisher, PublishFalseNeitherConnectsNorWarns) {
   TelemetryParams params;
-  params.publish = false;
+  params.publish = TelemetryParams::Publish::kNever;
   params.lcm_url = "nosuchprovider://";  // would warn if it were tried
   std::ostringstream warnings;
   auto sink = make_lcm_publisher(params, warnings);
@@ -747,6 +747,37 @@ TEST(CsvSink, ValuesRoundTripToTheSameDoubles) {
   }
   EXPECT_EQ(row, values.size() / per_row);
   std::filesystem::remove(path);
+}
+
+// telemetry.publish: auto publishes only a run someone can watch (paced, or a bus named).
+TEST(TelemetryPublish, AutoPublishesPacedRunsAndNamedBusesOnly) {
+  using Publish = TelemetryParams::Publish;
+  const std::string pid = std::string(DUAV_SOURCE_DIR) + "/configs/sim_pid.yaml";
+  EXPECT_EQ(load_config(pid, {}).telemetry.publish, Publish::kAuto);
+  EXPECT_EQ(load_config(pid, {"telemetry.publish=true"}).telemetry.publish, Publish::kAlways);
+  EXPECT_EQ(load_config(pid, {"telemetry.publish=false"}).telemetry.publish, Publish::kNever);
+  try {
+    load_config(pid, {"telemetry.publish=maybe"});
+    FAIL() << "telemetry.publish=maybe was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("telemetry.publish"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("auto"), std::string::npos) << e.what();
+  }
+  TelemetryParams t;
+  // auto: unpaced and no bus named -> the log only; any one of the three -> live.
+  EXPECT_FALSE(publishes_live(t, 0.0, false));
+  EXPECT_TRUE(publishes_live(t, 1.0, false));  // --realtime
+  EXPECT_TRUE(publishes_live(t, 4.0, false));  // --realtime 4
+  EXPECT_TRUE(publishes_live(t, 0.0, true));   // the rig
+  t.lcm_url = "memq://";
+  EXPECT_TRUE(publishes_live(t, 0.0, false));  // --lcm-url or telemetry.lcm_url
+  t.lcm_url.clear();
+  t.publish = Publish::kAlways;
+  EXPECT_TRUE(publishes_live(t, 0.0, false));
+  t.publish = Publish::kNever;
+  EXPECT_FALSE(publishes_live(t, 1.0, true));
+  t.lcm_url = "memq://";
+  EXPECT_FALSE(publishes_live(t, 1.0, true));
 }
 
 TEST(CsvDecimation, CountsControlTicksWhateverTheTelemetryRate) {

@@ -481,7 +481,10 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     }
     t.channel_prefix = s.string("channel_prefix", "");
     t.lcm_url = s.string("lcm_url", "");
-    t.publish = s.boolean("publish", true);
+    using Publish = TelemetryParams::Publish;
+    t.publish = s.choice<Publish>(
+        "publish", Publish::kAuto,
+        {{"auto", Publish::kAuto}, {"true", Publish::kAlways}, {"false", Publish::kNever}});
     s.finish();
   }
   {

@@ -127,3 +127,38 @@ def test_two_runs_share_a_bus_by_prefix(bus_namespace, duav_run, lcm_bin, config
         assert heard["DUAV_RUN_INFO"].messages[0].controller == controller
         # telemetry.rate_hz = 100 at 1 ms ticks: every 10th tick, 10 ms apart.
         np.testing.assert_array_equal(np.diff(heard["DUAV_STATE"].utime), 10_000)
+
+
+def test_a_plain_run_is_quiet_and_publishes_only_when_asked(bus_namespace, duav_run, lcm_bin,
+                                                             sim_config, tmp_path):
+    """telemetry.publish: auto (the configs' default). On a working bus, a plain unpaced run
+    prints nothing on stderr (no "could not keep up" note), sends nothing a listener could hear,
+    and still writes every message to run.lcmlog; telemetry.publish=true publishes it."""
+    import os
+    ns = bus_namespace
+    env = {k: v for k, v in os.environ.items() if k != "LCM_DEFAULT_URL"}  # LCM's default bus
+    heard_by = {}
+    for name, sets in (("plain", []), ("asked", ["--set", "telemetry.publish=true"])):
+        out = tmp_path / name
+        recorded = tmp_path / f"{name}.lcmlog"
+        logger = start_logger(ns, lcm_bin, recorded)
+        try:
+            # Every tick (3 messages per 1 ms tick): the rate the bus could not keep up with.
+            run = subprocess.run(ns.cmd([
+                duav_run, "--config", sim_config, "--output", out, "--duration", 20.0,
+                "--set", "telemetry.rate_hz=0", *sets]), capture_output=True, text=True,
+                timeout=120, env=env)
+        finally:
+            stop_logger(logger)
+        assert run.returncode == 0, run.stderr
+        own = duav_lcm.read_log(out / "run.lcmlog")
+        counts = checks.duav_counts(own)
+        assert counts["DUAV_STATE"] == own["DUAV_SUMMARY"].messages[0].ticks == 20_000
+        heard_by[name] = (run.stderr, checks.duav_counts(duav_lcm.read_log(recorded)))
+    stderr, heard = heard_by["plain"]
+    assert stderr == ""
+    assert sum(heard.values()) == 0, heard
+    # Asked for, the run is published: its run info, the first message, reaches the idle logger
+    # (of the ticks, what the bus and the logger could carry: UDP is best effort).
+    _, heard = heard_by["asked"]
+    assert heard["DUAV_RUN_INFO"] == 1, heard
