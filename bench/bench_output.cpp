@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
   }
   const auto csv_size = std::filesystem::file_size(dir + "/timeseries.csv");
   const auto log_size = std::filesystem::file_size(dir + "/run.lcmlog");
-  std::printf("%s: %zu rows (every %d-th of %zu ticks), median of %d interleaved repeats\n",
+  std::printf("%s: %zu rows (1 in %d of %zu ticks), median of %d interleaved repeats\n",
               config_path.c_str(), ticks.size(), config.output.csv_decimation,
               static_cast<std::size_t>(recorder.summary.ticks), repeats);
   std::printf("  csv writer (CsvSink, to a file)      %7.3f us/row  (%.1f MB, %.3f s per run)\n",
