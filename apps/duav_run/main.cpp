@@ -198,6 +198,10 @@ int main(int argc, char** argv) {
                   .run(),
               vm);
     po::notify(vm);
+  } catch (const po::too_many_positional_options_error&) {
+    std::cerr << "duav_run: an argument that belongs to no option (each option takes one value, "
+                 "--compare and --merge several)\n(see duav_run --help)\n";
+    return kExitBadInput;
   } catch (const po::error& e) {
     std::cerr << "duav_run: " << e.what() << "\n(see duav_run --help)\n";
     return kExitBadInput;

@@ -79,7 +79,7 @@ const Mode kSimulationMode{
     "simulation",
     "",
     "one simulated experiment from a config (the default mode)",
-    "--config FILE [--realtime [FACTOR]] [--lcm-url URL] [options]",
+    "--config FILE [--realtime[=FACTOR]] [--lcm-url URL] [options]",
     "Simulates the experiment of the config FILE (plant, controller, reference, disturbance, "
     "noise) and writes summary.json (every metric, the effective config, seed, version), "
     "timeseries.csv (one row per output.csv_decimation ticks) and run.lcmlog (every event as "

@@ -114,7 +114,7 @@ def test_seed_reaches_the_run(duav_run, source_dir, tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--threads", "2"], "--threads does not apply to a simulation (it is an option of --sweep)"),
     (["--no-plots"], "--no-plots does not apply to a simulation (it is an option of --compare)"),
-    (["stray"], "positional"),
+    (["stray"], "an argument that belongs to no option"),
     (["--max-runs", "-1"], "not a whole number"),
 ])
 def test_misplaced_options_are_bad_input(duav_run, source_dir, tmp_path, args, message):
