@@ -22,10 +22,10 @@ plant:                     # eq. (1)-(3)
   ground_z_mm: 0           # the vehicle rests on the ground at z = 0 (eq. 30: z(0) = 0)
   top_stop_z_mm: 1000      # guide-bar top stop (laser range 200-1000 mm, Table 5)
   lag:                     # the 1/(s+1) of section 4, here as a prefilter on z_d (not sim_*'s none)
-    # reference on the rig, deliberately: without it every corner of eq. (31) kicks the undamped
-    # printed F-SMFC (e'' + k_2 e = 0, docs/controllers.md) into a saturated limit cycle, the
-    # ESC switching between its PWM limits for most of the run, on a real vehicle; PID and SMC
-    # keep the same reference so that the three rig runs compare (docs/rig.md, docs/model.md).
+    # reference on the rig, deliberately: it keeps the filter out of the loop and smooths the
+    # corners of eq. (31) (with surface: printed, which this file no longer flies, each corner
+    # would kick the undamped e'' + k_2 e = 0 into a saturated limit cycle, docs/controllers.md);
+    # PID and SMC keep the same reference so that the three rig runs compare (docs/rig.md).
     # The same file without --hw simulates this reading. Or none, actuator, sensor.
     placement: reference
     time_constant_s: 1.0   # T of 1/(T s + 1)
@@ -55,7 +55,8 @@ actuator:                  # the command chain: saturation -> rate limit -> fini
 
 estimator:
   velocity: difference     # z' from the measured z, as on the rig; or true_state (simulation only)
-  filter_time_constant_s: 0.0
+  filter_time_constant_s: 0.5  # the damped surface feeds lambda e2'/b = 288 us per mm/s to the ESC, and one 0.78-mm ADC code
+                           # differenced over a tick is 78-390 mm/s; filtered, it keeps Routh (lambda > 0 suffices, docs/controllers.md)
 
 reference:
   type: trapezoid_eq31     # eq. (31)
@@ -80,6 +81,8 @@ controller:
     fuzzy_input: abs_error # Table 3's breakpoints are all >= 0
     mapping: inverse_dynamics      # tau_u = (tau_v - c - f_b) / b from eq. (1) and (23)
     compensate_friction: true
+    surface: damped        # never the undamped printed law on a vehicle: sigma_2 = e2' + lambda e2 + k2 int e2 (docs/controllers.md)
+    tolerated_lag_s: 0.05  # the loop's own lag is the motor's (~50 ms; the 1/(s+1) sits on the reference): lambda = 2 sqrt(k2), critically damped
 
 safety:                    # limits that end a run in a controlled descent (docs/rig.md, "Failsafes")
   max_altitude_mm: 750     # below the top of the laser's span (800 mm above ground, Table 5) and the top stop

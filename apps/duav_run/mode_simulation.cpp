@@ -64,6 +64,8 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   if (!common.quiet) {
     print_summary_table(std::cout, result.summary);
     std::cout << "  outputs in " << settings.output_dir << "\n";
+  } else {
+    print_run_warnings(std::cerr, result.summary, "duav_run: warning: ");
   }
   if (result.aborted) {
     std::cerr << "duav_run: run aborted: " << result.summary.outcome << "\n";

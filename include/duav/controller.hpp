@@ -112,6 +112,21 @@ enum class VirtualInputMapping { kInverseDynamics, kDirect };
 /// Input of the fuzzy scheduler: |e2| (Table 3's breakpoints are all >= 0) or the signed e2.
 enum class FuzzyInput { kAbsError, kError };
 
+/// Which sliding surface sigma_2 the reaching law of eq. (21) acts on (docs/controllers.md,
+/// "Readings of the F-SMFC surface"). Each gives tau_v from sigma_2' = -delta_2 phi(sigma_2) with
+/// z'' = tau_v (eq. 23).
+enum class FsmfcSurface {
+  /// Eq. (16) and (24) as printed: sigma_2 = e2' + k2 int e2, tau_v = z_d'' - k2 e2 - delta_2 phi.
+  /// Its surface e2'' + k2 e2 = 0 is undamped.
+  kPrinted,
+  /// Eq. (17)'s surface: sigma_2 = e2' + k2 e2, tau_v = z_d'' - k2 e2' - delta_2 phi. No position
+  /// stiffness except through delta_2 phi, whose slope is 0 at sigma_2 = 0.
+  kDerivative,
+  /// Remark 3 made Hurwitz, eq. (16)'s integral kept: sigma_2 = e2' + lambda e2 + k2 int e2,
+  /// tau_v = z_d'' - lambda e2' - k2 e2 - delta_2 phi, lambda of fsmfc_damping_lambda().
+  kDamped,
+};
+
 struct FsmfcParams {
   double xi2_mm_s = 360.0;                        ///< eq. (19), Table 3
   SugenoParams k_schedule;                        ///< eq. (28), Fig. 6, Table 3
@@ -121,8 +136,18 @@ struct FsmfcParams {
   FuzzyInput fuzzy_input = FuzzyInput::kAbsError;
   VirtualInputMapping mapping = VirtualInputMapping::kInverseDynamics;
   bool compensate_friction = true;
+  FsmfcSurface surface = FsmfcSurface::kPrinted;
+  /// T_L of kDamped [s]: the longest first-order lag 1/(T_L s + 1) in the loop (actuator or
+  /// sensor) that the damped surface must tolerate; 1 s is section 4's filter. 0 = critically
+  /// damped only.
+  double tolerated_lag_s = 1.0;
   ControllerModel model;
 };
+
+/// lambda of FsmfcSurface::kDamped for a scheduled k2 [1/s]: max(2 sqrt(k2), 2 T_L k2). The first
+/// term makes e2'' + lambda e2' + k2 e2 critically damped (a stable node); the second keeps
+/// s^2 (T_L s + 1) + lambda s + k2 Hurwitz with a gain margin of 2 on k2 (Routh: lambda > T_L k2).
+double fsmfc_damping_lambda(double k2_per_s2, double tolerated_lag_s);
 
 /// Table 3's F-SMFC parameters, with delta_M = [0.003, 0.0035, 0.004] (the paper lists only the
 /// bounds; see docs/controllers.md).

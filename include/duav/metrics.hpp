@@ -26,6 +26,16 @@ struct MetricValues {
   double time_saturated_s = 0.0;
 };
 
+/// A run whose command sat on a PWM limit for more than this share of its duration is reported
+/// as a probable saturation limit cycle (docs/controllers.md, "Metrics"): a tracking loop touches
+/// the limits only at the corners of its reference (eq. 31 costs the damped F-SMFC 2.4 % of the
+/// run, PID and SMC nothing), a relay limit cycle sits on them (the printed F-SMFC: 76 %).
+constexpr double kSaturationWarningShare = 0.05;
+
+/// "saturated X % of the run (N s of M s): ..." when m's time saturated exceeds
+/// kSaturationWarningShare of its duration, else "".
+std::string saturation_warning(const MetricValues& m);
+
 /// Accumulates one metric set.
 class MetricAccumulator {
  public:

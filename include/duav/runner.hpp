@@ -41,5 +41,8 @@ std::string default_output_dir(const ExperimentConfig& config);
 
 /// The short table printed at the end of a run.
 void print_summary_table(std::ostream& out, const RunSummary& summary);
+/// One line per warning about the run (saturation_warning of metrics.hpp), each after `prefix`.
+/// print_summary_table ends with them; with --quiet the modes print them to stderr.
+void print_run_warnings(std::ostream& out, const RunSummary& summary, const std::string& prefix);
 
 }  // namespace duav

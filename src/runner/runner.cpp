@@ -112,6 +112,11 @@ void print_summary_table(std::ostream& out, const RunSummary& s) {
       << std::setw(22) << "  simulated [s]" << m.duration_s << "\n"
       << std::setw(22) << "  wall time [s]" << s.wall_time_s << "\n";
   out.flags(flags);
+  print_run_warnings(out, s, "  warning: ");
+}
+
+void print_run_warnings(std::ostream& out, const RunSummary& s, const std::string& prefix) {
+  if (const std::string w = saturation_warning(s.overall); !w.empty()) out << prefix << w << "\n";
 }
 
 }  // namespace duav

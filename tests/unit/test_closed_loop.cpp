@@ -158,6 +158,43 @@ TEST(ClosedLoop, FsmfcWithAnInLoopLagLosesTheTrajectory) {
   EXPECT_GT(f.summary.overall.time_saturated_s, 10.0);
 }
 
+TEST(ClosedLoop, DampedFsmfcTracksThePaperScenarioWithoutALimitCycle) {
+  // The damped reading (docs/controllers.md, "Readings of the F-SMFC surface") against the
+  // paper's qualitative claims, on the same scenario as the printed law: no saturation limit cycle
+  // (the PWM touches its limits at the corners of eq. 31 only: under 5 % of the run), less
+  // chattering than the SMC, and a smaller RMSE than PID and SMC flown here.
+  const Flight damped = fly("sim_fsmfc_damped.yaml");
+  const Flight printed = fly("sim_fsmfc.yaml");
+  const Flight pid = fly("sim_pid.yaml");
+  const Flight smc = fly("sim_smc.yaml");
+  expect_a_complete_flight(damped);
+  const MetricValues& m = damped.summary.overall;
+  EXPECT_LT(m.time_saturated_s, 0.05 * 280.0);
+  EXPECT_LT(m.chattering_us, smc.summary.overall.chattering_us);
+  EXPECT_LT(m.chattering_us, 0.2 * printed.summary.overall.chattering_us);
+  EXPECT_LT(m.rmse_mm, pid.summary.overall.rmse_mm);
+  EXPECT_LT(m.rmse_mm, smc.summary.overall.rmse_mm);
+  EXPECT_LT(damped.watch.late_max_abs_error_mm, 10.0);
+}
+
+TEST(ClosedLoop, DampedFsmfcStaysStableWithTheLagInTheLoopAtTenMilliseconds) {
+  // Routh on s^2 (s + 1) + lambda s + k2 holds for lambda = 2 k2 (T_L = 1 s): the 1/(s+1) on the
+  // actuator or the sensor, sampled at 10 ms, leaves the damped reading bounded and on the
+  // trajectory, where the printed law leaves it (FsmfcWithAnInLoopLagLosesTheTrajectory). The loop
+  // is lightly damped there (-0.18 +- 5.0j at 10 ms), so the corners saturate it for a while.
+  for (const char* placement : {"actuator", "sensor"}) {
+    const Flight f = fly("sim_fsmfc_damped.yaml", {std::string("plant.lag.placement=") + placement,
+                                                   "run.sample_time_s=0.01"});
+    EXPECT_EQ(f.summary.outcome, "completed");
+    EXPECT_TRUE(f.watch.finite);
+    EXPECT_LT(f.summary.overall.rmse_mm, 10.0) << placement;
+    EXPECT_LT(f.watch.late_max_abs_error_mm, 20.0) << placement;
+  }
+  const Flight printed =
+      fly("sim_fsmfc.yaml", {"plant.lag.placement=actuator", "run.sample_time_s=0.01"});
+  EXPECT_GT(printed.summary.overall.rmse_mm, 100.0);
+}
+
 TEST(ClosedLoop, Rk4AndCvodeAgreeOnTheSameFlight) {
   const Flight cvode = fly("sim_pid.yaml", {"plant.friction_force_N=0"});
   const Flight rk4 = fly("sim_pid.yaml", {"plant.friction_force_N=0", "integrator.method=rk4",

@@ -155,6 +155,27 @@ TEST(Config, UnknownChoiceListsTheValidOnes) {
   EXPECT_NE(std::string(e.what()).find("pid, smc, fsmfc"), std::string::npos);
 }
 
+TEST(Config, FsmfcSurfaceIsPrintedUnlessTheConfigSaysDamped) {
+  // sim_fsmfc.yaml is the reproduction: the printed law. sim_fsmfc_damped.yaml and the rig fly
+  // the damped reading (docs/controllers.md, "Readings of the F-SMFC surface").
+  EXPECT_EQ(paper_fsmfc_params().surface, FsmfcSurface::kPrinted);
+  EXPECT_EQ(load_config(kConfigs + "sim_fsmfc.yaml", {}).controller.fsmfc.surface,
+            FsmfcSurface::kPrinted);
+  const FsmfcParams damped = load_config(kConfigs + "sim_fsmfc_damped.yaml", {}).controller.fsmfc;
+  EXPECT_EQ(damped.surface, FsmfcSurface::kDamped);
+  EXPECT_DOUBLE_EQ(damped.tolerated_lag_s, 1.0);  // section 4's 1/(s+1), wherever it sits
+  const FsmfcParams hw = load_config(kConfigs + "hw_fsmfc.yaml", {}).controller.fsmfc;
+  EXPECT_EQ(hw.surface, FsmfcSurface::kDamped);
+  const ConfigError e = expect_config_error(
+      "controller:\n  type: fsmfc\n  fsmfc:\n    xi2_mm_s: 360\n    surface: undamped\n");
+  EXPECT_EQ(e.key(), "controller.fsmfc.surface");
+  EXPECT_EQ(e.line(), 5);
+  EXPECT_NE(std::string(e.what()).find("printed, derivative, damped"), std::string::npos);
+  EXPECT_EQ(
+      expect_config_error("controller:\n  type: fsmfc\n  fsmfc:\n    tolerated_lag_s: -1\n").key(),
+      "controller.fsmfc.tolerated_lag_s");
+}
+
 TEST(Config, MissingControllerType) {
   EXPECT_EQ(expect_config_error("run: {duration_s: 300}\n").key(), "controller.type");
 }

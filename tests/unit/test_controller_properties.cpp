@@ -284,6 +284,111 @@ TEST(ClosedLoopAnalysis, FsmfcBehindTheActuatorLagDivergesAtTheRouthRate) {
   EXPECT_LT(p.value.back(), 5.0);
 }
 
+FsmfcParams damped_fsmfc(double tolerated_lag_s) {
+  FsmfcParams p = paper_fsmfc_params();
+  p.surface = FsmfcSurface::kDamped;
+  p.tolerated_lag_s = tolerated_lag_s;
+  return p;
+}
+
+/// Decay (< 0) or growth rate of the positive peaks of e after `from_s`.
+double peak_rate(const std::vector<double>& e, double dt, double from_s) {
+  const Peaks p = positive_peaks(e, std::lround(from_s / dt));
+  EXPECT_GE(p.value.size(), 3u);
+  if (p.value.size() < 2) return NAN;
+  return std::log(p.value.back() / p.value.front()) / ((p.index.back() - p.index.front()) * dt);
+}
+
+TEST(ClosedLoopAnalysis, FsmfcDampedLambdaFollowsItsRule) {
+  // lambda = max(2 sqrt(k2), 2 T_L k2): critical damping of s^2 + lambda s + k2, raised until
+  // Routh's lambda > T_L k2 for s^2 (T_L s + 1) + lambda s + k2 holds twice over.
+  EXPECT_DOUBLE_EQ(fsmfc_damping_lambda(12.65, 0.0), 2.0 * std::sqrt(12.65));   // 7.1133
+  EXPECT_DOUBLE_EQ(fsmfc_damping_lambda(12.65, 0.05), 2.0 * std::sqrt(12.65));  // motor lag
+  EXPECT_DOUBLE_EQ(fsmfc_damping_lambda(12.65, 1.0), 25.3);                     // section 4
+  EXPECT_DOUBLE_EQ(fsmfc_damping_lambda(4.0, 0.5), 4.0);  // both terms meet at T_L = 1/sqrt(k2)
+}
+
+// The damped surface on the nominal plant: sigma_2' = -delta_2 phi(sigma_2) makes e obey
+// e'' + lambda e' + k2 e = sigma_2' ~ 0 (delta_2 phi <= 1.3e-3 mm/s^2 here, 2e-4 of k2 e0), so a
+// step e(0) = e0, e'(0) = 0 follows the second-order response of the roots of
+// s^2 + lambda s + k2: e0 (1 + w t) e^(-w t) for a double root -w, and
+// e0 (r2 e^(r1 t) - r1 e^(r2 t)) / (r2 - r1) for two real roots.
+void expect_second_order_step(double tolerated_lag_s) {
+  auto c = make_fsmfc(damped_fsmfc(tolerated_lag_s));
+  const double e0 = 0.5, dt = 0.001, k2 = 12.65;  // |e| < 3 mm: only L fires, k2 = k_M1
+  const std::vector<double> e = regulate(*c, e0, dt, 20.0, false);
+  const double lambda = fsmfc_damping_lambda(k2, tolerated_lag_s);
+  const double disc = lambda * lambda - 4.0 * k2;
+  ASSERT_GE(disc, -1e-12);
+  const double r1 = (-lambda + std::sqrt(std::max(disc, 0.0))) / 2.0;
+  const double r2 = (-lambda - std::sqrt(std::max(disc, 0.0))) / 2.0;
+  double worst = 0.0;
+  for (std::size_t k = 0; k < e.size(); ++k) {
+    const double t = k * dt;
+    const double analytic = disc < 1e-9
+                                ? e0 * (1.0 - r1 * t) * std::exp(r1 * t)
+                                : e0 * (r2 * std::exp(r1 * t) - r1 * std::exp(r2 * t)) / (r2 - r1);
+    worst = std::max(worst, std::abs(e[k] - analytic));
+  }
+  // Sampling at 1 ms (the command is one sample late against the continuous law) and the
+  // reaching term bound the difference.
+  EXPECT_LT(worst, 2e-3 * e0) << "T_L = " << tolerated_lag_s;
+  EXPECT_LT(std::abs(e.back()), 1e-3 * e0);
+}
+
+TEST(ClosedLoopAnalysis, FsmfcDampedStepIsTheCriticallyDampedResponse) {
+  // T_L = 0: lambda = 2 sqrt(k2) = 7.113, a double pole at -sqrt(k2) = -3.557.
+  expect_second_order_step(0.0);
+}
+
+TEST(ClosedLoopAnalysis, FsmfcDampedStepIsTheOverdampedResponse) {
+  // T_L = 1 s: lambda = 2 k2 = 25.3, poles -k2 +- sqrt(k2^2 - k2) = -0.5103 and -24.790.
+  expect_second_order_step(1.0);
+}
+
+TEST(ClosedLoopAnalysis, FsmfcDampedBehindTheActuatorLagConvergesAtTheRouthRate) {
+  // s^2 (s + 1) + lambda s + k2 with lambda = 2 k2 = 25.3: Routh's first column 1, 1,
+  // lambda - k2 = 12.65, k2 is positive; roots -0.5050 and -0.2475 +- 4.999j. At 10 ms the
+  // error decays, where the printed law (lambda = 0) grows at 0.86 1/s.
+  const double dt = 0.01;
+  auto damped = make_fsmfc(damped_fsmfc(1.0));
+  // A small e0: the reaching term leaves an offset delta_2 phi(sigma_2) / k2 ~ e0^2 / 1e4 mm
+  // (sigma_2 = lambda e0 at the start decays only at delta_2 phi'(sigma_2)).
+  const double e0 = 0.05;
+  const std::vector<double> e = regulate(*damped, e0, dt, 30.0, true);
+  auto window_max = [&](double from_s, double to_s) {
+    double m = 0.0;
+    for (long k = std::lround(from_s / dt); k < std::lround(to_s / dt); ++k)
+      m = std::max(m, std::abs(e[k]));
+    return m;
+  };
+  // The slowest pole decays by exp(-0.184 x 10) = 0.16 per 10 s at 10 ms (discrete-time real
+  // part -0.184; both modes are excited, so the envelope falls at least that fast).
+  EXPECT_LT(window_max(20.0, 30.0), 0.16 * window_max(10.0, 20.0));
+  EXPECT_LT(window_max(20.0, 30.0), 0.03 * e0);
+  // The printed law at the same 10 ms behind the same lag.
+  auto printed = make_fsmfc(paper_fsmfc_params());
+  const std::vector<double> ep = regulate(*printed, 1e-5, dt, 12.0, true);
+  EXPECT_NEAR(peak_rate(ep, dt, 1.0), 0.8633, 0.02);
+  // Critical damping alone (T_L = 0, lambda = 7.113 < k2) fails Routh: roots -1.577 and
+  // 0.2884 +- 2.818j.
+  auto critical = make_fsmfc(damped_fsmfc(0.0));
+  const std::vector<double> ec = regulate(*critical, 1e-3, dt, 20.0, true);
+  EXPECT_NEAR(peak_rate(ec, dt, 5.0), 0.2884, 0.02);
+}
+
+TEST(ClosedLoopAnalysis, FsmfcDerivativeSurfaceHasNoPositionStiffness) {
+  // Eq. (17)'s surface sigma_2 = e' + k2 e with eq. (21): e'' + k2 e' = -delta_2 phi(sigma_2),
+  // linearised s (s + k2): a pole at 0. From e(0) = e0, e'(0) = 0 nothing but the reaching term
+  // moves e: sigma_2 = k2 e0 = 6.3 mm/s gives delta_2 phi(sigma_2) = 3e-4 mm/s^2, which would
+  // move e by 3e-4 mm/s, reduced further by the e' feedback; an offset is never corrected.
+  FsmfcParams p = paper_fsmfc_params();
+  p.surface = FsmfcSurface::kDerivative;
+  auto c = make_fsmfc(p);
+  const std::vector<double> e = regulate(*c, 0.5, 0.001, 10.0, false);
+  EXPECT_NEAR(e.back(), 0.5, 1e-3);  // a Hurwitz surface would have removed 0.5 mm in 10 s
+}
+
 TEST(ClosedLoopAnalysis, SmcSlidesOnItsSurfaceWithTimeConstantOneOverK1) {
   // sigma1 = e' + k1 e reaches 0 after sigma1(0) / delta1 = 0.252 / 0.705 = 0.36 s, then
   // e' = -k1 e: e(30) / e(10) = exp(-0.126 * 20) = 0.0805.

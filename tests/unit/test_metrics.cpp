@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "duav/metrics.hpp"
@@ -45,6 +46,21 @@ TEST(MetricAccumulator, ChatteringIsTotalVariation) {
   for (int k = 0; k < 5; ++k) m.add(k * 0.001, 0.0, (k % 2 ? -28.57 : 28.57), false, 0.001);
   EXPECT_NEAR(m.values().chattering_us, 4 * 57.14, 1e-12);
   EXPECT_NEAR(m.values().mean_abs_tau_u_us, 28.57, 1e-12);
+}
+
+TEST(MetricAccumulator, SaturationWarningNamesTheShareAboveFivePercent) {
+  // 1000 samples of 1/8 s (exact in binary) = 125 s; 50 saturated is exactly 5 %: no warning.
+  auto run = [](int saturated) {
+    MetricAccumulator a;
+    for (int k = 0; k < 1000; ++k) a.add(0.125 * k, 0.0, 0.0, k < saturated, 0.125);
+    return a.values();
+  };
+  EXPECT_EQ(saturation_warning(run(0)), "");
+  EXPECT_EQ(saturation_warning(run(50)), "");
+  const std::string w = saturation_warning(run(52));
+  EXPECT_EQ(w.rfind("saturated 5.2 % of the run (6.50 s of 125.00 s, more than 5 %)", 0), 0u) << w;
+  EXPECT_NE(saturation_warning(run(1000)).find("saturated 100.0 %"), std::string::npos);
+  EXPECT_EQ(saturation_warning(MetricValues{}), "");  // an empty run is not a limit cycle
 }
 
 TEST(MetricAccumulator, NaNErrorPoisonsEveryErrorMetric) {

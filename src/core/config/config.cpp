@@ -245,6 +245,11 @@ FsmfcParams parse_fsmfc(ConfigSection s, const ControllerModel& model) {
                                     {{"inverse_dynamics", VirtualInputMapping::kInverseDynamics},
                                      {"direct", VirtualInputMapping::kDirect}});
   p.compensate_friction = s.boolean("compensate_friction", p.compensate_friction);
+  p.surface = s.choice<FsmfcSurface>("surface", p.surface,
+                                     {{"printed", FsmfcSurface::kPrinted},
+                                      {"derivative", FsmfcSurface::kDerivative},
+                                      {"damped", FsmfcSurface::kDamped}});
+  p.tolerated_lag_s = s.number("tolerated_lag_s", p.tolerated_lag_s, NumberRange::non_negative());
   s.finish();
   return p;
 }

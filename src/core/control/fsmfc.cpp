@@ -32,6 +32,8 @@ class FsmfcController final : public Controller {
     require(std::isfinite(p.delta2_min) && std::isfinite(p.delta2_max) && p.delta2_min > 0.0 &&
                 p.delta2_min <= p.delta2_max,
             who, "need 0 < delta2_min <= delta2_max (eq. 21, 26)");
+    require(std::isfinite(p.tolerated_lag_s) && p.tolerated_lag_s >= 0.0, who,
+            "tolerated_lag_s must be >= 0");
     control_detail::validate_model(p.model, who);
     reset();
   }
@@ -57,15 +59,33 @@ class FsmfcController final : public Controller {
     const double delta2 = clamp_or_nan(delta_schedule_.evaluate_into(x, mu_delta_.data()),
                                        p_.delta2_min, p_.delta2_max);
 
-    // Integral sliding surface, eq. (16), accumulated once per sample (backward Euler), weighted
-    // by the gain scheduled for this sample.
+    // The sliding surface (FsmfcSurface) and the tau_v that makes sigma_2' = -delta_2 phi(sigma_2)
+    // of eq. (21) hold on the nominal z'' = tau_v of eq. (23). The integral of eq. (16) is
+    // accumulated once per sample (backward Euler) and weighted by this sample's k2.
     integral_mm_s_ += e2_mm * usable_dt(in.dt_s);
-    const double sigma2_mm_s = e2dot_mm_s + k2 * integral_mm_s_;
+    double sigma2_mm_s = 0.0;
+    double equivalent_mm_s2 = 0.0;  // -(d/dt of sigma_2 - e2''): the equivalent control's terms
+    switch (p_.surface) {
+      case FsmfcSurface::kPrinted:  // eq. (16), (24)
+        sigma2_mm_s = e2dot_mm_s + k2 * integral_mm_s_;
+        equivalent_mm_s2 = k2 * e2_mm;
+        break;
+      case FsmfcSurface::kDerivative:  // eq. (17)'s sigma_2' = e2'' + k2 e2' and eq. (21)
+        sigma2_mm_s = e2dot_mm_s + k2 * e2_mm;
+        equivalent_mm_s2 = k2 * e2dot_mm_s;
+        break;
+      case FsmfcSurface::kDamped: {  // Remark 3's Delta(s) = s + lambda + k2/s, Hurwitz
+        const double lambda = fsmfc_damping_lambda(k2, p_.tolerated_lag_s);
+        sigma2_mm_s = e2dot_mm_s + lambda * e2_mm + k2 * integral_mm_s_;
+        equivalent_mm_s2 = lambda * e2dot_mm_s + k2 * e2_mm;
+        break;
+      }
+    }
 
-    // Eq. (24) with the smooth sign of eq. (19).
+    // The reaching term of eq. (21)-(22) with the smooth sign of eq. (19).
     const double smooth_sign = sigma2_mm_s / (std::abs(sigma2_mm_s) + p_.xi2_mm_s);
     const double tau_v_mm_s2 =
-        in.ref.zddot_mm_s2 - delta2 * std::abs(sigma2_mm_s) * smooth_sign - k2 * e2_mm;
+        in.ref.zddot_mm_s2 - delta2 * std::abs(sigma2_mm_s) * smooth_sign - equivalent_mm_s2;
 
     double tau_u_us = tau_v_mm_s2;
     if (p_.mapping == VirtualInputMapping::kInverseDynamics) {
@@ -110,6 +130,12 @@ class FsmfcController final : public Controller {
 };
 
 }  // namespace
+
+double fsmfc_damping_lambda(double k2_per_s2, double tolerated_lag_s) {
+  // Critical damping of Remark 3's Delta(s) s = s^2 + lambda s + k2, raised where needed so that
+  // Routh's lambda > T_L k2 for the lagged loop holds twice over.
+  return std::max(2.0 * std::sqrt(k2_per_s2), 2.0 * tolerated_lag_s * k2_per_s2);
+}
 
 std::unique_ptr<Controller> make_fsmfc(const FsmfcParams& params) {
   return std::make_unique<FsmfcController>(params);

@@ -1,5 +1,6 @@
 // Streaming tracking metrics. See include/duav/metrics.hpp.
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -7,6 +8,19 @@
 #include "duav/metrics.hpp"
 
 namespace duav {
+
+std::string saturation_warning(const MetricValues& m) {
+  if (!(m.duration_s > 0.0) || !(m.time_saturated_s > kSaturationWarningShare * m.duration_s)) {
+    return "";
+  }
+  char text[200];
+  std::snprintf(text, sizeof text,
+                "saturated %.1f %% of the run (%.2f s of %.2f s, more than %.0f %%): the command "
+                "sits on its PWM limits, a saturation limit cycle rather than tracking",
+                100.0 * m.time_saturated_s / m.duration_s, m.time_saturated_s, m.duration_s,
+                100.0 * kSaturationWarningShare);
+  return text;
+}
 
 MetricValues MetricAccumulator::values() const {
   MetricValues v;

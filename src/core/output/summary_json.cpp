@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "duav/error.hpp"
+#include "duav/metrics.hpp"
 #include "duav/output.hpp"
 
 namespace duav {
@@ -37,6 +38,9 @@ std::string summary_to_json(const RunInfo& info, const RunSummary& s) {
   j["ticks"] = s.ticks;
   j["wall_time_s"] = s.wall_time_s;
   j["metrics"] = metrics_json(s.overall);
+  nlohmann::json warnings = nlohmann::json::array();
+  if (const std::string w = saturation_warning(s.overall); !w.empty()) warnings.push_back(w);
+  j["warnings"] = warnings;
   nlohmann::json segs = nlohmann::json::array();
   for (const auto& seg : s.segments) {
     nlohmann::json e = metrics_json(seg.values);

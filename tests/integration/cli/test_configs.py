@@ -67,6 +67,27 @@ def test_summary_echoes_config_and_seed(duav_run, tmp_path):
         assert key in summary["metrics"]
 
 
+def test_a_saturated_run_says_so(duav_run, tmp_path):
+    """More than 5 % of the run saturated (metrics.hpp, kSaturationWarningShare): the console
+    summary, the quiet run's stderr and summary.json carry the share. An upper PWM limit of
+    1590 us, below the hover command (1598 us), keeps the PID saturated all run."""
+    def run(out, *extra):
+        return subprocess.run([str(duav_run), "--config", str(CONFIGS / "sim_pid.yaml"),
+                               "--output", str(out), "--duration", "2", "--lcm-url", "memq://",
+                               *extra], capture_output=True, text=True, timeout=120)
+    r = run(tmp_path / "sat", "--set", "actuator.pwm_max_us=1590")
+    assert r.returncode == 0, r.stderr
+    assert "  warning: saturated 100.0 % of the run (2.00 s of 2.00 s, more than 5 %)" in r.stdout
+    warnings = json.loads((tmp_path / "sat" / "summary.json").read_text())["warnings"]
+    assert len(warnings) == 1 and warnings[0].startswith("saturated 100.0 % of the run")
+    r = run(tmp_path / "quiet", "--set", "actuator.pwm_max_us=1590", "--quiet")
+    assert r.returncode == 0 and r.stdout == ""
+    assert "duav_run: warning: saturated 100.0 % of the run" in r.stderr
+    r = run(tmp_path / "ok")  # the PID at hover from the ground: never saturated
+    assert r.returncode == 0 and "warning" not in r.stdout + r.stderr
+    assert json.loads((tmp_path / "ok" / "summary.json").read_text())["warnings"] == []
+
+
 @pytest.mark.parametrize("sweep", SWEEPS, ids=lambda p: p.name)
 def test_sweep_config_runs_briefly(duav_run, tmp_path, sweep):
     # The first three runs of the plan, 2 s each: the file parses, its keys exist, and the
