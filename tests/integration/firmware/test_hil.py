@@ -33,6 +33,16 @@ def test_flight_matches_simulation(duav_run, hil, tmp_path):
     sim = run_duav(duav_run, tmp_path / "sim", sets=SHORT_TRAPEZOID)
     rmse_hw, rmse_sim = assert_rmse_close(hw, sim, RMSE_REL_TOL, RMSE_ABS_TOL_MM)
     print(f"RMSE: firmware in simavr {rmse_hw:.3f} mm, simulation {rmse_sim:.3f} mm")
+    # hw_fsmfc.yaml flies the damped F-SMFC (docs/rig.md): simulated, the flight is saturated
+    # less than 5 % of the time. Through the firmware's 10-bit ADC (400 us of command per code,
+    # docs/controllers.md, "What it costs") it touches the limits more often, still less than
+    # the printed law does on the emulator (tests/integration/rig, test_hw_fsmfc_flies_the_damped_law).
+    assert "surface: damped" in hw.summary["config"]
+    m_sim, m_hw = sim.summary["metrics"], hw.summary["metrics"]
+    assert m_sim["time_saturated_s"] < 0.05 * m_sim["duration_s"]
+    print(f"saturated: firmware in simavr {m_hw['time_saturated_s'] / m_hw['duration_s']:.1%}, "
+          f"simulation {m_sim['time_saturated_s'] / m_sim['duration_s']:.1%}")
+    assert m_hw["time_saturated_s"] < 0.5 * m_hw["duration_s"]
     assert_clean_link(hw)  # every byte the firmware sent arrived intact
     assert hw.counters["rig_device_rx_error_ticks"] == 0  # ... and every byte the host sent
 
@@ -66,11 +76,14 @@ def test_host_pause_trips_the_firmware_watchdog(duav_run, hil, tmp_path):
     c = Run(proc.returncode, "", stderr, tmp_path / "hw").counters
     assert c["rig_watchdog_trips"] >= 1 and c["rig_failsafe_ticks"] >= 1
 
-    # On the pin: the first minimum pulse after the flight's throttle. The trace row comes at
-    # most one plant step (1 ms) after that pulse ended.
+    # On the pin: the first minimum pulse after the flight's throttle once the host has gone
+    # silent (no byte for 0.1 s, ten of its 10-ms ticks: the pause). In flight the damped F-SMFC
+    # may itself command the minimum for a tick (docs/controllers.md, "What it costs"), which is
+    # not the watchdog. The trace row comes at most one plant step (1 ms) after that pulse ended.
     flying = first(trace, lambda r: r["pulse_us"] > 1300)
     assert flying is not None, "the firmware never left the minimum"
-    tripped = first(trace, lambda r: r["t_s"] > flying["t_s"] and r["pulse_us"] <= PWM_MIN_US + EDGE_US)
+    tripped = first(trace, lambda r: r["t_s"] > flying["t_s"] and r["t_s"] - r["last_rx_s"] > 0.1
+                    and r["pulse_us"] <= PWM_MIN_US + EDGE_US)
     assert tripped is not None, "the ESC never went back to minimum"
     delay_s = tripped["t_s"] - tripped["last_rx_s"]
     print(f"watchdog {watchdog_s} s: last host byte to the end of the first minimum pulse "

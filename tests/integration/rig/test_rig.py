@@ -66,6 +66,40 @@ def test_flight_matches_simulation(duav_run, emulator, tmp_path):
     check_lcm_log(hw.out)
 
 
+def saturated_share(run):
+    m = run.summary["metrics"]
+    return m["time_saturated_s"] / m["duration_s"]
+
+
+def test_hw_fsmfc_flies_the_damped_law(duav_run, emulator, tmp_path):
+    """configs/hw_fsmfc.yaml flies the damped F-SMFC (docs/rig.md), never the undamped printed
+    law. The shortened trapezoid simulated is saturated less than 5 % of the flight. Through the
+    emulator's 10-bit altimeter one 0.78-mm code moves Table 3's k_2 e_2 term by 400 us, all the
+    headroom above hover, so the emulated flight touches the limits far more often, but less
+    than half as often as the printed law on the same emulated rig (docs/controllers.md, "What it
+    costs")."""
+    emu = emulator()
+    damped = run_duav(duav_run, tmp_path / "damped", "--hw", emu.device, sets=SHORT_TRAPEZOID)
+    emu.stop()
+    assert damped.returncode == 0, damped.stderr
+    assert "surface: damped" in damped.summary["config"]
+    sim = run_duav(duav_run, tmp_path / "sim", sets=SHORT_TRAPEZOID)
+    assert sim.returncode == 0 and saturated_share(sim) < 0.05, sim.summary["metrics"]
+    assert sim.summary["warnings"] == []
+    emu = emulator()
+    printed = run_duav(duav_run, tmp_path / "printed", "--hw", emu.device,
+                       sets=SHORT_TRAPEZOID + ["controller.fsmfc.surface=printed"])
+    emu.stop()
+    assert printed.returncode == 0, printed.stderr
+    if printed.counters["rig_tick_late_p99_us"] > 5 * 10000:
+        pytest.skip("no real time on this machine")
+    print(f"saturated: damped {saturated_share(damped):.1%} emulated, {saturated_share(sim):.1%} "
+          f"simulated; printed {saturated_share(printed):.1%} emulated")
+    assert saturated_share(damped) < 0.5 * saturated_share(printed)
+    # Either way the run says it sat on the limits (metrics.hpp, kSaturationWarningShare).
+    assert printed.summary["warnings"] and "saturated" in printed.summary["warnings"][0]
+
+
 def test_dropped_frames_are_tolerated_and_counted(duav_run, emulator, tmp_path):
     emu = emulator("--drop", "0.05")
     r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
