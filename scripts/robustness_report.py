@@ -26,8 +26,11 @@ SOURCE_DIR = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(SOURCE_DIR / "scripts"))
 import plot_sweep  # noqa: E402
 
-CONTROLLERS = [("sim_pid", "PID"), ("sim_smc", "SMC"), ("sim_fsmfc", "F-SMFC")]
-COLORS = {"sim_pid": "C0", "sim_smc": "C1", "sim_fsmfc": "C2"}
+# The paper's three laws as printed, then the damped F-SMFC (docs/controllers.md, "Readings of
+# the F-SMFC surface"), which the paper's claims about "F-SMFC" below are not judged on.
+PAPER_CONTROLLERS = [("sim_pid", "PID"), ("sim_smc", "SMC"), ("sim_fsmfc", "F-SMFC")]
+CONTROLLERS = PAPER_CONTROLLERS + [("sim_fsmfc_damped", "F-SMFC damped")]
+COLORS = {"sim_pid": "C0", "sim_smc": "C1", "sim_fsmfc": "C2", "sim_fsmfc_damped": "C3"}
 SCENARIOS = [
     ("b", "b ±20 %", "plant b of eq. (1) drawn from U(0.8, 1.2) × 0.024674 mm/s²/µs"),
     ("c", "c ±20 %", "plant c of eq. (1) drawn from U(0.8, 1.2) × (-0.442705) mm/s²"),
@@ -279,10 +282,10 @@ def verdict(data, nominal):
     # comparatively: the best (lowest) p95 RMSE of the three controllers in each scenario.
     best_in, not_best = [], []
     for key, label, _ in SCENARIOS:
-        p95 = {arm: np.percentile(values(data[key][0], arm), 95) for arm, _ in CONTROLLERS}
+        p95 = {arm: np.percentile(values(data[key][0], arm), 95) for arm, _ in PAPER_CONTROLLERS}
         winner = min(p95, key=p95.get)
         (best_in if winner == "sim_fsmfc" else not_best).append(
-            f"{label} ({dict(CONTROLLERS)[winner]} {fmt(p95[winner])} mm"
+            f"{label} ({dict(PAPER_CONTROLLERS)[winner]} {fmt(p95[winner])} mm"
             + ("" if winner == "sim_fsmfc" else f", F-SMFC {fmt(p95['sim_fsmfc'])} mm") + ")")
     holds = len(not_best) == 0
     within = [label for key, label, _ in SCENARIOS
@@ -297,7 +300,39 @@ def verdict(data, nominal):
         f"{len(within)} of {len(SCENARIOS)} scenarios"
         + (f" (not in: " + "; ".join(l for _, l, _ in SCENARIOS if l not in within) + ")"
            if len(within) < len(SCENARIOS) else "") + ".")
+    # (3) The same comparative reading for the damped F-SMFC, beside the three printed laws.
+    damped_best = []
+    for key, label, _ in SCENARIOS:
+        p95 = {arm: np.percentile(values(data[key][0], arm), 95) for arm, _ in CONTROLLERS}
+        if min(p95, key=p95.get) == "sim_fsmfc_damped":
+            damped_best.append(label)
+    lines.append(
+        f"3. The damped F-SMFC, which is not the law the paper printed, read the same way: lowest "
+        f"95th-percentile RMSE of the four controllers in {len(damped_best)} of {len(SCENARIOS)} "
+        f"scenarios" + (f" ({', '.join(damped_best)})" if damped_best else "") + ".")
     return "\n".join(lines)
+
+
+def damped_findings(data, nominal, nominal_sat):
+    """What the damped F-SMFC does in each scenario (docs/controllers.md: its lambda e2'/b is
+    1025 us per mm/s of velocity error, so a noisy velocity estimate reaches the ESC)."""
+    arm = "sim_fsmfc_damped"
+    sat = nominal_sat[arm]
+    out = [claim(
+        sat < 0.05 * 280.0 and nominal[arm] < min(nominal[a] for a, _ in PAPER_CONTROLLERS),
+        f"- **The damped F-SMFC on the nominal plant tracks** ({fmt(nominal[arm])} mm, saturated "
+        f"{sat:.1f} of 280 s at the corners of eq. 31, against the printed law's "
+        f"{nominal_sat['sim_fsmfc']:.0f} s).")]
+    parts = []
+    for key, label, _ in SCENARIOS:
+        v = values(data[key][0], arm)
+        s = np.median(values(data[key][0], arm, "time_saturated_s"))
+        parts.append(f"{label}: median {fmt(np.median(v))} mm, p95 {fmt(np.percentile(v, 95))} mm, "
+                     f"saturated {s:.0f} s")
+    out.append("  Under perturbation: " + "; ".join(parts) + ". Sensing noise reaches its "
+               "command through lambda e_2'/b, about 1000 µs per mm/s of velocity error at "
+               "T_L = 1 s, and through k_2 e_2/b, 513 µs per mm.")
+    return "\n".join(out)
 
 
 def main():
@@ -356,7 +391,9 @@ unless this page comes out identical (ctest runs it as `report.robustness`).
 ## Set-up
 
 - The three controllers exactly as `configs/sim_pid.yaml`, `sim_smc.yaml` and `sim_fsmfc.yaml`
-  define them (Table 3 gains), on the paper's scenario: eq. (31), d_sys = 0.5 sin t (eq. 29).
+  define them (Table 3 gains), on the paper's scenario: eq. (31), d_sys = 0.5 sin t (eq. 29); and
+  as a fourth, the damped F-SMFC of `configs/sim_fsmfc_damped.yaml` (the same Table 3 values on a
+  Hurwitz surface, docs/controllers.md, "Readings of the F-SMFC surface").
 - Every run also sets {overrides}: a **{period_ms:g} ms control period** and the fixed-step
   **RK4 integrator** on {substep_ms:g} ms substeps (friction and contact events resolved per
   substep), which keeps the study to minutes. The shipped configs run {shipped}; the nominal
@@ -389,6 +426,7 @@ unperturbed, noise-free plant at the same 10 ms; "worst vs nominal" is max / nom
 ## What the numbers say
 
 {findings(data, nominal, nominal_sat)}
+{damped_findings(data, nominal, nominal_sat)}
 
 ## Does the paper's robustness claim hold under duav's model?
 

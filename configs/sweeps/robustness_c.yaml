@@ -2,7 +2,7 @@
 # controller keeps its nominal model. 200 draws, the same for each controller
 # (docs/robustness.md; regenerate with scripts/robustness.sh).
 name: robustness_c
-configs: [../sim_pid.yaml, ../sim_smc.yaml, ../sim_fsmfc.yaml]   # one arm per controller, paper values
+configs: [../sim_pid.yaml, ../sim_smc.yaml, ../sim_fsmfc.yaml, ../sim_fsmfc_damped.yaml]   # one arm per controller: paper values, and the damped F-SMFC
 set:                           # for every run, on top of each config
   - run.sample_time_s=0.01     # 10 ms control period: the study (3600 runs) takes minutes on 2 cores
   - integrator.method=rk4      # fixed-step RK4 (the sweep integrator), friction and contact events

@@ -2,7 +2,7 @@
 # uniformly from 0 to 10x duav's default 0.0005 N, while the controllers compensate the nominal
 # 0.0005 N. 200 draws, the same for each controller (docs/robustness.md; scripts/robustness.sh).
 name: robustness_friction
-configs: [../sim_pid.yaml, ../sim_smc.yaml, ../sim_fsmfc.yaml]   # one arm per controller, paper values
+configs: [../sim_pid.yaml, ../sim_smc.yaml, ../sim_fsmfc.yaml, ../sim_fsmfc_damped.yaml]   # one arm per controller: paper values, and the damped F-SMFC
 set:                           # for every run, on top of each config
   - run.sample_time_s=0.01     # 10 ms control period: the study (3600 runs) takes minutes on 2 cores
   - integrator.method=rk4      # fixed-step RK4 (the sweep integrator), friction and contact events

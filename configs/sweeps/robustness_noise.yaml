@@ -2,7 +2,7 @@
 # measured altitude (1.3 codes of the rig's 0.78 mm/code laser channel, docs/rig.md), 200 noise
 # seeds (docs/robustness.md; regenerate with scripts/robustness.sh).
 name: robustness_noise
-configs: [../sim_pid.yaml, ../sim_smc.yaml, ../sim_fsmfc.yaml]   # one arm per controller, paper values
+configs: [../sim_pid.yaml, ../sim_smc.yaml, ../sim_fsmfc.yaml, ../sim_fsmfc_damped.yaml]   # one arm per controller: paper values, and the damped F-SMFC
 set:                           # for every run, on top of each config
   - run.sample_time_s=0.01     # 10 ms control period: the study (3600 runs) takes minutes on 2 cores
   - integrator.method=rk4      # fixed-step RK4 (the sweep integrator), friction and contact events

@@ -256,15 +256,22 @@ def fig_phase(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
             axes[0].set(xlabel="e [mm]", ylabel="e' [mm/s]",
                         title=f"Phase portrait, {run.label} (cf. Fig. 16 / 26)")
             integral = run["integral"][running]
-            axes[1].plot(integral, edot, color=color, lw=0.6, label=f"{run.label} trajectory")
             law = laws.fsmfc_from_config(run.config)
             span = np.array([np.nanmin(integral), np.nanmax(integral)])
+            if law.surface == "damped":
+                # sigma_2 = e' + lambda e + k2 int e: a line in (int e, e' + lambda e).
+                y = edot + law.damping_lambda(run["k"][running]) * e
+                ylabel, what = "e' + lambda e [mm/s]", "damped surface (docs/controllers.md)"
+                line = "sigma_2 = e' + lambda e + {k2:g} int e = 0"
+            else:
+                y, ylabel, what = edot, "e' [mm/s]", "integral sliding surface of eq. (16)"
+                line = "sigma_2 = e' + {k2:g} int e = 0 (eq. 16)"
+            axes[1].plot(integral, y, color=color, lw=0.6, label=f"{run.label} trajectory")
             for k2, style in zip(law.k2_bounds, ("--", ":")):
                 axes[1].plot(span, -k2 * span, color="black", lw=1.0, ls=style,
-                             label=f"sigma_2 = e' + {k2:g} int e = 0 (eq. 16)")
-            _frame(axes[1], integral, edot)
-            axes[1].set(xlabel="int e dt [mm s]", ylabel="e' [mm/s]",
-                        title="Integral sliding surface of eq. (16)")
+                             label=line.format(k2=k2))
+            _frame(axes[1], integral, y)
+            axes[1].set(xlabel="int e dt [mm s]", ylabel=ylabel, title=what[0].upper() + what[1:])
             for ax in axes:
                 ax.grid(alpha=0.3)
                 ax.legend(loc="best", fontsize="small")

@@ -69,6 +69,13 @@ class FsmfcLaw:
     b: float
     c: float
     friction_accel_mm_s2: float  # 0 when not compensated
+    surface: str = "printed"  # "printed", "derivative" or "damped" (controller.fsmfc.surface)
+    tolerated_lag_s: float = 1.0  # T_L of the damped surface
+
+    def damping_lambda(self, k2):
+        """lambda of the damped surface, as fsmfc_damping_lambda(): max(2 sqrt(k2), 2 T_L k2)."""
+        k2 = np.asarray(k2, dtype=float)
+        return np.maximum(2.0 * np.sqrt(k2), 2.0 * self.tolerated_lag_s * k2)
 
     def gains(self, e_mm: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """Scheduled (k_2, delta_2) of eq. (25)-(28) at error e_2."""
@@ -83,9 +90,17 @@ class FsmfcLaw:
         eq. (16) including this sample."""
         e_mm = np.asarray(e_mm, dtype=float)
         k2, delta2 = self.gains(e_mm)
-        sigma = np.asarray(edot_mm_s) + k2 * np.asarray(integral_mm_s)
+        edot = np.asarray(edot_mm_s, dtype=float)
+        integral = np.asarray(integral_mm_s, dtype=float)
+        if self.surface == "derivative":  # eq. (17)
+            sigma, equivalent = edot + k2 * e_mm, k2 * edot
+        elif self.surface == "damped":  # Remark 3 Hurwitz, eq. (16)'s integral kept
+            lam = self.damping_lambda(k2)
+            sigma, equivalent = edot + lam * e_mm + k2 * integral, lam * edot + k2 * e_mm
+        else:  # eq. (16), (24)
+            sigma, equivalent = edot + k2 * integral, k2 * e_mm
         smooth_sign = sigma / (np.abs(sigma) + self.xi2_mm_s)
-        tau_v = np.asarray(zddot_ref_mm_s2) - delta2 * np.abs(sigma) * smooth_sign - k2 * e_mm
+        tau_v = np.asarray(zddot_ref_mm_s2) - delta2 * np.abs(sigma) * smooth_sign - equivalent
         if self.mapping == "direct":
             return tau_v
         fb = -self.friction_accel_mm_s2 * np.sign(np.asarray(zdot_mm_s, dtype=float))
@@ -115,6 +130,8 @@ _PAPER_FSMFC = {
     "fuzzy_input": "abs_error",
     "mapping": "inverse_dynamics",
     "compensate_friction": True,
+    "surface": "printed",
+    "tolerated_lag_s": 1.0,
 }
 
 
@@ -140,6 +157,8 @@ def fsmfc_from_config(config: Dict) -> FsmfcLaw:
         b=b,
         c=c,
         friction_accel_mm_s2=friction if section["compensate_friction"] else 0.0,
+        surface=str(section["surface"]),
+        tolerated_lag_s=float(section["tolerated_lag_s"]),
     )
 
 

@@ -42,6 +42,8 @@ SHOWCASE_FIGURES = {
                  "phase_smc", "phase_fsmfc", "membership", "gain_schedule", "command_surface"),
     "prefilter": ("tracking", "corners", "control", "k2", "phase_smc", "phase_fsmfc"),
     "direct": ("tracking", "error", "k2"),
+    "damped": ("tracking", "corners", "error", "rms_error", "control", "delta2", "k2",
+               "phase_sim_fsmfc", "phase_sim_fsmfc_damped"),
 }
 
 # Deviation from Table 4 that counts as reproduced, and as close. The paper prints its RMSEs to
@@ -147,7 +149,11 @@ def build(duav_run: Optional[pathlib.Path], work: pathlib.Path, img_dir: Optiona
     for sc in study.SHOWCASES:
         folder = work / "showcases" / sc.name
         runs = [load_run(folder / f"sim_{c}") for c in sc.controllers]
-        derived["showcase"][sc.name] = {r.controller: log_numbers(r) for r in runs}
+        if len({r.controller for r in runs}) < len(runs):
+            # The compare mode labels runs of one kind by their run names; so must the
+            # fingerprints computed here.
+            runs = [load_run(folder / f"sim_{c}", label=f"sim_{c}") for c in sc.controllers]
+        derived["showcase"][sc.name] = {c: log_numbers(r) for c, r in zip(sc.controllers, runs)}
         if img_dir is not None:
             img_dir.mkdir(parents=True, exist_ok=True)
             rendered = json.loads((folder / "figures" / "manifest.json").read_text())
@@ -286,6 +292,7 @@ class Renderer:
         self.setup()
         self.baseline()
         self.figures()
+        self.damped()
         self.prefilter()
         self.sweeps()
         self.conclusion()
@@ -625,6 +632,83 @@ class Renderer:
         self.img("baseline_membership.png", "membership functions")
         self.img("baseline_gain_schedule.png", "gain schedule")
         self.img("baseline_command_surface.png", "command surface")
+
+    def damped(self) -> None:
+        fs = study.FSMFC_DAMPED
+        self.p("## The damped F-SMFC beside the printed law")
+        self.p()
+        sc = next(s for s in study.SHOWCASES if s.name == "damped")
+        self.p("`configs/sim_fsmfc_damped.yaml` is `sim_fsmfc.yaml` with "
+               "`controller.fsmfc.surface: damped`: sigma_2 = e_2' + lambda e_2 + k_2 int e_2 with "
+               "lambda = max(2 sqrt(k_2), 2 T_L k_2), T_L = 1 s (docs/controllers.md, \"Readings "
+               "of the F-SMFC surface\", derives it and compares the readings). Everything else, "
+               "Table 3 included, is the printed law's. Made by")
+        self.p()
+        self.p("```sh")
+        self.p(" ".join(study.showcase_command("build/apps/duav_run", sc, "out/compare_damped")))
+        self.p("```")
+        self.p()
+        pr, dm = self.base("fsmfc", "damped"), self.base(fs, "damped")
+        keys = (("rmse_mm", "RMSE [mm]", 4), ("mae_mm", "MAE [mm]", 4),
+                ("max_abs_error_mm", "max abs e [mm]", 3), ("iae_mm_s", "IAE [mm s]", 1),
+                ("chattering_us", "chattering, total variation [us]", 0),
+                ("mean_abs_tau_u_us", "mean abs tau_u [us]", 2),
+                ("time_saturated_s", "time saturated [s]", 3))
+        rows = [[title, repr(study.PAPER_TABLE4["fsmfc"]) if key == "rmse_mm" else "-",
+                 f"{pr[key]:.{d}f}", f"{dm[key]:.{d}f}"] for key, title, d in keys]
+        self.table(["metric", "paper F-SMFC", "duav F-SMFC printed", "duav F-SMFC damped"], rows)
+        b = {c: self.base(c) for c in study.CONTROLLERS}
+        self.p(self.claim(
+            pr == b["fsmfc"] and dm["time_saturated_s"] < 0.05 * 280.0
+            and pr["time_saturated_s"] > 0.5 * 280.0,
+            f"The printed column is the baseline's F-SMFC run, unchanged. The damped law touches "
+            f"the PWM limits only at the corners of eq. (31), where z_d' jumps and the vehicle "
+            f"needs about a second at full thrust to turn: {dm['time_saturated_s']:.1f} s of "
+            f"280 s ({100 * dm['time_saturated_s'] / 280:.1f} %), against the printed law's "
+            f"{pr['time_saturated_s']:.0f} s."))
+        self.p()
+        self.p(self.claim(
+            dm["rmse_mm"] < min(b["pid"]["rmse_mm"], b["smc"]["rmse_mm"])
+            and dm["chattering_us"] < b["smc"]["chattering_us"]
+            and dm["chattering_us"] < 0.2 * pr["chattering_us"]
+            and abs(dm["rmse_mm"] - study.PAPER_TABLE4["fsmfc"]) > 5.0,
+            f"Against the paper's claims: its RMSE ({f4(dm['rmse_mm'])} mm) is below the PID's "
+            f"and the SMC's ({f4(b['pid']['rmse_mm'])} and {f4(b['smc']['rmse_mm'])} mm), its "
+            f"total variation ({dm['chattering_us']:.3g} us) below the SMC's "
+            f"({b['smc']['chattering_us']:.3g} us) and the printed law's "
+            f"({pr['chattering_us']:.3g} us). It is nowhere near Table 4's "
+            f"{study.PAPER_TABLE4['fsmfc']} mm, and neither number was aimed at: with Table 3's "
+            f"k_2 any Hurwitz surface tracks eq. (31) to well under a millimetre between the "
+            f"corners, so the damped law's RMSE is no evidence about how the paper scored its "
+            f"F-SMFC."))
+        self.p()
+        self.p("Figs. 9-12 and 22 for both laws: tracking, the corners, the error and its running "
+               "RMS, the control signal.")
+        self.p()
+        for stem, alt in (("tracking", "altitude tracking, printed and damped F-SMFC"),
+                          ("corners", "corner details"), ("error", "tracking error"),
+                          ("rms_error", "running RMS error"), ("control", "control signal")):
+            self.img(f"damped_{stem}.png", alt)
+        lg = self.log(fs, "damped")
+        self.p(self.claim(
+            lg["k2_max"] > lg["k2_min"] and lg["share_beyond_rule1"] < 0.05,
+            f"Figs. 13-14: the damped law's schedule moves only at the corners, where |e| "
+            f"passes 3 mm (max {lg['max_abs_e_ctrl_mm']:.1f} mm): k_2 from {lg['k2_min']:.4g} to "
+            f"{lg['k2_max']:.4g}, the first rule left in {100 * lg['share_beyond_rule1']:.1f} % "
+            f"of the samples."))
+        self.p()
+        self.img("damped_delta2.png", "delta_2, printed and damped")
+        self.img("damped_k2.png", "k_2, printed and damped")
+        self.p("Fig. 16, the phase portraits: the printed law circles; the damped law's error "
+               "returns to the origin after every corner along the slow eigenvector e' = -0.51 e "
+               "of s^2 + lambda s + k_2 (poles -0.51 and -24.8 1/s), a stable node. In the right "
+               "panel its sigma_2 stays off the surface line: the saturated seconds at the "
+               "corners wind up int e, and delta_2 phi(sigma_2) (at most 0.004 |sigma_2|) is too "
+               "weak to bring sigma_2 back; the e-dynamics e'' + lambda e' + k_2 e = sigma_2' do "
+               "not need it (docs/controllers.md).")
+        self.p()
+        self.img("damped_phase_sim_fsmfc.png", "phase portrait, printed F-SMFC")
+        self.img("damped_phase_sim_fsmfc_damped.png", "phase portrait, damped F-SMFC")
 
     def prefilter(self) -> None:
         self.p("## The alternative reading: the 1/(s+1) as a prefilter on z_d")

@@ -130,5 +130,9 @@ def load_run(path: "str | pathlib.Path", label: Optional[str] = None,
                   or (config.get("controller", {}) or {}).get("type") or "")
     if label is None:
         label = CONTROLLER_NAMES.get(controller, config.get("name", folder.name))
+        surface = (((config or {}).get("controller", {}) or {}).get("fsmfc", {}) or {}).get(
+            "surface", "printed")
+        if controller == "fsmfc" and surface != "printed":
+            label += f" {surface}"  # beside the printed law in one figure (docs/controllers.md)
     return Run(label=label, controller=controller, source=source, data=data, config=config or {},
                summary=summary)

@@ -21,7 +21,10 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 REPO_DIR = pathlib.Path(__file__).resolve().parents[2]
 
 CONTROLLERS = ("pid", "smc", "fsmfc")
-CONFIGS = {c: f"configs/sim_{c}.yaml" for c in CONTROLLERS}
+# The damped F-SMFC (docs/controllers.md, "Readings of the F-SMFC surface") is shown beside the
+# printed law in its own showcase; the sweeps and Table 4's columns stay the three printed laws.
+FSMFC_DAMPED = "fsmfc_damped"
+CONFIGS = {c: f"configs/sim_{c}.yaml" for c in CONTROLLERS + (FSMFC_DAMPED,)}
 
 # Table 4 of the paper (simulation RMSE, mm).
 PAPER_TABLE4 = {"pid": 12.72049, "smc": 14.21293, "fsmfc": 11.268998}
@@ -184,6 +187,8 @@ SHOWCASES: Tuple[Showcase, ...] = (
     Showcase("prefilter", "the 1/(s+1) as reference prefilter", CONTROLLERS, (PREFILTER,)),
     Showcase("direct", "F-SMFC with tau_u = tau_v (eq. 24 read literally)", ("fsmfc",),
              ("controller.fsmfc.mapping=direct",)),
+    Showcase("damped", "the printed and the damped F-SMFC side by side", ("fsmfc", FSMFC_DAMPED),
+             ()),
 )
 
 

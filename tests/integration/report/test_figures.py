@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import CONFIGS, run, sets
+from conftest import CONFIGS, SOURCE_DIR, run, sets
 from duavplot import cli, figures
 from duavplot.figures import PlotOptions, make_figures
 from duavplot.runs import load_run
@@ -182,3 +182,29 @@ def test_plot_script_runs_as_a_program(short_compare, tmp_path):
     assert (tmp_path / "corners.png").stat().st_size > 0
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["corners"]["axes"] == 1
+
+
+def test_printed_and_damped_fsmfc_side_by_side(duav_run, tmp_path):
+    """Two F-SMFC runs in one set of figures (the reproduction's "damped" showcase): each its
+    own label and phase portrait, the damped one in the coordinates of its surface
+    (docs/controllers.md, "Readings of the F-SMFC surface"): sigma_2 = (e' + lambda e) +
+    k_2 int e, so (int e, e' + lambda e) puts sigma_2 = 0 on the line -k_2 int e."""
+    folders = []
+    for name in ("sim_fsmfc", "sim_fsmfc_damped"):
+        out = tmp_path / name
+        r = run([duav_run, "--config", SOURCE_DIR / "configs" / f"{name}.yaml", "--output", out,
+                 "--duration", "5", "--quiet", *sets("telemetry.rate_hz=0")])
+        assert r.returncode == 0, r.stderr
+        folders.append(out)
+    printed, damped = (load_run(f) for f in folders)
+    assert (printed.label, damped.label) == ("F-SMFC", "F-SMFC damped")
+    figs = make_figures([printed, damped])
+    assert {"phase_f_smfc", "phase_f_smfc_damped"} <= set(figs)
+    e, edot = figures.controller_error(damped)
+    running = damped["phase"] == "running"
+    lam = np.maximum(2 * np.sqrt(damped["k"]), 2 * 1.0 * damped["k"])  # T_L = 1 s
+    y = figs["phase_f_smfc_damped"].axes[1].get_lines()[0].get_ydata()
+    np.testing.assert_allclose(y, (edot + lam * e)[running])
+    # On the logged samples sigma_2 itself is (e' + lambda e) + k_2 int e.
+    np.testing.assert_allclose((edot + lam * e + damped["k"] * damped["integral"])[running],
+                               damped["sigma"][running], rtol=1e-9, atol=1e-6)

@@ -54,7 +54,11 @@ def step_runs(duav_run, tmp_path_factory):
     base = tmp_path_factory.mktemp("step")
     out = {}
     for name, extra in (("paper", []), ("direct", ["controller.fsmfc.mapping=direct"]),
-                        ("signed", ["controller.fsmfc.fuzzy_input=error"])):
+                        ("signed", ["controller.fsmfc.fuzzy_input=error"]),
+                        ("damped", ["controller.fsmfc.surface=damped"]),
+                        ("damped_critical", ["controller.fsmfc.surface=damped",
+                                             "controller.fsmfc.tolerated_lag_s=0"]),
+                        ("derivative", ["controller.fsmfc.surface=derivative"])):
         folder = base / name
         r = run([duav_run, "--config", CONFIGS[2], "--output", folder, "--duration", "3",
                  "--quiet", *sets("reference.type=step", "reference.height_mm=40",
@@ -66,7 +70,8 @@ def step_runs(duav_run, tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("name", ["paper", "direct", "signed"])
+@pytest.mark.parametrize("name", ["paper", "direct", "signed", "damped", "damped_critical",
+                                  "derivative"])
 def test_fsmfc_law_reproduces_the_logged_commands(step_runs, name):
     r = step_runs[name]
     law = laws.fsmfc_from_config(r.config)
@@ -77,8 +82,13 @@ def test_fsmfc_law_reproduces_the_logged_commands(step_runs, name):
     np.testing.assert_allclose(delta2, r["delta"], rtol=1e-13)
     tau = law.command(e, edot, r["integral"], r["zdot_est_mm_s"], r["zddot_cmd_mm_s2"])
     np.testing.assert_allclose(tau, r["tau_u_req_us"], rtol=1e-10, atol=1e-9)
-    sigma = edot + r["k"] * r["integral"]  # eq. (16), the phase portrait's surface
-    np.testing.assert_allclose(sigma, r["sigma"], rtol=1e-12, atol=1e-12)
+    if law.surface == "damped":  # docs/controllers.md, "Readings of the F-SMFC surface"
+        sigma = edot + law.damping_lambda(r["k"]) * e + r["k"] * r["integral"]
+    elif law.surface == "derivative":  # eq. (17)
+        sigma = edot + r["k"] * e
+    else:
+        sigma = edot + r["k"] * r["integral"]  # eq. (16), the phase portrait's surface
+    np.testing.assert_allclose(sigma, r["sigma"], rtol=1e-12, atol=1e-9)
 
 
 def test_signed_input_schedules_negative_errors_on_the_low_shoulder(step_runs):
