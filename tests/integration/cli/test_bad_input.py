@@ -24,6 +24,9 @@ CASES = {
         GOOD.replace("type: pid", "type: fsmfc")
         + "  fsmfc:\n    k2_membership: [[0, 3, 8], [5, 10, 20], [14, 50, 20]]\n",
         "controller.fsmfc.k2_membership", 7, "ascend"),
+    "unknown_fsmfc_surface": (
+        GOOD.replace("type: pid", "type: fsmfc") + "  fsmfc:\n    surface: undamped\n",
+        "controller.fsmfc.surface", 7, "expected one of printed, derivative, damped"),
     "duration_short_of_reference": (
         GOOD.replace("reference: {type: hold, z_mm: 100}", "reference: {type: trapezoid_eq31}"),
         "run.duration_s", 2, "does not cover the reference"),
