@@ -1,21 +1,29 @@
 // Sweep mode (--sweep FILE): a grid or random sample over config keys and seeds, run on a thread
-// pool in memory (no per-run files), or emitted as one duav_run command per run (--emit-jobs)
-// whose summaries --merge combines. The sweep itself lives in the library (duav/sweep.hpp).
+// pool in memory (no per-run files), or emitted as one duav_run command per run (--emit-jobs,
+// for GNU parallel) or as a Slurm job array (--emit-slurm) whose summaries --merge combines. The
+// sweep itself lives in the library (duav/sweep.hpp); docs/cluster.md is the user's guide.
 //
 // Output folder (default out/<sweep name>): runs.csv, runs.json, stats.csv, stats.json,
-// sweep.json; with --emit-jobs the jobs write into <output>/jobs/job-NNNNNN/.
+// sweep.json; the jobs write into <output>/jobs/job-NNNNNN/; --emit-slurm writes the scripts
+// into <output>/slurm/.
 
 #include <unistd.h>
+
+#include <sys/stat.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "duav/error.hpp"
+#include "duav/output.hpp"
 #include "duav/sweep.hpp"
+#include "duav/version.hpp"
 #include "mode.hpp"
 
 namespace po = boost::program_options;
@@ -37,8 +45,188 @@ void add_options(po::options_description& opts) {
         "with --sweep: combine the summaries of emitted jobs found in DIR... (DIR/job-* or "
         "DIR/jobs/job-*) into the sweep's outputs")
     ("max-runs", po::value<std::size_t>(),
-        "with --sweep: keep only the first N runs of the plan (a quick trial)");
+        "with --sweep: keep only the first N runs of the plan (a quick trial)")
+    ("emit-slurm", "with --sweep: write a Slurm job array into <output>/slurm/ (submit.sh "
+        "submits it and a dependent --merge; docs/cluster.md)")
+    ("chunk-size", po::value<std::size_t>(),
+        "with --emit-slurm or --chunk: runs per array task (default 200)")
+    ("chunk", po::value<std::size_t>(),
+        "with --sweep: run chunk K (runs K*size...) into <output>/jobs/, skipping the runs that "
+        "already have a valid summary.json (what an array task does)")
+    ("plan-sha256", po::value<std::string>(),
+        "with --chunk or --merge: refuse unless the plan's fingerprint is this (the scripts of "
+        "--emit-slurm pass the one they were written for)");
   // clang-format on
+}
+
+// Runs per array task. A robustness run (280 s at 10 ms, RK4) costs about 30 ms of CPU, so a
+// task of 200 runs computes for about 6 s, against a fixed cost per task of about 0.2 s on the
+// single-node Slurm of the tests (dispatch, the batch step, duav_run starting and reading the
+// sweep; docs/performance.md): 3 % overhead. Larger chunks cut that further but leave fewer,
+// longer tasks to spread over a cluster's cores; docs/cluster.md says how to choose.
+constexpr std::size_t kDefaultChunkSize = 200;
+
+/// POSIX sh quoting for the scripts --emit-slurm writes.
+std::string sh_quote(const std::string& s) {
+  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                        "0123456789_-+=.,/:@%") == std::string::npos) {
+    return s;
+  }
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string absolute(const std::string& path) {
+  return fs::absolute(fs::path(path)).lexically_normal().string();
+}
+
+std::string this_program() {
+  std::error_code ec;
+  const fs::path program = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string("duav_run") : program.string();
+}
+
+/// The part of a sweep's command line that defines its plan (for the scripts' own calls).
+std::string plan_arguments(const std::string& sweep_file, const std::vector<std::string>& sets,
+                           const std::optional<double>& duration_s, const po::variables_map& vm) {
+  std::ostringstream os;
+  os << sh_quote(this_program()) << " --sweep " << sh_quote(absolute(sweep_file));
+  for (const auto& s : sets) os << " --set " << sh_quote(s);
+  if (duration_s) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", *duration_s);
+    os << " --duration " << buf;
+  }
+  if (vm.count("max-runs")) os << " --max-runs " << vm["max-runs"].as<std::size_t>();
+  return os.str();
+}
+
+void write_executable(const fs::path& path, const std::string& text) {
+  write_file_atomically(path.string(), text);
+  ::chmod(path.c_str(), 0755);
+}
+
+/// <output>/slurm/: array.sbatch (one chunk per task), merge.sbatch (--merge, after every task
+/// succeeded), submit.sh (both, with the dependency), plan.json (provenance) and logs/.
+void emit_slurm(const std::string& out_dir, const SweepPlan& plan, const std::string& sweep_file,
+                const std::vector<std::string>& sets, const std::optional<double>& duration_s,
+                std::size_t chunk, unsigned threads, const po::variables_map& vm, bool quiet) {
+  const fs::path out = absolute(out_dir);
+  const fs::path slurm = out / "slurm";
+  std::error_code ec;
+  fs::create_directories(slurm / "logs", ec);
+  if (ec) throw Error("cannot create " + (slurm / "logs").string() + ": " + ec.message());
+  fs::create_directories(out / "jobs", ec);
+  if (ec) throw Error("cannot create " + (out / "jobs").string() + ": " + ec.message());
+  const std::size_t tasks = (plan.runs.size() + chunk - 1) / chunk;
+  const std::string fingerprint = plan_sha256(plan, duration_s);
+  const std::string base = plan_arguments(sweep_file, sets, duration_s, vm);
+  std::ostringstream provenance;
+  provenance << "# duav " << kVersion << ", sweep " << plan.spec.name << ": " << plan.runs.size()
+             << " runs in " << tasks << " array tasks of " << chunk << " runs\n"
+             << "# sweep file " << absolute(sweep_file) << "\n"
+             << "#   sha256 " << plan.spec.source_sha256 << "\n"
+             << "# plan sha256 " << fingerprint
+             << " (the sweep, its configs, every run's overrides)\n";
+
+  std::ostringstream array;
+  array << "#!/bin/bash\n"
+        << provenance.str()
+        << "# One task runs one chunk; runs that already have a valid summary are skipped, so a\n"
+        << "# task (or the whole array) can be submitted again. Submit through submit.sh.\n"
+        << "#SBATCH --job-name=duav-" << plan.spec.name << "\n"
+        << "#SBATCH --array=0-" << tasks - 1 << "\n"
+        << "#SBATCH --ntasks=1\n"
+        << "#SBATCH --cpus-per-task=" << threads << "\n"
+        << "#SBATCH --output=" << (slurm / "logs").string() << "/task-%A_%a.out\n"
+        << "set -euo pipefail\n"
+        << "exec " << base << " --chunk \"${SLURM_ARRAY_TASK_ID:?submit with submit.sh}\""
+        << " --chunk-size " << chunk << " --threads \"${SLURM_CPUS_PER_TASK:-" << threads << "}\""
+        << " --plan-sha256 " << fingerprint << " --output " << sh_quote(out.string()) << "\n";
+  write_executable(slurm / "array.sbatch", array.str());
+
+  std::ostringstream merge;
+  merge << "#!/bin/bash\n"
+        << provenance.str()
+        << "# Merges the jobs into the sweep's outputs; submit.sh runs it after every task\n"
+        << "# succeeded (afterok). `bash merge.sbatch` works outside Slurm too.\n"
+        << "#SBATCH --job-name=duav-" << plan.spec.name << "-merge\n"
+        << "#SBATCH --ntasks=1\n"
+        << "#SBATCH --cpus-per-task=1\n"
+        << "#SBATCH --kill-on-invalid-dep=yes\n"
+        << "#SBATCH --output=" << (slurm / "logs").string() << "/merge-%j.out\n"
+        << "set -euo pipefail\n"
+        << "exec " << base << " --merge " << sh_quote((out / "jobs").string()) << " --plan-sha256 "
+        << fingerprint << " --output " << sh_quote(out.string()) << "\n";
+  write_executable(slurm / "merge.sbatch", merge.str());
+
+  const std::string here = sh_quote(slurm.string());
+  std::ostringstream submit;
+  submit << "#!/bin/bash\n"
+         << provenance.str()
+         << "# Submits the job array and the merge, which runs when every task succeeded:\n"
+         << "#   bash submit.sh                      every task\n"
+         << "#   bash submit.sh --tasks 3,17         only these (what a failed merge names)\n"
+         << "#   bash submit.sh ... --partition=p --time=2:00:00 --account=a\n"
+         << "#                                       further options go to both sbatch calls\n"
+         << "set -euo pipefail\n"
+         << "tasks=()\n"
+         << "if [[ \"${1:-}\" == --tasks ]]; then tasks=(\"--array=${2:?--tasks LIST}\"); shift 2; "
+            "fi\n"
+         << "array=$(sbatch --parsable \"${tasks[@]}\" \"$@\" " << here << "/array.sbatch)\n"
+         << "array=${array%%;*}\n"
+         << "merge=$(sbatch --parsable --dependency=afterok:\"$array\" \"$@\" " << here
+         << "/merge.sbatch)\n"
+         << "merge=${merge%%;*}\n"
+         << "echo \"duav: submitted array job $array and merge job $merge (logs in "
+         << slurm.string() << "/logs)\"\n";
+  write_executable(slurm / "submit.sh", submit.str());
+
+  nlohmann::json j = {{"sweep", plan.spec.name},
+                      {"sweep_file", absolute(sweep_file)},
+                      {"sweep_sha256", plan.spec.source_sha256},
+                      {"duav_version", kVersion},
+                      {"plan_sha256", fingerprint},
+                      {"runs", plan.runs.size()},
+                      {"chunk_size", chunk},
+                      {"tasks", tasks},
+                      {"threads_per_task", threads},
+                      {"set", sets}};
+  if (duration_s) j["duration_s"] = *duration_s;
+  write_file_atomically((slurm / "plan.json").string(), j.dump(2) + "\n");
+  if (!quiet) {
+    std::cerr << "duav_run: " << plan.runs.size() << " runs in " << tasks << " array tasks of "
+              << chunk << " runs, scripts in " << slurm.string() << "; submit with\n  bash "
+              << (slurm / "submit.sh").string() << "\n";
+    if (tasks > 1000) {
+      std::cerr << "duav_run: warning: " << tasks << " tasks exceed Slurm's default MaxArraySize "
+                << "(1001); raise --chunk-size\n";
+    }
+  }
+}
+
+/// The Slurm scripts' plan.json beside a merge's output, if there is one.
+std::optional<nlohmann::json> slurm_plan(const std::string& out_dir) {
+  const fs::path path = fs::path(out_dir) / "slurm" / "plan.json";
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path.string() + ": unreadable (" + e.what() + ")");
+  }
+}
+
+/// The array tasks (chunks) that hold these jobs, as Slurm's --array list ("1,4").
+std::string task_list(const std::vector<std::size_t>& jobs, std::size_t chunk) {
+  std::vector<std::size_t> tasks;
+  for (std::size_t j : jobs) {
+    if (tasks.empty() || tasks.back() != j / chunk) tasks.push_back(j / chunk);
+  }
+  std::string list;
+  for (std::size_t t : tasks) list += (list.empty() ? "" : ",") + std::to_string(t);
+  return list;
 }
 
 std::string format_duration(double s) {
@@ -98,8 +286,22 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     std::cerr << "duav_run: --seed does not apply to --sweep: the sweep file lists the seeds\n";
     return kExitBadInput;
   }
-  if (vm.count("emit-jobs") && vm.count("merge")) {
-    std::cerr << "duav_run: give --emit-jobs or --merge, not both\n";
+  if (vm.count("emit-jobs") + vm.count("emit-slurm") + vm.count("merge") + vm.count("chunk") > 1) {
+    std::cerr << "duav_run: give one of --emit-jobs, --emit-slurm, --chunk and --merge\n";
+    return kExitBadInput;
+  }
+  if (vm.count("chunk-size") && !vm.count("emit-slurm") && !vm.count("chunk")) {
+    std::cerr << "duav_run: --chunk-size goes with --emit-slurm or --chunk\n";
+    return kExitBadInput;
+  }
+  if (vm.count("plan-sha256") && !vm.count("merge") && !vm.count("chunk")) {
+    std::cerr << "duav_run: --plan-sha256 goes with --chunk or --merge\n";
+    return kExitBadInput;
+  }
+  const std::size_t chunk =
+      vm.count("chunk-size") ? vm["chunk-size"].as<std::size_t>() : kDefaultChunkSize;
+  if (chunk == 0) {
+    std::cerr << "duav_run: --chunk-size must be at least 1\n";
     return kExitBadInput;
   }
   std::optional<double> duration_s;
@@ -126,7 +328,8 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     return kExitBadInput;
   }
   spec.overrides.insert(spec.overrides.end(), common.sets.begin(), common.sets.end());
-  SweepPlan plan = expand_sweep(spec);
+  // A chunk belongs to a plan validated when its script was written (--plan-sha256 below).
+  SweepPlan plan = expand_sweep(spec, !vm.count("chunk"));
   if (vm.count("max-runs")) {
     const std::size_t n = vm["max-runs"].as<std::size_t>();
     if (n == 0) {
@@ -136,6 +339,24 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     if (n < plan.runs.size()) plan.runs.resize(n);
   }
   const std::string out_dir = common.output.empty() ? "out/" + plan.spec.name : common.output;
+  if (vm.count("plan-sha256")) {
+    const std::string expected = vm["plan-sha256"].as<std::string>();
+    const std::string actual = plan_sha256(plan, duration_s);
+    if (actual != expected) {
+      std::cerr << "duav_run: " << vm["sweep"].as<std::string>()
+                << " now gives another plan (sha256 " << actual
+                << ") than the one the scripts were written for (" << expected
+                << "): the sweep file, one of its configs or duav changed since; restore them, or "
+                   "emit the sweep again into a new output folder\n";
+      return kExitBadInput;
+    }
+  }
+
+  if (vm.count("emit-slurm")) {
+    emit_slurm(out_dir, plan, vm["sweep"].as<std::string>(), common.sets, duration_s, chunk,
+               threads ? threads : 1, vm, common.quiet);
+    return kExitOk;
+  }
 
   if (vm.count("emit-jobs")) {
     std::error_code ec;
@@ -155,10 +376,85 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     return kExitOk;
   }
 
+  if (vm.count("chunk")) {
+    install_signal_handlers();
+    const std::size_t k = vm["chunk"].as<std::size_t>();
+    const std::size_t first = k * chunk;
+    if (first >= plan.runs.size()) {
+      std::cerr << "duav_run: chunk " << k << " is past the plan's " << plan.runs.size()
+                << " runs (chunks of " << chunk << ")\n";
+      return kExitBadInput;
+    }
+    const std::size_t last = std::min(first + chunk, plan.runs.size());
+    std::vector<std::size_t> range;
+    for (std::size_t i = first; i < last; ++i) range.push_back(i);
+    const std::string jobs = (fs::path(out_dir) / "jobs").string();
+    const JobSummaries have = collect_job_summaries(plan, {jobs}, range);
+    SweepOptions opts;
+    opts.threads = threads ? threads : 1;
+    opts.duration_s = duration_s;
+    opts.stop = &stop_flag();
+    opts.summaries_dir = jobs;
+    opts.jobs = have.missing;
+    for (const auto& [index, why] : have.invalid) opts.jobs.push_back(index);
+    std::sort(opts.jobs.begin(), opts.jobs.end());
+    if (!common.quiet) {
+      std::cerr << "duav_run: chunk " << k << " (" << job_name(first) << " to "
+                << job_name(last - 1) << "): " << have.results.size()
+                << " runs have a valid summary and are skipped, " << opts.jobs.size()
+                << " to run on " << opts.threads << " threads\n";
+    }
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<SweepResult> ran =
+        opts.jobs.empty() ? std::vector<SweepResult>{} : run_sweep(plan, opts);
+    if (!common.quiet) {
+      std::cerr << "duav_run: chunk " << k << ": " << ran.size() << " runs in " << std::fixed
+                << std::setprecision(2)
+                << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
+                << " s\n";
+    }
+    if (ran.size() < opts.jobs.size()) {
+      std::cerr << "duav_run: chunk " << k << " interrupted: " << ran.size() << " of "
+                << opts.jobs.size() << " runs written; run it again to finish\n";
+      return kExitFailure;
+    }
+    return kExitOk;
+  }
+
   std::vector<SweepResult> results;
   bool interrupted = false;
   if (vm.count("merge")) {
-    results = merge_job_summaries(plan, vm["merge"].as<std::vector<std::string>>());
+    const auto dirs = vm["merge"].as<std::vector<std::string>>();
+    const auto slurm = slurm_plan(out_dir);
+    if (slurm && slurm->value("plan_sha256", "") != plan_sha256(plan, duration_s)) {
+      throw Error((fs::path(out_dir) / "slurm" / "plan.json").string() +
+                  " was written for another plan (sha256 " + slurm->value("plan_sha256", "?") +
+                  ", sweep file sha256 " + slurm->value("sweep_sha256", "?") + ") than " +
+                  vm["sweep"].as<std::string>() + " gives now (sha256 " +
+                  plan_sha256(plan, duration_s) + ", sweep file sha256 " + plan.spec.source_sha256 +
+                  "): refusing to merge jobs of another plan");
+    }
+    JobSummaries found = collect_job_summaries(plan, dirs);
+    if (!found.complete()) {
+      std::string why = describe_incomplete(plan, found, dirs);
+      if (slurm) {
+        std::vector<std::size_t> redo = found.missing;
+        for (const auto& [index, reason] : found.invalid) redo.push_back(index);
+        std::sort(redo.begin(), redo.end());
+        const std::string submit =
+            (fs::absolute(out_dir) / "slurm" / "submit.sh").lexically_normal().string();
+        why += "; they belong to array task(s) " +
+               task_list(redo, slurm->value("chunk_size", std::size_t{1})) +
+               "; resubmit them (and the merge) with\n  bash " + submit + " --tasks " +
+               task_list(redo, slurm->value("chunk_size", std::size_t{1}));
+      } else {
+        why +=
+            "; rerun those jobs (GNU parallel: the same command with --resume-failed, "
+            "docs/cluster.md)";
+      }
+      throw Error(why);
+    }
+    results = std::move(found.results);
   } else {
     install_signal_handlers();
     SweepOptions opts;

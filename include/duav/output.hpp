@@ -47,6 +47,10 @@ class SummaryJsonSink final : public TelemetrySink {
 /// summary.json as text (also used by tools that merge summaries).
 std::string summary_to_json(const RunInfo& info, const RunSummary& summary);
 
+/// Writes `text` to `path` through a temporary file beside it and a rename, so that `path`
+/// either does not exist or is complete, wherever the process is killed. Throws duav::Error.
+void write_file_atomically(const std::string& path, const std::string& text);
+
 /// One CSV field (RFC 4180): as it is, or in double quotes with inner quotes doubled when it
 /// holds a comma, a quote or a newline.
 std::string csv_field(const std::string& s);

@@ -55,6 +55,7 @@ struct SweepSpec {
   enum class Mode { kGrid, kRandom };
   std::string name = "sweep";
   std::string source_file;                ///< for messages and the job commands
+  std::string source_sha256;              ///< of the sweep file's bytes (load_sweep; provenance)
   std::vector<std::string> config_paths;  ///< absolute (resolved against the sweep file)
   std::vector<std::string> overrides;     ///< applied to every run, before the swept values
   /// True (controller_model: nominal): every run pins controller.model.* to the arm config's
@@ -112,8 +113,15 @@ std::vector<SweepPoint> sweep_points(const SweepSpec& spec);
 
 /// Reads every arm config, draws or enumerates the points and lists the runs. Every (arm, point)
 /// combination is parsed once here, so that a bad key or an out-of-range draw is reported before
-/// anything runs (ConfigError names the point).
-SweepPlan expand_sweep(const SweepSpec& spec);
+/// anything runs (ConfigError names the point). validate = false skips that check, for a process
+/// that runs a part of a plan already validated when it was emitted (plan_sha256 proves it is
+/// the same plan): on a 3600-run plan the check costs about half a second per process.
+SweepPlan expand_sweep(const SweepSpec& spec, bool validate = true);
+
+/// The fingerprint of everything that determines a plan's jobs: the duav version, the sweep's
+/// name, every arm's config text, every run's overrides, and the --duration truncation.
+/// SHA-256 hex; equal fingerprints mean identical jobs.
+std::string plan_sha256(const SweepPlan& plan, const std::optional<double>& duration_s);
 
 /// "key=value" with the value printed so that it parses back to the same double.
 std::string format_override(const std::string& key, double value);
@@ -138,17 +146,25 @@ struct SweepOptions {
   const std::atomic<bool>* stop = nullptr;  ///< stops dispatching; running jobs land
   /// Called after each run, from the worker that ran it (serialised by run_sweep).
   std::function<void(std::size_t done, std::size_t total, const SweepResult&)> progress;
+  /// The plan indices to run, ascending (a chunk of a job array); empty = every run.
+  std::vector<std::size_t> jobs;
+  /// Non-empty: each run that lands (not cut short by `stop`) writes its summary.json into
+  /// <summaries_dir>/<job_name>/, as the emitted job would, so that --merge reads it.
+  std::string summaries_dir;
 };
 
 /// Runs one job in memory: its config is parsed, the simulated process and the experiment loop
-/// built, and no file is written. Throws what the run throws.
+/// built, and no file is written. Throws what the run throws. With `summary_json`, it receives
+/// the summary.json the emitted job (job_command) would write, also when the run throws.
 SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
                           const std::optional<double>& duration_s,
-                          const std::atomic<bool>* stop = nullptr);
+                          const std::atomic<bool>* stop = nullptr,
+                          std::string* summary_json = nullptr);
 
-/// Runs every job of the plan on a thread pool. Results come back in plan order, whatever the
-/// thread count; a run that throws duav::Error becomes an "error: ..." row. Jobs not started
-/// because of `stop` are absent (the vector is shorter than plan.runs only then).
+/// Runs every job of the plan (or options.jobs) on a thread pool. Results come back in plan
+/// order, whatever the thread count; a run that throws duav::Error becomes an "error: ..." row.
+/// Jobs not started because of `stop` are absent (the vector is shorter only then). A summary
+/// that cannot be written (options.summaries_dir) throws once the pool has drained.
 std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& options);
 
 /// A fixed set of std::thread workers draining a FIFO of tasks.
@@ -217,18 +233,43 @@ void write_sweep_outputs(const std::string& dir, const SweepPlan& plan,
 /// Folder name of job `index` ("job-000042").
 std::string job_name(std::size_t index);
 
+/// The overrides of job `index` on its arm's config: the run's, then the output-only ones of an
+/// emitted job (no CSV, no bus, a sparse log), which reach neither the dynamics nor the metrics.
+std::vector<std::string> job_overrides(const SweepPlan& plan, std::size_t index);
+
 /// One shell command that runs job `index` as a separate duav_run process writing its
 /// summary.json into <jobs_dir>/<job_name>. `program` is the duav_run to call.
 std::string job_command(const SweepPlan& plan, std::size_t index, const std::string& program,
                         const std::string& jobs_dir, const std::optional<double>& duration_s);
 
-/// The result of job `index` from its summary.json, checked against the plan (seed, controller
-/// and every swept value in the echoed config). Throws duav::Error when it does not belong.
+/// The result of job `index` from its summary.json, checked against the plan: seed, controller,
+/// every swept value, and then the whole echoed config against the job's (so that a job of
+/// another plan, e.g. the sweep file edited since, is refused), and a run cut short by a signal
+/// is not a result. Throws duav::Error saying why it does not belong.
 SweepResult result_from_summary(const SweepPlan& plan, std::size_t index,
                                 const std::string& summary_json, const std::string& source);
 
-/// Finds <dir>/<job_name> or <dir>/jobs/<job_name> for every job in any of `dirs` and reads
-/// them. Throws duav::Error listing the jobs that are missing.
+/// What the job folders of a plan hold: the valid results, the jobs without a summary.json, and
+/// the summaries that result_from_summary refused (with why).
+struct JobSummaries {
+  std::vector<SweepResult> results;  ///< plan order
+  std::vector<std::size_t> missing;
+  std::vector<std::pair<std::size_t, std::string>> invalid;
+  bool complete() const { return missing.empty() && invalid.empty(); }
+};
+
+/// Looks for <dir>/<job_name>/summary.json or <dir>/jobs/<job_name>/summary.json of each job
+/// (`jobs`, or every job of the plan when empty) in any of `dirs`, the first found winning.
+JobSummaries collect_job_summaries(const SweepPlan& plan, const std::vector<std::string>& dirs,
+                                   const std::vector<std::size_t>& jobs = {});
+
+/// The message for an incomplete collection: how many jobs are missing and refused, the first
+/// of each, and why.
+std::string describe_incomplete(const SweepPlan& plan, const JobSummaries& found,
+                                const std::vector<std::string>& dirs);
+
+/// collect_job_summaries over every job; throws duav::Error (describe_incomplete) unless every
+/// job has a valid summary.
 std::vector<SweepResult> merge_job_summaries(const SweepPlan& plan,
                                              const std::vector<std::string>& dirs);
 

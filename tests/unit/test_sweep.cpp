@@ -18,6 +18,7 @@
 #include "duav/error.hpp"
 #include "duav/output.hpp"
 #include "duav/runner.hpp"
+#include "duav/sha256.hpp"
 #include "duav/sweep.hpp"
 
 namespace duav {
@@ -408,6 +409,85 @@ TEST(SweepJobs, MergeListsMissingJobs) {
               std::string::npos)
         << e.what();
   }
+}
+
+TEST(SweepJobs, ChunkSummariesMergeToTheInProcessResultsAndSkipOnRerun) {
+  const SweepPlan plan = expand_sweep(spec_from(kSmallSweep));
+  const fs::path dir =
+      fs::temp_directory_path() / ("duav_test_sweep_chunk_" + std::to_string(::getpid()));
+  SweepOptions opts;
+  opts.threads = 2;
+  opts.summaries_dir = dir.string();
+  opts.jobs = {1, 4, 5};
+  const auto part = run_sweep(plan, opts);
+  ASSERT_EQ(part.size(), 3u);
+  EXPECT_EQ(part[1].index, 4u);
+  const JobSummaries found = collect_job_summaries(plan, {dir.string()});
+  EXPECT_EQ(found.results.size(), 3u);
+  EXPECT_EQ(found.missing.size(), 9u);
+  EXPECT_TRUE(found.invalid.empty());
+  EXPECT_FALSE(found.complete());
+  opts.jobs.clear();
+  const auto all = run_sweep(plan, opts);  // every job, rewriting 1, 4 and 5 identically
+  const auto merged = merge_job_summaries(plan, {dir.string()});
+  ASSERT_EQ(merged.size(), all.size());
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    EXPECT_EQ(merged[i].index, i);
+    EXPECT_EQ(merged[i].outcome, all[i].outcome);
+    EXPECT_EQ(merged[i].ticks, all[i].ticks);
+    for (const MetricField& f : sweep_metric_fields()) {
+      EXPECT_EQ(merged[i].metrics.*(f.member), all[i].metrics.*(f.member)) << f.name;
+    }
+  }
+  EXPECT_THROW(run_sweep(plan,
+                         [&] {
+                           SweepOptions bad;
+                           bad.jobs = {3, 2};
+                           return bad;
+                         }()),
+               Error);
+  fs::remove_all(dir);
+}
+
+TEST(SweepJobs, SummaryOfAnotherPlanIsRefusedEvenWhereSeedAndValuesAgree) {
+  const SweepPlan plan = expand_sweep(spec_from(kSmallSweep));
+  std::string other_noise = kSmallSweep;
+  other_noise.replace(other_noise.find("noise.std_mm=0.5"), 16, "noise.std_mm=0.7");
+  const SweepPlan other = expand_sweep(spec_from(other_noise));
+  std::string summary;
+  run_sweep_job(other, 2, 1.0, nullptr, &summary);
+  try {
+    result_from_summary(plan, 2, summary, "s.json");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("std_mm: 0.7"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("another plan"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(result_from_summary(other, 2, summary, "s.json"));
+  EXPECT_NE(plan_sha256(plan, std::nullopt), plan_sha256(other, std::nullopt));
+  EXPECT_NE(plan_sha256(plan, std::nullopt), plan_sha256(plan, 5.0));
+  EXPECT_EQ(plan_sha256(plan, std::nullopt),
+            plan_sha256(expand_sweep(spec_from(kSmallSweep)), std::nullopt));
+  // A run cut short by a signal is not a result.
+  std::atomic<bool> stop{true};
+  run_sweep_job(plan, 2, 1.0, &stop, &summary);
+  try {
+    result_from_summary(plan, 2, summary, "s.json");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("interrupted"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Sha256, Fips180TestVectors) {
+  // FIPS 180-4 examples (one and two blocks) and the empty string.
+  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(sha256_hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  // A million 'a' (many blocks).
+  EXPECT_EQ(sha256_hex(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
 TEST(SweepOutputs, FilesHoldOneRowPerRunAndParseBack) {

@@ -22,6 +22,7 @@
 #include "duav/plant.hpp"
 #include "duav/process.hpp"
 #include "duav/sweep.hpp"
+#include "duav/version.hpp"
 #include "sweep_internal.hpp"
 
 namespace duav {
@@ -30,11 +31,32 @@ namespace fs = std::filesystem;
 
 // ---- one job ---------------------------------------------------------------------------------
 
+namespace {
+
+/// Keeps what summary.json is made of; ignores every tick.
+class SummaryCapture final : public TelemetrySink {
+ public:
+  void on_run_start(const RunInfo& info) override { info_ = info; }
+  void on_tick(const TickRecord&) override {}
+  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_run_end(const RunSummary& summary) override { json_ = summary_to_json(info_, summary); }
+  const std::string& json() const { return json_; }
+
+ private:
+  RunInfo info_;
+  std::string json_;
+};
+
+}  // namespace
+
 SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
-                          const std::optional<double>& duration_s, const std::atomic<bool>* stop) {
+                          const std::optional<double>& duration_s, const std::atomic<bool>* stop,
+                          std::string* summary_json) {
   const SweepRun& run = plan.runs.at(index);
   const SweepArm& arm = plan.arms.at(run.arm);
-  const ExperimentConfig config = parse_config(arm.config_text, arm.config_path, run.overrides);
+  // The emitted job's overrides, so that summary.json echoes the config that job would.
+  const ExperimentConfig config =
+      parse_config(arm.config_text, arm.config_path, job_overrides(plan, index));
 
   // What duav_run --config does (runner.cpp's make_simulated_process and
   // make_experiment_options), minus every sink, so that an emitted job gives the same metrics.
@@ -51,16 +73,30 @@ SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
   }
   options.safety = config.safety;
   options.landing = config.landing;
+  // The capture keeps no tick: hand on tick 0 only, so the loop builds no other tick record.
+  options.sink_decimation = std::numeric_limits<int>::max();
   auto controller = make_controller(config.controller);
   auto reference = make_reference(config.reference);
   Experiment experiment(*process, *controller, *reference, CommandChain(config.actuator),
                         VelocityEstimator(config.estimator), options);
+  SummaryCapture capture;
+  if (summary_json) experiment.add_sink(&capture);
   RunInfo info;
   info.run_id = plan.spec.name + "/" + job_name(index);
   info.controller = to_string(config.controller.kind);
+  info.config_text = config.effective_yaml;
   info.seed = config.run.seed;
+  info.version = kVersion;
   info.sample_time_s = process->sample_time_s();
-  const ExperimentResult r = experiment.run(info, stop);
+  ExperimentResult r;
+  try {
+    r = experiment.run(info, stop);
+  } catch (...) {
+    // The loop closed its sinks with the "error: ..." outcome before rethrowing.
+    if (summary_json) *summary_json = capture.json();
+    throw;
+  }
+  if (summary_json) *summary_json = capture.json();
 
   SweepResult out;
   out.index = index;
@@ -147,7 +183,17 @@ void ThreadPool::work() {
 // ---- the whole sweep -------------------------------------------------------------------------
 
 std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& options) {
-  const std::size_t n = plan.runs.size();
+  std::vector<std::size_t> jobs = options.jobs;
+  if (jobs.empty()) {
+    for (const SweepRun& run : plan.runs) jobs.push_back(run.index);
+  }
+  for (std::size_t j = 0; j < jobs.size(); ++j) {
+    if (jobs[j] >= plan.runs.size() || (j > 0 && jobs[j] <= jobs[j - 1])) {
+      throw Error("sweep: the jobs to run must be ascending plan indices below " +
+                  std::to_string(plan.runs.size()));
+    }
+  }
+  const std::size_t n = jobs.size();
   unsigned threads = options.threads ? options.threads : std::thread::hardware_concurrency();
   threads = static_cast<unsigned>(
       std::min<std::size_t>(std::max(1u, threads), std::max<std::size_t>(n, 1)));
@@ -158,12 +204,15 @@ std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& op
   auto stopped = [&] { return options.stop && options.stop->load(); };
   {
     ThreadPool pool(threads);
-    for (std::size_t i = 0; i < n; ++i) {
-      pool.submit([&, i] {
+    const bool write = !options.summaries_dir.empty();
+    for (std::size_t slot = 0; slot < n; ++slot) {
+      pool.submit([&, slot] {
         if (stopped()) return;
+        const std::size_t i = jobs[slot];
         SweepResult r;
+        std::string summary;
         try {
-          r = run_sweep_job(plan, i, options.duration_s, options.stop);
+          r = run_sweep_job(plan, i, options.duration_s, options.stop, write ? &summary : nullptr);
         } catch (const std::exception& e) {
           // One failing run (e.g. a solver failure at an extreme point) is a result of the
           // sweep, not the end of it.
@@ -175,8 +224,15 @@ std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& op
         }
         // A run cut short by the stop request says nothing about the point: drop it.
         if (stopped() && !r.completed) return;
+        if (write && !summary.empty()) {
+          const fs::path dir = fs::path(options.summaries_dir) / job_name(i);
+          std::error_code ec;
+          fs::create_directories(dir, ec);
+          if (ec) throw Error("cannot create " + dir.string() + ": " + ec.message());
+          write_file_atomically((dir / "summary.json").string(), summary);
+        }
         std::lock_guard<std::mutex> lock(mutex);
-        slots[i] = r;
+        slots[slot] = r;
         ++done;
         if (options.progress) options.progress(done, n, r);
       });
@@ -510,15 +566,21 @@ std::string shell_quote(const std::string& s) {
 
 }  // namespace
 
+std::vector<std::string> job_overrides(const SweepPlan& plan, std::size_t index) {
+  std::vector<std::string> overrides = plan.runs.at(index).overrides;
+  // Output only: no CSV, no bus, a sparse log. None of these reaches the dynamics or metrics.
+  for (const char* o : {"output.csv=false", "telemetry.publish=false", "telemetry.rate_hz=1"}) {
+    overrides.emplace_back(o);
+  }
+  return overrides;
+}
+
 std::string job_command(const SweepPlan& plan, std::size_t index, const std::string& program,
                         const std::string& jobs_dir, const std::optional<double>& duration_s) {
-  const SweepRun& run = plan.runs.at(index);
-  const SweepArm& arm = plan.arms.at(run.arm);
+  const SweepArm& arm = plan.arms.at(plan.runs.at(index).arm);
   std::ostringstream os;
   os << shell_quote(program) << " --config " << shell_quote(arm.config_path);
-  for (const auto& o : run.overrides) os << " --set " << shell_quote(o);
-  // Output only: no CSV, no bus, a sparse log. None of these reaches the dynamics or metrics.
-  os << " --set output.csv=false --set telemetry.publish=false --set telemetry.rate_hz=1";
+  for (const auto& o : job_overrides(plan, index)) os << " --set " << shell_quote(o);
   if (duration_s) os << " --duration " << num(*duration_s);
   os << " --output " << shell_quote((fs::path(jobs_dir) / job_name(index)).string()) << " --quiet";
   return os.str();
@@ -558,7 +620,23 @@ SweepResult result_from_summary(const SweepPlan& plan, std::size_t index,
                    num(run.values[k]));
       }
     }
+    // The whole config, so that a job run from another plan (another noise level, an edited
+    // arm config) is refused even where seed and swept values agree.
+    const std::string expected =
+        parse_config(arm.config_text, arm.config_path, job_overrides(plan, index)).effective_yaml;
+    const std::string echoed = j.at("config").get<std::string>();
+    if (echoed != expected) {
+      std::istringstream a(echoed), b(expected);
+      std::string la, lb;
+      while (std::getline(a, la) && std::getline(b, lb) && la == lb) {
+      }
+      throw fail("its config differs from this plan's job (it has '" + la + "', the plan '" + lb +
+                 "'): a job of another plan or another version of the sweep");
+    }
     r.outcome = j.at("outcome").get<std::string>();
+    if (r.outcome.find("stop requested") != std::string::npos) {
+      throw fail("the run was interrupted (" + r.outcome + "): rerun it");
+    }
     r.completed = r.outcome == "completed";
     r.ticks = j.at("ticks").get<std::int64_t>();
     r.wall_time_s = j.at("wall_time_s").get<double>();
@@ -576,40 +654,65 @@ SweepResult result_from_summary(const SweepPlan& plan, std::size_t index,
   return r;
 }
 
-std::vector<SweepResult> merge_job_summaries(const SweepPlan& plan,
-                                             const std::vector<std::string>& dirs) {
-  std::vector<SweepResult> results;
-  std::vector<std::string> missing;
-  for (const SweepRun& run : plan.runs) {
-    const std::string name = job_name(run.index);
-    std::optional<fs::path> found;
+JobSummaries collect_job_summaries(const SweepPlan& plan, const std::vector<std::string>& dirs,
+                                   const std::vector<std::size_t>& jobs) {
+  std::vector<std::size_t> wanted = jobs;
+  if (wanted.empty()) {
+    for (const SweepRun& run : plan.runs) wanted.push_back(run.index);
+  }
+  JobSummaries found;
+  for (std::size_t index : wanted) {
+    const std::string name = job_name(plan.runs.at(index).index);
+    std::optional<fs::path> path;
     for (const std::string& d : dirs) {
       for (const fs::path& candidate :
            {fs::path(d) / name / "summary.json", fs::path(d) / "jobs" / name / "summary.json"}) {
-        if (!found && fs::is_regular_file(candidate)) found = candidate;
+        if (!path && fs::is_regular_file(candidate)) path = candidate;
       }
     }
-    if (!found) {
-      missing.push_back(name);
+    if (!path) {
+      found.missing.push_back(index);
       continue;
     }
-    std::ifstream in(*found);
+    std::ifstream in(*path);
     std::stringstream buf;
     buf << in.rdbuf();
-    if (!in) throw Error("cannot read " + found->string());
-    results.push_back(result_from_summary(plan, run.index, buf.str(), found->string()));
+    if (!in) throw Error("cannot read " + path->string());
+    try {
+      found.results.push_back(result_from_summary(plan, index, buf.str(), path->string()));
+    } catch (const Error& e) {
+      found.invalid.emplace_back(index, e.what());
+    }
   }
-  if (!missing.empty()) {
-    std::ostringstream os;
-    os << missing.size() << " of " << plan.runs.size() << " jobs have no summary.json (";
-    for (std::size_t i = 0; i < missing.size() && i < 5; ++i) os << (i ? ", " : "") << missing[i];
-    if (missing.size() > 5) os << ", ...";
+  return found;
+}
+
+std::string describe_incomplete(const SweepPlan& plan, const JobSummaries& found,
+                                const std::vector<std::string>& dirs) {
+  std::ostringstream os;
+  if (!found.missing.empty()) {
+    os << found.missing.size() << " of " << plan.runs.size() << " jobs have no summary.json (";
+    for (std::size_t i = 0; i < found.missing.size() && i < 5; ++i) {
+      os << (i ? ", " : "") << job_name(found.missing[i]);
+    }
+    if (found.missing.size() > 5) os << ", ...";
     os << ") in";
     for (const auto& d : dirs) os << " " << d;
-    os << "; a job that failed leaves none: rerun it, or run the sweep in-process";
-    throw Error(os.str());
+    os << "; a job that was killed or never ran leaves none";
   }
-  return results;
+  if (!found.invalid.empty()) {
+    if (!found.missing.empty()) os << "; and ";
+    os << found.invalid.size() << " of " << plan.runs.size()
+       << " summaries do not belong to this plan, first " << found.invalid.front().second;
+  }
+  return os.str();
+}
+
+std::vector<SweepResult> merge_job_summaries(const SweepPlan& plan,
+                                             const std::vector<std::string>& dirs) {
+  JobSummaries found = collect_job_summaries(plan, dirs);
+  if (!found.complete()) throw Error(describe_incomplete(plan, found, dirs));
+  return std::move(found.results);
 }
 
 }  // namespace duav

@@ -14,7 +14,9 @@
 #include "duav/config.hpp"
 #include "duav/config_reader.hpp"
 #include "duav/error.hpp"
+#include "duav/sha256.hpp"
 #include "duav/sweep.hpp"
+#include "duav/version.hpp"
 #include "sweep_internal.hpp"
 
 namespace duav {
@@ -257,7 +259,9 @@ SweepSpec load_sweep(const std::string& path) {
   std::stringstream buf;
   buf << in.rdbuf();
   const fs::path dir = fs::absolute(fs::path(path)).parent_path();
-  return parse_sweep(buf.str(), path, dir.string());
+  SweepSpec spec = parse_sweep(buf.str(), path, dir.string());
+  spec.source_sha256 = sha256_hex(buf.str());
+  return spec;
 }
 
 namespace {
@@ -351,7 +355,7 @@ std::vector<SweepPoint> sweep_points(const SweepSpec& spec) {
   return points;
 }
 
-SweepPlan expand_sweep(const SweepSpec& spec) {
+SweepPlan expand_sweep(const SweepSpec& spec, bool validate) {
   SweepPlan plan;
   plan.spec = spec;
   // Sweeps run as fast as possible, whatever pace the arm's config asks for.
@@ -416,7 +420,7 @@ SweepPlan expand_sweep(const SweepSpec& spec) {
         overrides.push_back(format_override(spec.parameters[j].key, v));
       }
       try {
-        (void)parse_config(arm.config_text, arm.config_path, overrides);
+        if (validate) (void)parse_config(arm.config_text, arm.config_path, overrides);
       } catch (const ConfigError& e) {
         throw ConfigError(spec.source_file, "parameters", 0,
                           "arm " + arm.name + " at point " + std::to_string(pi) + " (" +
@@ -442,6 +446,22 @@ SweepPlan expand_sweep(const SweepSpec& spec) {
     }
   }
   return plan;
+}
+
+std::string plan_sha256(const SweepPlan& plan, const std::optional<double>& duration_s) {
+  // Fields separated by bytes that no config text or override holds (0x1e between runs, 0x1f
+  // within), so that no two different plans serialise alike.
+  std::string text = std::string("duav ") + kVersion + "\x1f" + plan.spec.name + "\x1f" +
+                     (duration_s ? format_override("duration", *duration_s) : "") + "\x1e";
+  for (const SweepArm& arm : plan.arms) {
+    text += sha256_hex(arm.config_text) + "\x1e";  // the text, not where it lies
+  }
+  for (const SweepRun& run : plan.runs) {
+    text += std::to_string(run.arm);
+    for (const std::string& o : run.overrides) text += "\x1f" + o;
+    text += "\x1e";
+  }
+  return sha256_hex(text);
 }
 
 }  // namespace duav

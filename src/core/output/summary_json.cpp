@@ -1,6 +1,9 @@
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 
 #include "duav/error.hpp"
@@ -53,11 +56,23 @@ std::string summary_to_json(const RunInfo& info, const RunSummary& s) {
   return j.dump(2) + "\n";
 }
 
+void write_file_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp);
+    out << text;
+    out.flush();
+    if (!out) throw Error("cannot write " + tmp);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw Error("cannot rename " + tmp + " to " + path);
+  }
+}
+
 void SummaryJsonSink::on_run_end(const RunSummary& summary) {
-  std::ofstream out(path_);
-  out << summary_to_json(info_, summary);
-  out.flush();
-  if (!out) throw Error("cannot write " + path_);
+  // Atomically: a job killed while writing leaves no half summary for --merge to trip on.
+  write_file_atomically(path_, summary_to_json(info_, summary));
 }
 
 }  // namespace duav
