@@ -14,6 +14,7 @@ apt_packages=(
   default-jdk-headless
   gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev
   python3-venv
+  slurm-wlm munge parallel
 )
 missing=()
 for p in "${apt_packages[@]}"; do
