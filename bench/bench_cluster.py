@@ -13,6 +13,7 @@ every method's merged runs.csv must equal the in-process one. A benchmark, not a
 Needs root for the Slurm daemons (without it the Slurm column is skipped) and GNU parallel.
 """
 import argparse
+from contextlib import nullcontext
 import os
 import pathlib
 import re
@@ -74,6 +75,9 @@ def main():
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--chunk-size", type=int, default=200)
     ap.add_argument("--sweeps", default=",".join(SCENARIOS))
+    ap.add_argument("--ways", default="in-process,parallel,slurm",
+                    help="which of in-process, parallel, slurm (in-process always runs: the "
+                         "reference every other way's runs.csv must equal)")
     args = ap.parse_args()
     duav = pathlib.Path(args.build) / "apps" / "duav_run"
     sweeps = [SOURCE / "configs" / "sweeps" / f"robustness_{n}.yaml" for n in args.sweeps.split(",")]
@@ -85,10 +89,14 @@ def main():
     print(f"{runs} runs ({', '.join(s.stem for s in sweeps)}), {args.threads} workers, "
           f"Slurm chunks of {args.chunk_size}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     methods = {"in-process": in_process, "GNU parallel": parallel, "Slurm": slurm}
+    ways = set(args.ways.split(",")) | {"in-process"}
+    for name, key in (("GNU parallel", "parallel"), ("Slurm", "slurm")):
+        if key not in ways:
+            del methods[name]
     times = {m: [] for m in methods}
     with tempfile.TemporaryDirectory(prefix="duav-bench-cluster-") as tmp, \
-            contextlib_or_none() as cluster:
-        if cluster is None:
+            (contextlib_or_none() if "Slurm" in methods else nullcontext()) as cluster:
+        if cluster is None and "Slurm" in methods:
             del methods["Slurm"], times["Slurm"]
         for rep in range(args.repeats):
             order = list(methods)

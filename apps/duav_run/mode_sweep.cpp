@@ -60,22 +60,11 @@ void add_options(po::options_description& opts) {
 }
 
 // Runs per array task. A robustness run (280 s at 10 ms, RK4) costs about 30 ms of CPU, so a
-// task of 200 runs computes for about 6 s, against a fixed cost per task of about 0.2 s on the
-// single-node Slurm of the tests (dispatch, the batch step, duav_run starting and reading the
-// sweep; docs/performance.md): 3 % overhead. Larger chunks cut that further but leave fewer,
-// longer tasks to spread over a cluster's cores; docs/cluster.md says how to choose.
+// task of 200 runs computes for about 6 s, against the fixed cost of a task (dispatch, the batch
+// step, duav_run starting and reading the sweep) measured in docs/performance.md. Larger chunks
+// cut that share further but leave fewer, longer tasks to spread over a cluster's cores;
+// docs/cluster.md says how to choose.
 constexpr std::size_t kDefaultChunkSize = 200;
-
-/// POSIX sh quoting for the scripts --emit-slurm writes.
-std::string sh_quote(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                        "0123456789_-+=.,/:@%") == std::string::npos) {
-    return s;
-  }
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
 
 std::string absolute(const std::string& path) {
   return fs::absolute(fs::path(path)).lexically_normal().string();
@@ -91,8 +80,8 @@ std::string this_program() {
 std::string plan_arguments(const std::string& sweep_file, const std::vector<std::string>& sets,
                            const std::optional<double>& duration_s, const po::variables_map& vm) {
   std::ostringstream os;
-  os << sh_quote(this_program()) << " --sweep " << sh_quote(absolute(sweep_file));
-  for (const auto& s : sets) os << " --set " << sh_quote(s);
+  os << shell_quote(this_program()) << " --sweep " << shell_quote(absolute(sweep_file));
+  for (const auto& s : sets) os << " --set " << shell_quote(s);
   if (duration_s) {
     char buf[40];
     std::snprintf(buf, sizeof buf, "%.17g", *duration_s);
@@ -143,7 +132,7 @@ void emit_slurm(const std::string& out_dir, const SweepPlan& plan, const std::st
         << "set -euo pipefail\n"
         << "exec " << base << " --chunk \"${SLURM_ARRAY_TASK_ID:?submit with submit.sh}\""
         << " --chunk-size " << chunk << " --threads \"${SLURM_CPUS_PER_TASK:-" << threads << "}\""
-        << " --plan-sha256 " << fingerprint << " --output " << sh_quote(out.string()) << "\n";
+        << " --plan-sha256 " << fingerprint << " --output " << shell_quote(out.string()) << "\n";
   write_executable(slurm / "array.sbatch", array.str());
 
   std::ostringstream merge;
@@ -157,11 +146,11 @@ void emit_slurm(const std::string& out_dir, const SweepPlan& plan, const std::st
         << "#SBATCH --kill-on-invalid-dep=yes\n"
         << "#SBATCH --output=" << (slurm / "logs").string() << "/merge-%j.out\n"
         << "set -euo pipefail\n"
-        << "exec " << base << " --merge " << sh_quote((out / "jobs").string()) << " --plan-sha256 "
-        << fingerprint << " --output " << sh_quote(out.string()) << "\n";
+        << "exec " << base << " --merge " << shell_quote((out / "jobs").string())
+        << " --plan-sha256 " << fingerprint << " --output " << shell_quote(out.string()) << "\n";
   write_executable(slurm / "merge.sbatch", merge.str());
 
-  const std::string here = sh_quote(slurm.string());
+  const std::string here = shell_quote(slurm.string());
   std::ostringstream submit;
   submit << "#!/bin/bash\n"
          << provenance.str()
@@ -328,8 +317,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     return kExitBadInput;
   }
   spec.overrides.insert(spec.overrides.end(), common.sets.begin(), common.sets.end());
-  // A chunk belongs to a plan validated when its script was written (--plan-sha256 below).
-  SweepPlan plan = expand_sweep(spec, !vm.count("chunk"));
+  // A chunk of a script's plan was validated when the script was written (--plan-sha256 below
+  // proves it is that plan); a chunk run by hand is validated as any sweep.
+  SweepPlan plan = expand_sweep(spec, !(vm.count("chunk") && vm.count("plan-sha256")));
   if (vm.count("max-runs")) {
     const std::size_t n = vm["max-runs"].as<std::size_t>();
     if (n == 0) {
@@ -416,6 +406,14 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     if (ran.size() < opts.jobs.size()) {
       std::cerr << "duav_run: chunk " << k << " interrupted: " << ran.size() << " of "
                 << opts.jobs.size() << " runs written; run it again to finish\n";
+      return kExitFailure;
+    }
+    // The task succeeded only if every run of its chunk now has a valid summary (a run that
+    // threw before its experiment started leaves none).
+    const JobSummaries after = collect_job_summaries(plan, {jobs}, range);
+    if (!after.complete()) {
+      std::cerr << "duav_run: chunk " << k << ": " << describe_incomplete(plan, after, {jobs})
+                << "\n";
       return kExitFailure;
     }
     return kExitOk;

@@ -233,6 +233,9 @@ void write_sweep_outputs(const std::string& dir, const SweepPlan& plan,
 /// Folder name of job `index` ("job-000042").
 std::string job_name(std::size_t index);
 
+/// `s` as one POSIX shell word: as it is when it holds only safe characters, else single-quoted.
+std::string shell_quote(const std::string& s);
+
 /// The overrides of job `index` on its arm's config: the run's, then the output-only ones of an
 /// emitted job (no CSV, no bus, a sparse log), which reach neither the dynamics nor the metrics.
 std::vector<std::string> job_overrides(const SweepPlan& plan, std::size_t index);

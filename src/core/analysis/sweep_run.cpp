@@ -552,8 +552,6 @@ void write_sweep_outputs(const std::string& dir, const SweepPlan& plan,
 
 // ---- jobs and merge --------------------------------------------------------------------------
 
-namespace {
-
 std::string shell_quote(const std::string& s) {
   if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
                                         "0123456789_-+=.,/:@%") == std::string::npos) {
@@ -563,8 +561,6 @@ std::string shell_quote(const std::string& s) {
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return q + "'";
 }
-
-}  // namespace
 
 std::vector<std::string> job_overrides(const SweepPlan& plan, std::size_t index) {
   std::vector<std::string> overrides = plan.runs.at(index).overrides;

@@ -91,6 +91,9 @@ def test_killed_task_is_named_by_merge_and_completed_by_the_resubmission(slurm, 
     assert slurm.wait_done(merge) == {merge: "CANCELLED"}
     done = [p for p in task1 if p.exists()]
     assert 1 <= len(done) < 12, len(done)
+    # scancel's SIGTERM: the task landed its runs, kept the finished ones and said so.
+    log = (scripts / "logs" / f"task-{array}_1.out").read_text()
+    assert f"chunk 1 interrupted: {len(done)} of 12 runs written; run it again" in log, log
     assert not (out / "runs.csv").exists()
 
     # --merge (the merge script, run by hand) names what is missing and how to resubmit it.
