@@ -3,12 +3,15 @@
 runs) three ways on this machine's cores: in-process threads (duav_run --sweep --threads N),
 GNU parallel over the emitted jobs (--emit-jobs | parallel -j N, then --merge), and the
 single-node Slurm of the tests (--emit-slurm, every sweep's submit.sh at once, until the last
-merge job ends). Reports the wall time of each, per run, and the overhead per run against the
-in-process sweep; methods alternate within each repeat (the median over repeats is reported) and
-every method's merged runs.csv must equal the in-process one. A benchmark, not a test.
+merge job ends). Reports the wall time and the CPU time of each, per run, and the overhead per
+run against the in-process sweep; the ways alternate within each repeat (medians over repeats)
+and every way's merged runs.csv must equal the in-process one. CPU time: of every process the
+way started (duav_run, parallel), and for Slurm what each task's duav_run reports (the daemons
+and merges are not counted). A benchmark, not a test.
 
     .venv/bin/python bench/bench_cluster.py [--repeats 3] [--chunk-size 200] [--threads 2]
-                                            [--sweeps nominal,b] [--build build]
+                                            [--sweeps nominal,b] [--ways in-process,slurm]
+                                            [--build build]
 
 Needs root for the Slurm daemons (without it the Slurm column is skipped) and GNU parallel.
 """
@@ -17,6 +20,7 @@ from contextlib import nullcontext
 import os
 import pathlib
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -65,7 +69,16 @@ def slurm(duav, sweeps, out, threads, cluster, chunk, **_):
         state = cluster.wait_done(m, timeout=24 * 3600)
         if state != {m: "COMPLETED"}:
             raise SystemExit(f"merge job {m}: {state}\n{cluster.logs()}")
-    return time.monotonic() - start
+    wall = time.monotonic() - start
+    # The tasks are slurmd's processes, not ours: their CPU time is what each task printed.
+    cpu = sum(float(x) for log in out.glob("*/slurm/logs/task-*.out")
+              for x in re.findall(r"([0-9.]+) s of CPU since duav_run started", log.read_text()))
+    return wall, cpu
+
+
+def children_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def main():
@@ -94,6 +107,7 @@ def main():
         if key not in ways:
             del methods[name]
     times = {m: [] for m in methods}
+    cpus = {m: [] for m in methods}
     with tempfile.TemporaryDirectory(prefix="duav-bench-cluster-") as tmp, \
             (contextlib_or_none() if "Slurm" in methods else nullcontext()) as cluster:
         if cluster is None and "Slurm" in methods:
@@ -105,14 +119,15 @@ def main():
             for m in order:
                 out = pathlib.Path(tmp) / f"{rep}-{m.replace(' ', '_')}"
                 load = os.getloadavg()[0]
-                t0 = time.monotonic()
+                t0, c0 = time.monotonic(), children_cpu()
                 t = methods[m](duav, sweeps, out, args.threads, cluster=cluster,
                                chunk=args.chunk_size)
-                wall = t if t is not None else time.monotonic() - t0
+                wall, cpu = t if t is not None else (time.monotonic() - t0, children_cpu() - c0)
                 times[m].append(wall)
+                cpus[m].append(cpu)
                 outs[m] = out
-                print(f"  repeat {rep + 1}: {m:13s} {wall:8.1f} s  (load average before {load:.1f})",
-                      flush=True)
+                print(f"  repeat {rep + 1}: {m:13s} {wall:8.1f} s wall, {cpu:7.1f} s CPU  "
+                      f"(load average before {load:.1f})", flush=True)
             for m in outs:  # every way gives the same runs
                 for s in sweeps:
                     a = (outs["in-process"] / s.stem / "runs.csv").read_bytes()
@@ -121,13 +136,17 @@ def main():
             for m in outs:
                 shutil.rmtree(outs[m], ignore_errors=True)
     base = statistics.median(times["in-process"])
-    print(f"\n| way | wall (median of {args.repeats}) | per run | overhead per run |")
-    print("| --- | --- | --- | --- |")
+    base_cpu = statistics.median(cpus["in-process"])
+    print(f"\n| way | wall (median of {args.repeats}) | per run | overhead per run | "
+          "CPU per run | CPU overhead per run |")
+    print("| --- | --- | --- | --- | --- | --- |")
     for m, ts in times.items():
-        w = statistics.median(ts)
-        over = (w - base) / runs * 1000 if m != "in-process" else 0.0
+        w, c = statistics.median(ts), statistics.median(cpus[m])
+        ref = m == "in-process"
         print(f"| {m} | {w:.1f} s | {w / runs * 1000:.1f} ms | "
-              f"{'-' if m == 'in-process' else f'{over:+.1f} ms'} |")
+              f"{'-' if ref else f'{(w - base) / runs * 1000:+.1f} ms'} | "
+              f"{c / runs * 1000:.1f} ms | "
+              f"{'-' if ref else f'{(c - base_cpu) / runs * 1000:+.1f} ms'} |")
 
 
 class contextlib_or_none:

@@ -13,6 +13,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -398,10 +399,12 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     const std::vector<SweepResult> ran =
         opts.jobs.empty() ? std::vector<SweepResult>{} : run_sweep(plan, opts);
     if (!common.quiet) {
+      // The process's CPU time too: on a shared node the wall time says little about the cost.
       std::cerr << "duav_run: chunk " << k << ": " << ran.size() << " runs in " << std::fixed
                 << std::setprecision(2)
                 << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
-                << " s\n";
+                << " s, " << static_cast<double>(std::clock()) / CLOCKS_PER_SEC
+                << " s of CPU since duav_run started\n";
     }
     if (ran.size() < opts.jobs.size()) {
       std::cerr << "duav_run: chunk " << k << " interrupted: " << ran.size() << " of "
