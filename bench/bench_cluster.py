@@ -9,7 +9,7 @@ and every way's merged runs.csv must equal the in-process one. CPU time: of ever
 way started (duav_run, parallel), and for Slurm what each task's duav_run reports (the daemons
 and merges are not counted). A benchmark, not a test.
 
-    .venv/bin/python bench/bench_cluster.py [--repeats 3] [--chunk-size 200] [--threads 2]
+    .venv/bin/python bench/bench_cluster.py [--repeats 3] [--chunk-size 5000] [--threads 2]
                                             [--sweeps nominal,b] [--ways in-process,slurm]
                                             [--build build]
 
@@ -86,7 +86,8 @@ def main():
     ap.add_argument("--build", default=os.environ.get("DUAV_BUILD_DIR", str(SOURCE / "build")))
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--chunk-size", type=int, default=200)
+    ap.add_argument("--chunk-size", type=int, default=5000, help="runs per array task (5000: "
+                    "duav_run's default)")
     ap.add_argument("--sweeps", default=",".join(SCENARIOS))
     ap.add_argument("--ways", default="in-process,parallel,slurm",
                     help="which of in-process, parallel, slurm (in-process always runs: the "

@@ -50,7 +50,7 @@ void add_options(po::options_description& opts) {
     ("emit-slurm", "with --sweep: write a Slurm job array into <output>/slurm/ (submit.sh "
         "submits it and a dependent --merge; docs/cluster.md)")
     ("chunk-size", po::value<std::size_t>(),
-        "with --emit-slurm or --chunk: runs per array task (default 200)")
+        "with --emit-slurm or --chunk: runs per array task (default 5000)")
     ("chunk", po::value<std::size_t>(),
         "with --sweep: run chunk K (runs K*size...) into <output>/jobs/, skipping the runs that "
         "already have a valid summary.json (what an array task does)")
@@ -60,12 +60,14 @@ void add_options(po::options_description& opts) {
   // clang-format on
 }
 
-// Runs per array task. A robustness run (280 s at 10 ms, RK4) costs about 30 ms of CPU, so a
-// task of 200 runs computes for about 6 s, against the fixed cost of a task (dispatch, the batch
-// step, duav_run starting and reading the sweep) measured in docs/performance.md. Larger chunks
-// cut that share further but leave fewer, longer tasks to spread over a cluster's cores;
-// docs/cluster.md says how to choose.
-constexpr std::size_t kDefaultChunkSize = 200;
+// Runs per array task. A task costs a fixed 0.4-2.5 s of a CPU slot beyond its runs on the
+// single-node Slurm of the tests (dispatch, the batch step, duav_run reading the sweep;
+// docs/performance.md), and the cheapest real runs, the robustness study's (280 s at 10 ms,
+// RK4), cost about 10 ms of CPU: 5000 of them compute for about 50 s, so the fixed cost is 1-5 %
+// of a task. The shipped 1 ms CVODE configs (about 80 ms a run) make 7-minute tasks. A killed
+// task loses only its runs in flight (each run has its own summary), so large chunks cost
+// nothing on failure; docs/cluster.md says when to choose smaller ones.
+constexpr std::size_t kDefaultChunkSize = 5000;
 
 std::string absolute(const std::string& path) {
   return fs::absolute(fs::path(path)).lexically_normal().string();
