@@ -287,7 +287,11 @@ void check_loaded(const duav::ExperimentConfig& c) {
   const auto reference = duav::make_reference(c.reference);
   (void)reference->at(0.0);
   (void)reference->at(reference->end_time_s());
-  (void)duav::make_controller(c.controller);
+  // Every built-in controller builds from any config that loads. An external one would open its
+  // LCM link (and start its command), which is the run's business, not the loader's.
+  if (c.controller.kind != duav::ControllerParams::Kind::kExternal) {
+    (void)duav::make_controller(c.controller);
+  }
   // The echo loads again, to the same run (it is what summary.json records).
   const duav::ExperimentConfig again = duav::parse_config(c.effective_yaml, "echo", {});
   check(again.run.name == c.run.name && again.run.seed == c.run.seed);

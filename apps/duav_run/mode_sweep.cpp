@@ -19,6 +19,7 @@
 #include <iomanip>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "duav/config.hpp"
@@ -457,8 +458,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   }
 
   // Created and locked before the first run: a bad folder is refused (exit 2) before hours of
-  // runs, and a second sweep into it while this one writes is refused too.
-  const OutputFolder folder = OutputFolder::claim(out_dir);
+  // runs, and a second sweep into it while this one writes is refused too. A merge claims it
+  // once its jobs have been checked, so that a refused merge leaves no folder behind.
+  std::optional<OutputFolder> folder;
   std::vector<SweepResult> results;
   bool interrupted = false;
   if (vm.count("merge")) {
@@ -492,8 +494,10 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
       }
       throw Error(why);
     }
+    folder.emplace(OutputFolder::claim(out_dir));
     results = std::move(found.results);
   } else {
+    folder.emplace(OutputFolder::claim(out_dir));
     install_signal_handlers();
     SweepOptions opts;
     opts.threads = threads;

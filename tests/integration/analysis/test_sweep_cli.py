@@ -87,10 +87,11 @@ def test_merged_emitted_jobs_equal_the_in_process_sweep(duav_run, tmp_path):
 @pytest.mark.parametrize("sweep", SWEEPS, ids=lambda p: p.name)
 def test_every_sweep_file_runs_briefly(duav_run, tmp_path, sweep):
     out = tmp_path / "out"
-    r = run([duav_run, "--sweep", sweep, "--max-runs", 3, "--duration", 2, "--output", out, "--quiet"])
+    # Four runs cover the four controllers of the robustness sweeps (one arm each).
+    r = run([duav_run, "--sweep", sweep, "--max-runs", 4, "--duration", 2, "--output", out, "--quiet"])
     assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader(open(out / "runs.csv")))
-    assert len(rows) == 3
+    assert len(rows) == 4
     assert all(row["outcome"] == "completed" for row in rows)
     assert all(float(row["duration_s"]) == pytest.approx(2.0) for row in rows)
     stats = json.loads((out / "stats.json").read_text())
@@ -98,30 +99,33 @@ def test_every_sweep_file_runs_briefly(duav_run, tmp_path, sweep):
 
 
 def test_max_runs_covers_every_controller(duav_run, tmp_path):
-    """--max-runs 6 of robustness_b's 600 runs: 2 of each controller, the draws 0 and 100 of
-    each arm's 200 (seeds 1 and 101), and it says so; no controller's row is empty."""
+    """--max-runs 8 of robustness_b's 800 runs: 2 of each arm (PID, SMC, the printed and the
+    damped F-SMFC), the draws 0 and 100 of each arm's 200 (seeds 1 and 101), and it says so; no
+    arm's row is empty."""
     sweep = SOURCE_DIR / "configs/sweeps/robustness_b.yaml"
     out = tmp_path / "out"
-    r = run([duav_run, "--sweep", sweep, "--max-runs", 6, "--duration", 1, "--output", out])
+    r = run([duav_run, "--sweep", sweep, "--max-runs", 8, "--duration", 1, "--output", out])
     assert r.returncode == 0, r.stderr
-    assert ("--max-runs 6 samples 6 of the 600 runs: 2 of each of the 3 arms (sim_pid, sim_smc, "
-            "sim_fsmfc), runs 0, 100 of each arm's 200") in r.stderr
+    assert ("--max-runs 8 samples 8 of the 800 runs: 2 of each of the 4 arms (sim_pid, sim_smc, "
+            "sim_fsmfc, sim_fsmfc_damped), runs 0, 100 of each arm's 200") in r.stderr
     rows = list(csv.DictReader(open(out / "runs.csv")))
-    assert [(row["controller"], row["seed"]) for row in rows] == [
-        ("pid", "1"), ("pid", "101"), ("smc", "1"), ("smc", "101"), ("fsmfc", "1"), ("fsmfc", "101")]
-    assert [row["job"] for row in rows] == [f"job-{i:06d}" for i in range(6)]
+    assert [(row["arm"], row["seed"]) for row in rows] == [
+        ("sim_pid", "1"), ("sim_pid", "101"), ("sim_smc", "1"), ("sim_smc", "101"),
+        ("sim_fsmfc", "1"), ("sim_fsmfc", "101"), ("sim_fsmfc_damped", "1"),
+        ("sim_fsmfc_damped", "101")]
+    assert [row["job"] for row in rows] == [f"job-{i:06d}" for i in range(8)]
     stats = {g["group"]: g for g in json.loads((out / "stats.json").read_text())["groups"]}
-    for arm in ("sim_pid", "sim_smc", "sim_fsmfc"):
+    for arm in ("sim_pid", "sim_smc", "sim_fsmfc", "sim_fsmfc_damped"):
         assert stats[arm]["runs"] == 2 and stats[arm]["completed"] == 2, stats[arm]
     assert "nan" not in r.stdout
-    assert json.loads((out / "sweep.json").read_text())["sample"].startswith("6 of the 600 runs")
+    assert json.loads((out / "sweep.json").read_text())["sample"].startswith("8 of the 800 runs")
     # The emitted jobs are the same sample.
-    r = run([duav_run, "--sweep", sweep, "--max-runs", 6, "--emit-jobs", "--output", tmp_path / "e"])
+    r = run([duav_run, "--sweep", sweep, "--max-runs", 8, "--emit-jobs", "--output", tmp_path / "e"])
     assert r.returncode == 0, r.stderr
     commands = r.stdout.splitlines()
-    assert len(commands) == 6 and "run.seed=101" in commands[1] and "sim_smc.yaml" in commands[2]
-    r = run([duav_run, "--sweep", sweep, "--max-runs", 2])
-    assert r.returncode == 2 and "cannot cover the 3 configs" in r.stderr
+    assert len(commands) == 8 and "run.seed=101" in commands[1] and "sim_smc.yaml" in commands[2]
+    r = run([duav_run, "--sweep", sweep, "--max-runs", 3])
+    assert r.returncode == 2 and "cannot cover the 4 configs" in r.stderr
 
 
 def test_bad_input(duav_run, tmp_path):

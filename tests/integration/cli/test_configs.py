@@ -8,7 +8,9 @@ import pytest
 
 SOURCE_DIR = pathlib.Path(__file__).resolve().parents[3]
 CONFIGS = SOURCE_DIR / "configs"
-SIM_CONFIGS = sorted(CONFIGS.glob("sim_*.yaml"))
+# sim_offboard_pid.yaml needs its controller process on an LCM bus, which the offboard tests
+# give it inside a network namespace (udpm must not leave the machine).
+SIM_CONFIGS = sorted(c for c in CONFIGS.glob("sim_*.yaml") if c.name != "sim_offboard_pid.yaml")
 SWEEPS = sorted((CONFIGS / "sweeps").glob("*.yaml"))
 # Where the configs this file does not run are run (each briefly, through real processes).
 ELSEWHERE = {
@@ -16,6 +18,7 @@ ELSEWHERE = {
     "experiments/identify_sim.yaml": "tests/integration/analysis/test_identify_tune_cli.py",
     "experiments/tune_zn_sim.yaml": "tests/integration/analysis/test_identify_tune_cli.py",
     "experiments/identify_hw.yaml": "tests/integration/rig/test_rig.py (against duav_emulator)",
+    "sim_offboard_pid.yaml": "tests/integration/offboard/test_offboard.py (in a network namespace)",
 }
 
 
@@ -90,16 +93,17 @@ def test_a_saturated_run_says_so(duav_run, tmp_path):
 
 @pytest.mark.parametrize("sweep", SWEEPS, ids=lambda p: p.name)
 def test_sweep_config_runs_briefly(duav_run, tmp_path, sweep):
-    # The first three runs of the plan, 2 s each: the file parses, its keys exist, and the
-    # outputs a full sweep writes are there, one row per run.
+    # Four runs of the plan (one of each of the robustness sweeps' four controllers), 2 s each:
+    # the file parses, its keys exist, and the outputs a full sweep writes are there, one row per
+    # run.
     out = tmp_path / "out"
-    r = subprocess.run([str(duav_run), "--sweep", str(sweep), "--max-runs", "3", "--duration", "2",
+    r = subprocess.run([str(duav_run), "--sweep", str(sweep), "--max-runs", "4", "--duration", "2",
                         "--threads", "2", "--output", str(out), "--quiet"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     with open(out / "runs.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 3
+    assert len(rows) == 4
     for row in rows:
         assert row["outcome"] == "completed", row
         assert float(row["duration_s"]) == pytest.approx(2.0, abs=1e-6)

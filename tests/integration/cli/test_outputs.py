@@ -165,7 +165,7 @@ def test_every_mode_refuses_an_unusable_output_path_before_running(duav_run, tmp
     (tmp_path / "a_file").write_text("x")
     sweep = str(source_dir / "configs/sweeps/sample_time.yaml")
     for args in (["--compare", str(source_dir / "configs/sim_pid.yaml"), "--no-plots"],
-                 ["--sweep", sweep, "--max-runs", "1"],
+                 ["--sweep", sweep, "--max-runs", "3"],
                  ["--tune-zn", "--config", str(source_dir / "configs/sim_pid.yaml")]):
         r = run(duav_run, *args, "--output", "a_file/x", "--quiet", cwd=tmp_path)
         assert r.returncode == 2, (args, r.stderr)

@@ -65,7 +65,10 @@ def test_logger_and_logplayer_see_exactly_what_the_run_logged(
     finally:
         stop_logger(logger)
     assert run.returncode == 0, run.stderr
-    assert "warning" not in run.stderr.lower(), run.stderr
+    # No bus warning; the printed F-SMFC's saturation warning (issue 13) is no business of the bus.
+    bus_warnings = [line for line in run.stderr.splitlines()
+                    if "warning" in line.lower() and "saturated" not in line]
+    assert not bus_warnings, run.stderr
 
     own = lcmlog.read_log(out / "run.lcmlog")
     heard = lcmlog.read_log(recorded)
@@ -151,10 +154,10 @@ def test_a_plain_run_is_quiet_and_publishes_only_when_asked(bus_namespace, duav_
         finally:
             stop_logger(logger)
         assert run.returncode == 0, run.stderr
-        own = duav_lcm.read_log(out / "run.lcmlog")
+        own = lcmlog.read_log(out / "run.lcmlog")
         counts = checks.duav_counts(own)
         assert counts["DUAV_STATE"] == own["DUAV_SUMMARY"].messages[0].ticks == 20_000
-        heard_by[name] = (run.stderr, checks.duav_counts(duav_lcm.read_log(recorded)))
+        heard_by[name] = (run.stderr, checks.duav_counts(lcmlog.read_log(recorded)))
     stderr, heard = heard_by["plain"]
     assert stderr == ""
     assert sum(heard.values()) == 0, heard

@@ -21,7 +21,9 @@ def test_unreachable_bus_still_gives_a_complete_log(routeless_namespace, duav_ru
         capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
 
-    warnings = [line for line in run.stderr.splitlines() if "warning" in line.lower()]
+    # One bus warning (the printed F-SMFC also warns of its saturation limit cycle, issue 13).
+    warnings = [line for line in run.stderr.splitlines()
+                if "warning" in line.lower() and "saturated" not in line]
     assert len(warnings) == 1, run.stderr
     assert BUS_URL in warnings[0]
     assert "sudo ip route add 224.0.0.0/4 dev lo" in run.stderr
