@@ -42,8 +42,12 @@ void install_signal_handlers() {
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  // Every way a user or a session can ask a run to end lands it: Ctrl-C, kill, a closed
+  // terminal or dropped SSH session (SIGHUP) and Ctrl-\ (SIGQUIT, which would dump core).
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT}) sigaction(sig, &sa, nullptr);
+  // With the terminal gone, a write to a pipe whose reader died must fail, not kill the run
+  // mid-descent.
+  std::signal(SIGPIPE, SIG_IGN);
 }
 
 std::vector<std::string> overrides_from(const CommonOptions& common, const po::variables_map& vm) {

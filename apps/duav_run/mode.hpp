@@ -32,7 +32,7 @@ struct Mode {
   int (*run)(const CommonOptions& common, const boost::program_options::variables_map& vm);
 };
 
-/// Set by SIGINT/SIGTERM; the experiment loop lands when it turns true.
+/// Set by SIGINT, SIGTERM, SIGHUP or SIGQUIT; the experiment loop lands when it turns true.
 std::atomic<bool>& stop_flag();
 void install_signal_handlers();
 
