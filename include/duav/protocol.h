@@ -27,7 +27,7 @@ extern "C" {
 /* Bumped on any change of a message layout or of the device's state machine. The position of the
  * version byte and the CRC are the same in every version, so a receiver can always tell a frame
  * of another version from line noise. */
-#define DUAV_PROTOCOL_VERSION 1u
+#define DUAV_PROTOCOL_VERSION 2u
 
 /* ---------------------------------------------------------------------------------------------
  * Message types. Host -> device below 0x80, device -> host from 0x80. */
@@ -56,7 +56,7 @@ typedef enum {
   DUAV_ERR_CODE_BAD_VERSION = 2,  /* detail = the version byte received */
   DUAV_ERR_CODE_UNKNOWN_TYPE = 3, /* detail = the type byte received */
   DUAV_ERR_CODE_BAD_ARGUMENT = 4, /* ARM parameters outside the device's limits */
-  DUAV_ERR_CODE_BAD_STATE = 5     /* ARM while armed or arming; detail = duav_device_state_t */
+  DUAV_ERR_CODE_BAD_STATE = 5     /* ARM or HELLO while armed or arming; detail = the state */
 } duav_error_code_t;
 
 /* Device limits that no host command can widen. */
@@ -223,6 +223,7 @@ duav_status_t duav_decoder_push(duav_decoder_t* decoder, uint8_t byte, duav_mess
  *   DISARMED --ARM--> ARMING --arming_ms--> ARMED
  *   ARMING/ARMED --no valid frame for watchdog_ms--> FAILSAFE (ESC at minimum, flags latched)
  *   any --DISARM--> DISARMED;  DISARMED/FAILSAFE --ARM--> ARMING (clears the latched flags)
+ *   ARMING/ARMED: HELLO -> ERROR BAD_STATE (a second session), no state change, no watchdog feed
  */
 typedef enum {
   DUAV_DEVICE_DISARMED = 0,

@@ -91,10 +91,33 @@ class RigCalibration {
 // ---------------------------------------------------------------------------------------------
 // The serial port.
 
+/// One pilot per device (docs/rig.md, "One pilot"): an exclusive flock on a lock file named
+/// after the device (its resolved path), which holds the owner's pid. Taken before the device
+/// is even opened, because opening an Arduino's port resets it (DTR). flock is advisory and
+/// holds against root too (TIOCEXCL does not: CAP_SYS_ADMIN passes it); the kernel releases it
+/// when its holder exits, however it exits, so a lock file is never stale.
+class DeviceLock {
+ public:
+  /// Throws SerialError naming the pid that holds the device.
+  explicit DeviceLock(const std::string& device_path);
+  ~DeviceLock();
+  DeviceLock(const DeviceLock&) = delete;
+  DeviceLock& operator=(const DeviceLock&) = delete;
+  const std::string& path() const { return path_; }
+  /// The lock file of a device: /run/lock/duav-<resolved path, '/' as '_'>.lock, or in /tmp
+  /// where /run/lock is not writable.
+  static std::string lock_file_for(const std::string& device_path);
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 /// A raw 8N1 serial port (termios), non-blocking, with deadline-based reads.
 class SerialPort {
  public:
-  /// Opens and configures `path` (raw mode, `baud`, exclusive). Throws SerialError.
+  /// Takes the device's DeviceLock, then opens and configures `path` (raw mode, `baud`,
+  /// exclusive: TIOCEXCL and a flock on the device itself). Throws SerialError.
   SerialPort(const std::string& path, int baud);
   ~SerialPort();
   SerialPort(const SerialPort&) = delete;
@@ -117,6 +140,7 @@ class SerialPort {
  private:
   std::string path_;
   int baud_;
+  DeviceLock lock_;
   int fd_ = -1;
 };
 

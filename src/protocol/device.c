@@ -95,6 +95,17 @@ int duav_device_handle(duav_device_t* device, const duav_message_t* msg, uint32_
    * device. */
   run_timers(device, now_us);
   if (msg->type >= 0x80) return 0;
+  if (msg->type == DUAV_MSG_HELLO &&
+      (device->state == DUAV_DEVICE_ARMING || device->state == DUAV_DEVICE_ARMED)) {
+    /* A pilot sends HELLO only before its ARM, so a HELLO while armed comes from a second
+     * session: refusing it keeps that session from ever reaching DISARM or ARM while the first
+     * one flies (docs/protocol.md, "One pilot"). It neither feeds the watchdog nor moves
+     * ack_seq, so a second session can neither keep the vehicle armed for a pilot that died nor
+     * confuse the flying pilot's latency bookkeeping. */
+    make_error(device, DUAV_ERR_CODE_BAD_STATE, device->state, msg->seq, reply);
+    device->last_tx_us = now_us;
+    return 1;
+  }
   device->last_valid_us = now_us;
   device->ack_seq = msg->seq;
 

@@ -81,16 +81,29 @@ void RigProcess::handshake() {
     duav_message_t hello{};
     hello.type = DUAV_MSG_HELLO;
     hello.body.hello.nonce = entropy();
-    link_->send(hello);
+    const std::uint16_t hello_seq = link_->send(hello);
     std::optional<duav_device_info_t> info;
+    std::optional<duav_error_t> refused;
     const std::int64_t deadline = monotonic_ns() + std::llround(params_.handshake_timeout_s * 1e9);
     link_->receive_until(deadline, [&](const duav_message_t& m) {
       if (m.type == DUAV_MSG_DEVICE_INFO && m.body.device_info.nonce == hello.body.hello.nonce) {
         info = m.body.device_info;
         return true;
       }
+      if (m.type == DUAV_MSG_ERROR && m.body.error.ref_seq == hello_seq &&
+          m.body.error.code == DUAV_ERR_CODE_BAD_STATE) {
+        refused = m.body.error;
+        return true;
+      }
       return false;
     });
+    if (refused) {
+      // The device is armed by another session that is still feeding its watchdog: another
+      // pilot flies it (docs/protocol.md, "One pilot"). Nothing more is sent.
+      throw SerialError("device at " + dev + " is armed by another session (HELLO refused, " +
+                        (refused->detail == DUAV_DEVICE_ARMING ? "arming" : "armed") +
+                        "): another pilot is flying it; this one sends nothing more");
+    }
     if (link_->foreign_version()) {
       throw SerialError("device at " + dev + " speaks protocol version " +
                         std::to_string(*link_->foreign_version()) + "; this host speaks version " +
@@ -158,16 +171,11 @@ void RigProcess::arm() {
       continue;
     }
     if (reply->body.error.code == DUAV_ERR_CODE_BAD_STATE) {
-      // Still armed from an earlier session that died: disarm first (ESC to minimum), re-arm.
-      duav_message_t disarm{};
-      disarm.type = DUAV_MSG_DISARM;
-      const std::uint16_t dseq = link_->send(disarm);
-      link_->receive_until(monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
-                           [&](const duav_message_t& m) {
-                             return m.type == DUAV_MSG_TELEMETRY &&
-                                    m.body.telemetry.ack_seq == dseq;
-                           });
-      continue;
+      // Armed although it accepted our HELLO: another session armed it since. A host never
+      // disarms a vehicle it did not arm (it may be in the air); a session that died leaves the
+      // device in FAILSAFE after its watchdog, which ARM accepts.
+      throw SerialError("device at " + params_.device +
+                        " was armed by another session during the handshake; not touching it");
     }
     throw SerialError("device refused ARM (error code " + std::to_string(reply->body.error.code) +
                       "): check hardware.watchdog_timeout_s, hardware.esc_arming_time_s and the "

@@ -1,12 +1,16 @@
 // A raw termios serial port with deadline-based, non-blocking I/O.
 #include <fcntl.h>
+#include <limits.h>
 #include <poll.h>
+#include <sys/file.h>
 #include <sys/ioctl.h>
 #include <termios.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
+#include <string>
 #include <utility>
 
 #include "duav/error.hpp"
@@ -37,13 +41,55 @@ timespec to_timespec(std::int64_t ns) {
 
 }  // namespace
 
+std::string DeviceLock::lock_file_for(const std::string& device_path) {
+  // The resolved path, so that a symlink (duav_emulator --link) and its target share one lock.
+  char resolved[PATH_MAX];
+  std::string name = ::realpath(device_path.c_str(), resolved) ? resolved : device_path;
+  for (char& c : name) {
+    if (c == '/') c = '_';
+  }
+  const char* dir = ::access("/run/lock", W_OK | X_OK) == 0 ? "/run/lock" : "/tmp";
+  return std::string(dir) + "/duav-" + name + ".lock";
+}
+
+DeviceLock::DeviceLock(const std::string& device_path) : path_(lock_file_for(device_path)) {
+  fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+  if (fd_ < 0) throw SerialError("cannot open the lock file " + path_ + ": " + errno_text(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    char text[64] = {0};
+    const ssize_t n = ::pread(fd_, text, sizeof text - 1, 0);
+    ::close(fd_);
+    fd_ = -1;
+    if (err != EWOULDBLOCK) throw SerialError("cannot lock " + path_ + ": " + errno_text(err));
+    std::string owner = n > 0 ? std::string(text, static_cast<std::size_t>(n)) : "";
+    while (!owner.empty() && (owner.back() == '\n' || owner.back() == ' ')) owner.pop_back();
+    throw SerialError(device_path + " is in use by another pilot (" +
+                      (owner.empty() ? std::string("pid unknown") : owner) + ", lock file " +
+                      path_ + "); one pilot per device: wait for it to land, or stop it");
+  }
+  const std::string owner = "duav_run pid " + std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 ||
+      ::pwrite(fd_, owner.data(), owner.size(), 0) != static_cast<ssize_t>(owner.size())) {
+    const int err = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw SerialError("cannot write the lock file " + path_ + ": " + errno_text(err));
+  }
+}
+
+DeviceLock::~DeviceLock() {
+  // Closing releases the lock; the file stays (unlinking it would race with a waiting pilot).
+  if (fd_ >= 0) ::close(fd_);
+}
+
 std::vector<int> SerialPort::supported_bauds() {
   std::vector<int> out;
   for (const auto& [baud, speed] : kSpeeds) out.push_back(baud);
   return out;
 }
 
-SerialPort::SerialPort(const std::string& path, int baud) : path_(path), baud_(baud) {
+SerialPort::SerialPort(const std::string& path, int baud) : path_(path), baud_(baud), lock_(path) {
   speed_t speed = 0;
   bool known = false;
   for (const auto& [b, s] : kSpeeds) {
@@ -71,8 +117,21 @@ SerialPort::SerialPort(const std::string& path, int baud) : path_(path), baud_(b
     fd_ = -1;
     throw SerialError(path + " is not a serial device (not a tty)");
   }
-  // Exclusive: a second duav_run on the same rig would interleave commands with ours.
+  // Exclusive: a second duav_run on the same rig would interleave commands with ours. TIOCEXCL
+  // stops other openers without CAP_SYS_ADMIN; the flock on the device itself also stops a
+  // pilot whose lock file lives elsewhere (another /run/lock), root included.
   if (::ioctl(fd_, TIOCEXCL) != 0 && errno != ENOTTY) fail("TIOCEXCL");
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    if (errno == EWOULDBLOCK) {
+      ::close(fd_);
+      fd_ = -1;
+      throw SerialError(path +
+                        " is in use by another pilot (the device is flock-ed by another "
+                        "process; lock file " +
+                        lock_.path() + ")");
+    }
+    fail("flock");
+  }
   termios tio{};
   if (::tcgetattr(fd_, &tio) != 0) fail("tcgetattr");
   ::cfmakeraw(&tio);

@@ -734,6 +734,42 @@ TEST_F(Device, RejectsArmOutsideLimitsAndWhileArmed) {
   EXPECT_EQ(duav_device_pwm_us(&dev_), 1700);  // the refused ARM did not drop the ESC
 }
 
+TEST_F(Device, RefusesHelloOfASecondSessionWhileArmed) {
+  // One pilot per device (docs/protocol.md): a HELLO while arming or armed is a second session.
+  duav_message_t hello{};
+  hello.type = DUAV_MSG_HELLO;
+  hello.body.hello.nonce = 7;
+  arm(100, 50);  // arming
+  duav_message_t r = handle(hello);
+  ASSERT_EQ(r.type, DUAV_MSG_ERROR);
+  EXPECT_EQ(r.body.error.code, DUAV_ERR_CODE_BAD_STATE);
+  EXPECT_EQ(r.body.error.detail, DUAV_DEVICE_ARMING);
+  advance_ms(50);
+  set_pwm(1700);
+  const std::uint16_t flying_ack = host_seq_ - 1;
+  r = handle(hello);
+  ASSERT_EQ(r.type, DUAV_MSG_ERROR);
+  EXPECT_EQ(r.body.error.code, DUAV_ERR_CODE_BAD_STATE);
+  EXPECT_EQ(r.body.error.detail, DUAV_DEVICE_ARMED);
+  EXPECT_EQ(r.body.error.ref_seq, host_seq_ - 1);
+  EXPECT_EQ(dev_.state, DUAV_DEVICE_ARMED);
+  EXPECT_EQ(duav_device_pwm_us(&dev_), 1700);
+  EXPECT_EQ(dev_.ack_seq, flying_ack);  // the flying pilot's acks are not disturbed
+  // A refused HELLO does not feed the watchdog: HELLOs alone cannot keep a dead pilot's vehicle
+  // armed. The last SET_PWM came at t; HELLOs at t + 60 and t + 90 ms; trip after t + 100 ms.
+  advance_ms(60);
+  handle(hello);
+  advance_ms(30);
+  handle(hello);
+  EXPECT_EQ(dev_.state, DUAV_DEVICE_ARMED);
+  advance_ms(11);
+  EXPECT_EQ(dev_.state, DUAV_DEVICE_FAILSAFE);
+  // In failsafe (or disarmed) a new session is welcome again.
+  r = handle(hello);
+  ASSERT_EQ(r.type, DUAV_MSG_DEVICE_INFO);
+  EXPECT_EQ(r.body.device_info.nonce, 7u);
+}
+
 TEST_F(Device, DisarmDropsToMinimum) {
   arm(100, 0, 1050, 2000);
   set_pwm(1700);

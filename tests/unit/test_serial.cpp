@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sched.h>
+#include <sys/file.h>
 #include <termios.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
@@ -14,6 +15,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <fstream>
 #include <memory>
 #include <thread>
 
@@ -322,6 +324,44 @@ TEST(SerialPort, RejectsWhatIsNotASerialPort) {
   } catch (const SerialError& e) {
     EXPECT_NE(std::string(e.what()).find("unsupported baud rate 12345"), std::string::npos);
   }
+}
+
+TEST(SerialPort, OnePilotPerDeviceNamingTheRunningOne) {
+  RawPty pty;
+  SerialPort first(pty.slave, 115200);
+  const std::string pid = "pid " + std::to_string(::getpid());
+  // The lock file names the holder and is taken before the device is opened.
+  std::ifstream lock(DeviceLock::lock_file_for(pty.slave));
+  std::string owner;
+  std::getline(lock, owner);
+  EXPECT_EQ(owner, "duav_run " + pid);
+  // A second opener, through the same path or a symlink to it, is refused naming the first.
+  const std::string link = ::testing::TempDir() + "duav-lock-link";
+  ::unlink(link.c_str());
+  ASSERT_EQ(::symlink(pty.slave.c_str(), link.c_str()), 0);
+  for (const std::string& path : {pty.slave, link}) {
+    try {
+      SerialPort second(path, 115200);
+      ADD_FAILURE() << path;
+    } catch (const SerialError& e) {
+      EXPECT_NE(std::string(e.what()).find("in use by another pilot (duav_run " + pid),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  // The device itself is flock-ed too, for a pilot whose lock file lives elsewhere.
+  const int fd = ::open(pty.slave.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+  if (fd >= 0) {  // TIOCEXCL refuses the open itself without CAP_SYS_ADMIN
+    EXPECT_NE(::flock(fd, LOCK_EX | LOCK_NB), 0);
+    ::close(fd);
+  }
+  ::unlink(link.c_str());
+}
+
+TEST(SerialPort, TheLockIsReleasedWithThePort) {
+  RawPty pty;
+  { SerialPort first(pty.slave, 115200); }
+  EXPECT_NO_THROW(SerialPort(pty.slave, 115200));
 }
 
 TEST(SerialPort, ConfiguresRawModeAndSpeed) {
@@ -737,18 +777,59 @@ TEST(RigProcess, NoDeviceNoHandshake) {
   }
 }
 
+TEST(RigProcess, ADeviceArmedByAnotherSessionRefusesTheHandshake) {
+  // A pilot that got past the lock (another lock folder, another program) still cannot take the
+  // vehicle: the device refuses its HELLO while the first pilot flies (docs/protocol.md).
+  EmulatorParams ep;
+  ep.esc_arming_s = 0.1;
+  EmulatorThread emu(ep);
+  RigProcess first(rig_params(emu.device()));
+  first.start();
+  for (int k = 0; k < 5; ++k) first.step(1700.0);
+  // The second session speaks through its own link on the same pty (the lock is per open file
+  // description, so this bypasses it only in the test's own process: see the lock test above).
+  std::string error;
+  std::thread second([&] {
+    int fd = ::open(emu.device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+    if (fd < 0) {
+      error = "skip";
+      return;
+    }
+    duav_message_t hello{};
+    hello.type = DUAV_MSG_HELLO;
+    hello.version = DUAV_PROTOCOL_VERSION;
+    hello.seq = 4242;
+    std::uint8_t frame[DUAV_MAX_FRAME_SIZE];
+    const std::uint8_t n = duav_encode_frame(&hello, frame, sizeof frame);
+    (void)!::write(fd, frame, n);
+    ::close(fd);
+    error = "sent";
+  });
+  second.join();
+  if (error == "skip") GTEST_SKIP() << "TIOCEXCL keeps a second opener out without root";
+  // Every tick's reply is read by the first pilot's link, the ERROR included.
+  Measurement m;
+  for (int k = 0; k < 20; ++k) m = first.step(1700.0);
+  EXPECT_EQ(m.status, SampleStatus::kOk);
+  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1700.0);
+  EXPECT_GE(counter(first.counters(), "link_device_errors"), 1);
+  first.safe_stop();
+  emu.stop();
+  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
+}
+
 TEST(RigProcess, OtherProtocolVersionIsNamed) {
   try_realtime();
   RawPty pty;
   std::atomic<bool> stop{false};
-  // A device of protocol version 2: answers every frame with a version-2 DEVICE_INFO.
+  // A device of the next protocol version: answers every frame with such a DEVICE_INFO.
   std::thread device([&] {
     std::uint8_t payload[DUAV_MAX_PAYLOAD_SIZE];
     std::uint8_t length = 0;
     duav_message_t info{};
     info.type = DUAV_MSG_DEVICE_INFO;
     duav_encode_payload(&info, payload, sizeof payload, &length);
-    payload[0] = 2;
+    payload[0] = DUAV_PROTOCOL_VERSION + 1;
     const std::uint16_t crc = duav_crc16(payload, static_cast<std::uint8_t>(length - 2));
     payload[length - 2] = static_cast<std::uint8_t>(crc & 0xFF);
     payload[length - 1] = static_cast<std::uint8_t>(crc >> 8);
@@ -766,7 +847,10 @@ TEST(RigProcess, OtherProtocolVersionIsNamed) {
     rig.start();
     ADD_FAILURE();
   } catch (const SerialError& e) {
-    EXPECT_NE(std::string(e.what()).find("protocol version 2"), std::string::npos) << e.what();
+    EXPECT_NE(
+        std::string(e.what()).find("protocol version " + std::to_string(DUAV_PROTOCOL_VERSION + 1)),
+        std::string::npos)
+        << e.what();
   }
   stop = true;
   device.join();
