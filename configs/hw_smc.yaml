@@ -73,9 +73,15 @@ safety:                    # limits that end a run in a controlled descent (docs
   max_tracking_error_mm: 100   # ~8x Table 4's RMSE: past this the loop is not tracking, something failed
   max_stale_ticks: 25      # lost link: 25 ticks (50 ms) in a row without telemetry
 
-landing:                   # the controlled descent after an abort or SIGINT/SIGTERM
-  pwm_ramp_us_per_s: 100   # PWM ramps to actuator.pwm_min_us at this rate ...
-  max_duration_s: 10       # ... for at most this long, then the device is disarmed
+landing:                   # the controlled descent after every flight and abort (docs/rig.md, "Landing")
+  sink_rate_mm_s: 30       # the sink-rate limit
+  velocity_gain_us_per_mm_s: 20   # PWM = hover + gain x (-sink_rate - z'), clamped as below
+  floor_below_hover_us: 300       # the floor: b x 300 us = 7.4 mm/s^2 down at most
+  brake_above_hover_us: 100       # above hover only to brake a sink faster than the limit
+  velocity_window_s: 0.2   # z' = difference of the measured altitude over this baseline
+  touchdown_altitude_mm: 5 # landed: at or below this ...
+  touchdown_time_s: 0.5    # ... for this long; then ESC minimum and DISARM
+  max_duration_s: 60       # no touchdown seen by then: DISARM anyway
 
 hardware:                  # the rig (docs/rig.md); read by duav_run --hw and duav_emulator only
   baud: 1000000            # 16 MHz / (8 x 2) with U2X: exact on the Mega; 115200 has 2.1 % error

@@ -8,6 +8,7 @@
 
 #include "duav/command_chain.hpp"
 #include "duav/controller.hpp"
+#include "duav/descent.hpp"
 #include "duav/process.hpp"
 #include "duav/reference.hpp"
 #include "duav/telemetry.hpp"
@@ -40,19 +41,17 @@ struct SafetyLimits {
   int max_stale_ticks = 0;  ///< consecutive ticks without fresh telemetry (rig)
 };
 
-/// The descent that follows an abort: PWM ramps from its last value to the ESC minimum.
-struct LandingParams {
-  double pwm_ramp_us_per_s = 100.0;
-  double max_duration_s = 10.0;
-};
-
 struct ExperimentOptions {
   double duration_s = 280.0;
   /// 0 = as fast as possible; otherwise wall time = sim time / factor (absolute deadlines). A
   /// process that is_realtime() is always paced at 1.
   double realtime_factor = 0.0;
   SafetyLimits safety;
+  /// The controlled descent (duav/descent.hpp), flown after every abort, and after a completed
+  /// run too when the process must land (Process::lands_after_run: the rig).
   LandingParams landing;
+  /// Hover thrust of the descent: tau_ESC0 + (-c / b) of the config's plant (eq. 1).
+  double hover_pwm_us = 1597.94;
   /// Time constant of the first-order prefilter on the reference (LagPlacement::kReference);
   /// 0 = the controller tracks the reference as defined.
   double reference_prefilter_time_constant_s = 0.0;
@@ -86,7 +85,8 @@ class Experiment {
   Experiment(Process& process, Controller& controller, const Reference& reference,
              CommandChain chain, VelocityEstimator estimator, ExperimentOptions options);
   void add_sink(TelemetrySink* sink) { sinks_.push_back(sink); }
-  /// Runs to duration_s, or until stop_requested turns true (then lands). On an exception the
+  /// Runs to duration_s, or until stop_requested turns true, then flies the descent (after a
+  /// completed run only if process.lands_after_run()) and safe-stops. On an exception the
   /// process is safe-stopped first, then the sinks get on_run_end with the outcome "error: ..."
   /// and the process's counters, then the exception is rethrown.
   ExperimentResult run(const RunInfo& info, const std::atomic<bool>* stop_requested = nullptr);

@@ -48,6 +48,10 @@ class Process {
   /// True when step() itself keeps wall-clock time (the rig): the loop then adds no pacing of its
   /// own and stamps telemetry with wall-clock time.
   virtual bool is_realtime() const = 0;
+  /// True for a process whose vehicle is in the air at the end of a run and must be flown down
+  /// before safe_stop() (the rig): the loop then flies its descent after a completed run too.
+  /// A simulation ends where the run ends, so that its records are those of the run.
+  virtual bool lands_after_run() const { return false; }
 };
 
 struct NoiseParams {

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "duav/descent.hpp"
 #include "duav/process.hpp"
 #include "duav/protocol.h"
 
@@ -252,10 +253,11 @@ struct RigParams {
   int realtime_priority = 0;
   double handshake_timeout_s = 0.5;  ///< per HELLO attempt
   int handshake_attempts = 6;
-  /// Descent in safe_stop() when the run ends on an exception (the loop's own landing has not
-  /// run): PWM ramps down at this rate (landing.pwm_ramp_us_per_s), then DISARM.
-  double safe_stop_ramp_us_per_s = 100.0;
-  double safe_stop_max_duration_s = 10.0;  ///< landing.max_duration_s
+  /// The descent safe_stop() flies when the loop could not fly its own (the run ended on an
+  /// exception mid-flight): the same Descent (duav/descent.hpp) and landing: keys, with the
+  /// hover thrust of the config's plant.
+  LandingParams landing;
+  double hover_pwm_us = 1597.94;
 };
 
 /// The device's description, from its DEVICE_INFO.
@@ -281,8 +283,12 @@ class RigProcess final : public Process {
   /// returns the newest telemetry (kStale when none arrived this tick, kFailsafe when the device
   /// is in failsafe or no longer armed). Throws SerialError on hang-up or an error storm.
   Measurement step(double pwm_us) override;
-  /// Ramps the PWM down (safe_stop_ramp_us_per_s), disarms and closes the port. Idempotent.
+  /// The last resort: if the last command sent is above the ESC minimum (the loop could not fly
+  /// its descent), flies the Descent itself on the telemetry; then disarms and closes the port.
+  /// Idempotent.
   void safe_stop() noexcept override;
+  /// The vehicle is in the air at the end of a run (unless dry_run): the loop flies it down.
+  bool lands_after_run() const override { return !params_.dry_run; }
   double sample_time_s() const override { return params_.sample_time_s; }
   Counters counters() const override;
   bool is_realtime() const override { return true; }

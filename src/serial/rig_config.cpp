@@ -100,8 +100,8 @@ RigParams parse_rig_params(const ExperimentConfig& config, const RigCommandLine&
   p.sample_time_s = config.run.sample_time_s;
   p.pwm_min_us = config.actuator.pwm_min_us;
   p.pwm_max_us = config.actuator.pwm_max_us;
-  p.safe_stop_ramp_us_per_s = config.landing.pwm_ramp_us_per_s;
-  p.safe_stop_max_duration_s = config.landing.max_duration_s;
+  p.landing = config.landing;
+  p.hover_pwm_us = config.actuator.tau_esc0_us + config.plant.hover_tau_u_us();
   p.link_timeout_ticks = config.safety.max_stale_ticks;
   if (config.hardware) p = parse_rig_section(*config.hardware, config.source_file, p);
   if (cli.baud) p.baud = *cli.baud;

@@ -351,25 +351,28 @@ void RigProcess::safe_stop() noexcept {
   try {
     const auto& t = link_->latest_telemetry();
     const bool following = t && (t->body.flags & DUAV_FLAG_ARMED);
-    if (armed_ && !params_.dry_run && following) {
-      // Controlled descent from the last command, one SET_PWM per tick.
-      double pwm = last_pwm_us_;
-      const auto max_ticks = static_cast<std::int64_t>(
-          std::ceil(params_.safe_stop_max_duration_s / params_.sample_time_s));
-      // The deadlines continue from now: the exception that led here may have come mid-tick.
+    if (armed_ && !params_.dry_run && following && last_pwm_us_ > params_.pwm_min_us) {
+      // The loop did not fly its descent (it ends each descent at the ESC minimum): fly the same
+      // law here, on the telemetry, one SET_PWM per tick. The deadlines continue from now: the
+      // exception that led here may have come mid-tick.
+      Descent descent(params_.landing, DescentVehicle{params_.hover_pwm_us, params_.pwm_min_us,
+                                                      params_.pwm_max_us, params_.sample_time_s});
+      descent.start(0.0);
       start_ns_ = monotonic_ns() - tick_ * period_ns_;
-      for (std::int64_t k = 0; k < max_ticks && pwm > params_.pwm_min_us; ++k) {
-        pwm = std::max(params_.pwm_min_us,
-                       pwm - params_.safe_stop_ramp_us_per_s * params_.sample_time_s);
+      Measurement m = last_;
+      for (;;) {
+        const DescentCommand d = descent.update(m.z_mm, m.status != SampleStatus::kStale);
         duav_message_t cmd{};
         cmd.type = DUAV_MSG_SET_PWM;
-        cmd.body.set_pwm.pwm_us = to_wire_pwm(pwm);
+        cmd.body.set_pwm.pwm_us = to_wire_pwm(d.pwm_us);
         link_->send(cmd);
+        last_pwm_us_ = cmd.body.set_pwm.pwm_us;
         ++tick_;
         ++safe_stop_ticks_;
         wait_for_tick(tick_);
+        m = measure();
+        if (d.done) break;
       }
-      last_pwm_us_ = pwm;
     }
     // Repeated until confirmed: a noisy link loses some; the watchdog would act later anyway.
     for (int attempt = 0; attempt < 10; ++attempt) {

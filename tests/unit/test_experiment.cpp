@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <ctime>
@@ -39,8 +40,11 @@ class ScriptedProcess final : public Process {
   double sample_time_s() const override { return dt_; }
   Counters counters() const override { return {{"steps", static_cast<std::int64_t>(sent.size())}}; }
   bool is_realtime() const override { return false; }
+  bool lands_after_run() const override { return lands; }
 
   std::vector<double> sent;
+  bool lands = false;
+  bool on_ground = false;  ///< z = 0 whatever the PWM: a vehicle resting on the ground
   int safe_stops = 0;
   int throw_at = -1;
   SampleStatus status = SampleStatus::kOk;
@@ -49,7 +53,7 @@ class ScriptedProcess final : public Process {
   Measurement measure(double pwm) {
     Measurement m;
     m.t_s = t_;
-    m.z_mm = pwm - 1580.0;
+    m.z_mm = on_ground ? 0.0 : pwm - 1580.0;
     m.z_true_mm = m.z_mm;
     m.applied_pwm_us = pwm;
     m.status = status;
@@ -94,6 +98,14 @@ class RecordingSink final : public TelemetrySink {
   std::vector<std::string> messages;
   RunSummary summary;
 };
+
+std::int64_t counter_of(const Counters& c, const std::string& name) {
+  for (const auto& [k, v] : c) {
+    if (k == name) return v;
+  }
+  ADD_FAILURE() << "no counter " << name;
+  return -1;
+}
 
 ExperimentOptions options(double duration) {
   ExperimentOptions o;
@@ -163,12 +175,13 @@ TEST(Experiment, MetricsUseEveryTickAndSinksTheDecimatedOnes) {
   EXPECT_NEAR(r.summary.overall.rmse_mm, 2.0 * std::sqrt(0.99), 1e-12);
 }
 
-TEST(Experiment, StopRequestLandsAlongTheRampAndSafeStops) {
+TEST(Experiment, StopRequestFliesTheDescentAndSafeStops) {
   ScriptedProcess process(0.01);
+  process.on_ground = true;
   ConstantController controller(300.0);
   WaypointReference ref({{0.0, 0.0}, {10.0, 0.0}});
   ExperimentOptions o = options(10.0);
-  o.landing.pwm_ramp_us_per_s = 10000.0;  // 100 us per tick
+  o.landing.touchdown_time_s = 0.05;  // 5 ticks on the ground
   Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
                  o);
   RecordingSink sink;
@@ -177,14 +190,63 @@ TEST(Experiment, StopRequestLandsAlongTheRampAndSafeStops) {
   const ExperimentResult r = exp.run(RunInfo{}, &stop);
   EXPECT_TRUE(r.aborted);
   EXPECT_NE(r.summary.outcome.find("stop requested"), std::string::npos);
-  // Stopped before the first command: descent from the initial 1580 us to 1000 us.
-  ASSERT_EQ(process.sent.size(), 6u);
-  EXPECT_DOUBLE_EQ(process.sent[0], 1480.0);
+  // Stopped before the first command, on the ground: the descent holds its
+  // floor, hover - 300 us, for 4 ticks and sends the ESC minimum with the 5th, then safe_stop.
+  ASSERT_EQ(process.sent.size(), 5u);
+  for (int k = 0; k < 4; ++k) EXPECT_DOUBLE_EQ(process.sent[k], o.hover_pwm_us - 300.0) << k;
   EXPECT_DOUBLE_EQ(process.sent.back(), 1000.0);
   EXPECT_EQ(process.safe_stops, 1);
   EXPECT_NE(std::find(sink.phases.begin(), sink.phases.end(), RunPhase::kLanding),
             sink.phases.end());
+  // Every descent tick is recorded, with what was sent.
+  ASSERT_EQ(sink.ticks.size(), 5u);
   EXPECT_EQ(sink.ticks.back().phase, RunPhase::kLanding);
+  EXPECT_DOUBLE_EQ(sink.ticks.back().command.pwm_us, 1000.0);
+  EXPECT_EQ(r.summary.ticks, 5);
+  EXPECT_EQ(counter_of(r.summary.counters, "landing_ticks"), 5);
+  EXPECT_EQ(counter_of(r.summary.counters, "landing_touchdown"), 1);
+}
+
+TEST(Experiment, ACompletedRunLandsOnlyAProcessThatMustLand) {
+  WaypointReference ref({{0.0, 0.0}, {0.1, 0.0}});
+  ExperimentOptions o = options(0.1);
+  o.landing.touchdown_time_s = 0.03;
+  {
+    // A simulation: the run's 10 ticks and nothing after them.
+    ScriptedProcess process(0.01);
+    ConstantController controller(0.0);
+    Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                   o);
+    const ExperimentResult r = exp.run(RunInfo{});
+    EXPECT_EQ(r.summary.outcome, "completed");
+    EXPECT_EQ(process.sent.size(), 10u);
+    EXPECT_EQ(r.summary.ticks, 10);
+    for (const auto& [k, v] : r.summary.counters) EXPECT_EQ(k.find("landing_"), std::string::npos);
+  }
+  {
+    // A rig: the run, then the descent (3 ticks on the ground), then safe_stop.
+    ScriptedProcess process(0.01);
+    process.lands = true;
+    process.on_ground = true;
+    ConstantController controller(0.0);
+    Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                   o);
+    RecordingSink sink;
+    exp.add_sink(&sink);
+    const ExperimentResult r = exp.run(RunInfo{});
+    EXPECT_EQ(r.summary.outcome, "completed");
+    EXPECT_FALSE(r.aborted);
+    ASSERT_EQ(process.sent.size(), 13u);
+    EXPECT_DOUBLE_EQ(process.sent.back(), 1000.0);
+    EXPECT_EQ(r.summary.ticks, 13);
+    EXPECT_EQ(r.summary.overall.samples, 10);  // the metrics are the run's
+    ASSERT_EQ(sink.ticks.size(), 13u);
+    EXPECT_EQ(sink.ticks[9].phase, RunPhase::kRunning);
+    EXPECT_EQ(sink.ticks[10].phase, RunPhase::kLanding);
+    EXPECT_EQ(sink.ticks[10].tick, 10);
+    EXPECT_EQ(counter_of(r.summary.counters, "landing_ticks"), 3);
+    EXPECT_EQ(process.safe_stops, 1);
+  }
 }
 
 TEST(Experiment, TrackingErrorLimitAborts) {

@@ -10,6 +10,7 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -195,7 +196,8 @@ TEST(RigConfig, CombinesConfigAndCommandLine) {
   EXPECT_DOUBLE_EQ(p.sample_time_s, 0.002);
   EXPECT_EQ(p.link_timeout_ticks, 20);
   EXPECT_DOUBLE_EQ(p.pwm_min_us, cfg.actuator.pwm_min_us);
-  EXPECT_DOUBLE_EQ(p.safe_stop_ramp_us_per_s, cfg.landing.pwm_ramp_us_per_s);
+  EXPECT_DOUBLE_EQ(p.landing.touchdown_time_s, cfg.landing.touchdown_time_s);
+  EXPECT_DOUBLE_EQ(p.hover_pwm_us, cfg.actuator.tau_esc0_us + cfg.plant.hover_tau_u_us());
   EXPECT_DOUBLE_EQ(p.spin_wait_us, 0.0);
   cli.baud = 1000000;
   EXPECT_EQ(parse_rig_params(cfg, cli).baud, 1000000);
@@ -459,7 +461,7 @@ RigParams rig_params(const std::string& device) {
   p.handshake_attempts = 3;
   p.error_storm_window_ticks = 50;
   p.error_storm_max_errors = 10;
-  p.safe_stop_ramp_us_per_s = 2500.0;
+  p.landing.touchdown_time_s = 0.2;  // 20 ticks on the ground end a descent
   return p;
 }
 
@@ -562,24 +564,28 @@ TEST(RigProcess, RefusesASpinWaitOfAPeriodOrMore) {
   EXPECT_NO_THROW(RigProcess{p});
 }
 
-TEST(RigProcess, SafeStopRampsDownThenDisarms) {
+TEST(RigProcess, SafeStopFliesTheDescentThenDisarms) {
   EmulatorThread emu(EmulatorParams{});
   RigProcess rig(rig_params(emu.device()));
   rig.start();
-  for (int k = 0; k < 10; ++k) rig.step(1500.0);
+  for (int k = 0; k < 10; ++k) rig.step(1500.0);  // below hover: still on the ground
   rig.safe_stop();
   const Counters c = rig.counters();
-  // 500 us at 2500 us/s and 100 Hz: 25 us per tick, 20 ticks.
-  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
+  // The loop did not land (last command above the minimum): safe_stop flies the Descent. On the
+  // ground (z = 0.39 mm) from its first reading, it is landed after touchdown_time_s = 20 fresh
+  // ticks, the 20th the ESC minimum; a stale tick (a loaded machine) restarts that count.
+  EXPECT_GE(counter(c, "rig_safe_stop_ticks"), 20);
   EXPECT_EQ(counter(c, "rig_disarmed"), 1);
   emu.stop();
-  // The device saw a monotone descent from 1500 to 1000, then the DISARM.
+  // The device saw the floor (hover - 300 us = 1298 us, below the 1500 us it had: no climb),
+  // then the minimum, then the DISARM.
   std::vector<int> pwm;
   for (const auto& x : emu.rig().trace()) {
     if (!pwm.empty() || x.device_pwm_us == 1500) pwm.push_back(x.device_pwm_us);
   }
   ASSERT_FALSE(pwm.empty());
   for (std::size_t i = 1; i < pwm.size(); ++i) EXPECT_LE(pwm[i], pwm[i - 1]);
+  EXPECT_NE(std::find(pwm.begin(), pwm.end(), 1298), pwm.end());
   EXPECT_EQ(pwm.back(), 1000);
   EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
 }
@@ -720,8 +726,10 @@ TEST(RigExperiment, AnExceptionInTheLoopDescendsAndDisarmsBeforeTheOutputsClose)
   ASSERT_EQ(sink.ends, 1);
   EXPECT_EQ(sink.summary.outcome, "error: timeseries.csv: disk full");
   const Counters& c = sink.summary.counters;
-  // Read after safe_stop: 500 us at 2500 us/s and 100 Hz = 20 ticks of descent, then DISARM.
-  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
+  // Read after safe_stop, which flew the Descent: on the ground at 1500 us, landed after the
+  // 20 fresh ticks of landing.touchdown_time_s (more if a loaded machine made some stale),
+  // then DISARM.
+  EXPECT_GE(counter(c, "rig_safe_stop_ticks"), 20);
   EXPECT_EQ(counter(c, "rig_disarmed"), 1);
   EXPECT_EQ(counter(c, "rig_link_lost"), 0);
   EXPECT_GE(counter(c, "link_acked_commands"), 29);

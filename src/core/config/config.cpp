@@ -442,11 +442,22 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     s.finish();
   }
   {
+    // The controlled descent (include/duav/descent.hpp; defaults and why: docs/rig.md).
     ConfigSection s = top.section("landing");
-    cfg.landing.pwm_ramp_us_per_s =
-        s.number("pwm_ramp_us_per_s", cfg.landing.pwm_ramp_us_per_s, NumberRange::positive());
-    cfg.landing.max_duration_s =
-        s.number("max_duration_s", cfg.landing.max_duration_s, NumberRange::positive());
+    LandingParams& l = cfg.landing;
+    l.sink_rate_mm_s = s.number("sink_rate_mm_s", l.sink_rate_mm_s, NumberRange::positive());
+    l.velocity_gain_us_per_mm_s =
+        s.number("velocity_gain_us_per_mm_s", l.velocity_gain_us_per_mm_s, NumberRange::positive());
+    l.floor_below_hover_us =
+        s.number("floor_below_hover_us", l.floor_below_hover_us, NumberRange::positive());
+    l.brake_above_hover_us =
+        s.number("brake_above_hover_us", l.brake_above_hover_us, NumberRange::non_negative());
+    l.velocity_window_s =
+        s.number("velocity_window_s", l.velocity_window_s, NumberRange::positive());
+    l.touchdown_altitude_mm =
+        s.number("touchdown_altitude_mm", l.touchdown_altitude_mm, NumberRange::non_negative());
+    l.touchdown_time_s = s.number("touchdown_time_s", l.touchdown_time_s, NumberRange::positive());
+    l.max_duration_s = s.number("max_duration_s", l.max_duration_s, NumberRange::positive());
     s.finish();
   }
   {

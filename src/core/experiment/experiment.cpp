@@ -133,6 +133,8 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
   TickRecord rec;
   Abort abort;
   std::int64_t tick = 0;
+  std::int64_t descent_ticks = -1;  // -1: no descent flown
+  DescentEnd descent_end = DescentEnd::kFlying;
   auto finish = [&](std::string outcome) {
     summary.outcome = std::move(outcome);
     summary.final_phase = RunPhase::kDone;
@@ -140,6 +142,12 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     summary.segments = metrics.per_segment();
     summary.counters = process_.counters();
     if (pace) summary.counters.emplace_back("missed_deadlines", pacer.missed_deadlines());
+    if (descent_ticks >= 0) {
+      // The descent's record (docs/rig.md, "Landing"): how long, and whether it saw the ground.
+      summary.counters.emplace_back("landing_ticks", descent_ticks);
+      summary.counters.emplace_back("landing_touchdown",
+                                    descent_end == DescentEnd::kLanded ? 1 : 0);
+    }
     summary.ticks = tick;
     summary.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns) * 1e-9;
   };
@@ -176,10 +184,11 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       metrics.add(t, error, cmd.tau_u_applied_us, cmd.saturated, dt);
 
       const double control_error_mm = m.z_mm - tracked.z_mm;
-      rec.command = cmd;  // the landing starts from the last command, emitted or not
+      rec.command = cmd;
       // The record only for a tick a sink receives: a sweep runs without sinks, and the wall
       // clock read alone was a twentieth of its tick.
-      if (!sinks_.empty() && tick % decimation == 0) {
+      const bool emit = !sinks_.empty() && tick % decimation == 0;
+      if (emit) {
         rec.tick = tick;
         rec.t_s = t;
         rec.wall_time_us = wall_clock_us();
@@ -191,7 +200,6 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         rec.control_error_mm = control_error_mm;
         rec.gains = controller_.telemetry();
         rec.phase = RunPhase::kRunning;
-        for (auto* s : sinks_) s->on_tick(rec);
       }
 
       if (cmd.status == CommandStatus::kNonFinite) {
@@ -217,58 +225,67 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         abort = {true, "lost link: no telemetry for " + std::to_string(stale_run) + " ticks",
                  RunPhase::kFailsafe};
       }
-      if (abort.requested) {
-        ++tick;
-        break;
+      // An aborting tick's command is never sent: the descent's first command replaces it, and
+      // the descent records this tick with what was sent.
+      if (abort.requested) break;
+      if (emit) {
+        for (auto* s : sinks_) s->on_tick(rec);
       }
       if (pace) pacer.wait_for_tick(tick + 1);
       m = process_.step(cmd.pwm_us);
     }
 
-    if (abort.requested) {
-      if (abort.phase != RunPhase::kLanding) {
-        emit_phase(abort.phase, abort.reason, static_cast<double>(tick) * dt);
+    // The controlled descent (duav/descent.hpp) after every abort, and after a completed run on
+    // a process that must land; a simulated run that completed ends where it ended, so that its
+    // records are those of the run. Then the safest state (the rig disarms here), before the
+    // counters are read, so that summary.json includes the descent.
+    if (abort.requested || process_.lands_after_run()) {
+      const double t_start = static_cast<double>(tick) * dt;
+      if (abort.requested && abort.phase != RunPhase::kLanding) {
+        emit_phase(abort.phase, abort.reason, t_start);
       }
-      emit_phase(RunPhase::kLanding, "controlled descent: " + abort.reason,
-                 static_cast<double>(tick) * dt);
-      // Controlled descent: ramp the PWM from where it is to the ESC minimum.
+      emit_phase(RunPhase::kLanding,
+                 abort.requested ? "controlled descent: " + abort.reason
+                                 : std::string("controlled descent after the run"),
+                 t_start);
       const ActuatorLimits& lim = chain_.limits();
-      // The landing's records carry the last estimate and gains of the run (the controller is
-      // no longer updated), whether or not that last tick was emitted.
-      rec.zdot_estimate_mm_s = last_zdot_mm_s;
+      Descent descent(options_.landing,
+                      DescentVehicle{options_.hover_pwm_us, lim.pwm_min_us, lim.pwm_max_us, dt});
+      descent.start(last_zdot_mm_s);
+      // The descent's records carry the last gains of the run (the controller is no longer
+      // updated); the reference goes on as defined, so that the error column stays meaningful.
       rec.gains = controller_.telemetry();
-      double pwm = chain_.last_pwm_us();
-      const std::int64_t max_ticks =
-          static_cast<std::int64_t>(std::ceil(options_.landing.max_duration_s / dt));
-      for (std::int64_t k = 0; k < max_ticks && pwm > lim.pwm_min_us; ++k, ++tick) {
-        pwm = std::max(lim.pwm_min_us, pwm - options_.landing.pwm_ramp_us_per_s * dt);
-        if (pace) pacer.wait_for_tick(tick + 1);
-        m = process_.step(pwm);
-        rec.tick = tick;
-        rec.t_s = static_cast<double>(tick) * dt;
-        rec.wall_time_us = wall_clock_us();
-        rec.ref = reference_.at(rec.t_s);
-        rec.tracked = rec.ref;
-        rec.meas = m;
-        rec.error_mm = (std::isfinite(m.z_true_mm) ? m.z_true_mm : m.z_mm) - rec.ref.z_mm;
-        rec.control_error_mm = m.z_mm - rec.ref.z_mm;
-        rec.command = CommandOutput{rec.command.tau_u_requested_us,
-                                    pwm - lim.tau_esc0_us,
-                                    pwm,
-                                    false,
-                                    false,
-                                    CommandStatus::kOk};
-        rec.phase = RunPhase::kLanding;
-        if (tick % decimation == 0) {
+      for (;;) {
+        const bool trusted = m.status != SampleStatus::kStale;
+        const DescentCommand d = descent.update(m.z_mm, trusted);
+        if (!sinks_.empty() && tick % decimation == 0) {
+          rec.tick = tick;
+          rec.t_s = static_cast<double>(tick) * dt;
+          rec.wall_time_us = wall_clock_us();
+          rec.ref = reference_.at(rec.t_s);
+          rec.tracked = rec.ref;
+          rec.meas = m;
+          rec.zdot_estimate_mm_s = d.zdot_mm_s;
+          rec.error_mm = (std::isfinite(m.z_true_mm) ? m.z_true_mm : m.z_mm) - rec.ref.z_mm;
+          rec.control_error_mm = m.z_mm - rec.ref.z_mm;
+          rec.command = CommandOutput{rec.command.tau_u_requested_us,
+                                      d.pwm_us - lim.tau_esc0_us,
+                                      d.pwm_us,
+                                      false,
+                                      false,
+                                      CommandStatus::kOk};
+          rec.phase = RunPhase::kLanding;
           for (auto* s : sinks_) s->on_tick(rec);
         }
+        if (pace) pacer.wait_for_tick(tick + 1);
+        m = process_.step(d.pwm_us);
+        ++tick;
+        if (d.done) break;
       }
-      process_.safe_stop();
-    } else {
-      // A completed run ends in the safest state too (the rig descends and disarms here), before
-      // the counters are read so that summary.json includes that last stretch.
-      process_.safe_stop();
+      descent_ticks = descent.ticks();
+      descent_end = descent.end();
     }
+    process_.safe_stop();
   } catch (...) {
     // The vehicle first: nothing else is attempted before the process is in its safest state.
     process_.safe_stop();

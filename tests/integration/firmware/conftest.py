@@ -34,7 +34,8 @@ BASE_SETS = [
     "hardware.esc_arming_time_s=0.6",
     "hardware.watchdog_timeout_s=1.0",
     "safety.max_stale_ticks=50",
-    "landing.pwm_ramp_us_per_s=1000",
+    "landing.sink_rate_mm_s=50",  # a quicker descent than the configs' 30 mm/s, for short tests
+    "landing.floor_below_hover_us=500",
     "telemetry.publish=false",
     f"hardware.realtime_priority={RT_PRIORITY}",
 ]

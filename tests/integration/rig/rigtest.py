@@ -118,6 +118,50 @@ def run_duav(duav_run: pathlib.Path, out: pathlib.Path, *args: str, base_sets: L
     return Run(r.returncode, r.stdout, r.stderr, out)
 
 
+# The hw_* configs' plant (eq. 1) and the suite's descent (BASE_SETS): what the trace checks
+# below hold the true state to.
+B_MM_S2_PER_US = 0.024674
+HOVER_PWM_US = 1580.0 + 0.442705 / B_MM_S2_PER_US  # tau_ESC0 + (-c / b)
+FLOOR_BELOW_HOVER_US = 500.0  # landing.floor_below_hover_us of BASE_SETS
+# Never disarmed above this true altitude: landing.touchdown_altitude_mm (5 mm, measured) plus a
+# code of the ADC (0.78 mm) plus the ADC's sample and the link's delay at a sink of 50 mm/s.
+LANDED_MM = 7.0
+
+
+def disarms(trace: List[Dict[str, float]]) -> List[Dict[str, float]]:
+    """The trace rows where the device stopped following commands: ARMED (2) to DISARMED (0) or
+    FAILSAFE (3)."""
+    return [row for prev, row in zip(trace, trace[1:])
+            if prev["device_state"] == 2 and row["device_state"] != 2]
+
+
+def assert_landed_then_disarmed(trace: List[Dict[str, float]]) -> None:
+    """The device was disarmed, every time, with the vehicle on the ground (LANDED_MM)."""
+    ends = disarms(trace)
+    assert ends, "the device was never disarmed"
+    for row in ends:
+        assert row["z_true_mm"] <= LANDED_MM, f"disarmed in the air: {row}"
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+
+
+def descent_start(trace: List[Dict[str, float]]) -> Optional[Dict[str, float]]:
+    """The first row of the descent: the device's PWM at the descent's floor (hover - 500 us,
+    far below anything the controllers command in flight) with the vehicle in the air."""
+    return first(trace, lambda r: r["device_state"] == 2 and r["z_true_mm"] > LANDED_MM
+                 and r["device_pwm_us"] <= HOVER_PWM_US - FLOOR_BELOW_HOVER_US + 1.0)
+
+
+def assert_no_climb_after(trace: List[Dict[str, float]], row: Dict[str, float]) -> float:
+    """From `row` on, the vehicle rises only as far as its upward speed then carries it against
+    the floor's deceleration, v^2 / (2 b floor) (+ 0.5 mm): the descent never climbs. Returns
+    the highest altitude after `row`."""
+    v = max(0.0, row["zdot_true_mm_s"])
+    coast = v * v / (2.0 * B_MM_S2_PER_US * FLOOR_BELOW_HOVER_US)
+    top = max(r["z_true_mm"] for r in trace if r["t_s"] >= row["t_s"])
+    assert top <= row["z_true_mm"] + coast + 0.5, (row, top, coast)
+    return top
+
+
 def first(rows: Iterable[dict], predicate: Callable[[dict], bool]) -> Optional[dict]:
     return next((row for row in rows if predicate(row)), None)
 

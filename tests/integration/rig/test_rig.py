@@ -196,31 +196,36 @@ def test_host_pause_trips_the_device_watchdog(duav_run, emulator, tmp_path):
     assert abs(tripped["last_rx_s"] - t_pause) < 0.3
 
 
-def test_sigint_lands_and_disarms(duav_run, emulator, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT],
+                         ids=lambda s: s.name)
+def test_every_signal_lands_and_disarms(duav_run, emulator, tmp_path, sig):
+    # A closed terminal (SIGHUP), Ctrl-C, kill and Ctrl-\ all end the flight the same way: the
+    # controlled descent, flown and logged by the loop, DISARM only once landed.
     emu = emulator()
     proc = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
-                    sets=SHORT_TRAPEZOID + ["landing.pwm_ramp_us_per_s=400", "output.csv_decimation=1"],
-                    popen=True)
-    time.sleep(6.0)
-    proc.send_signal(signal.SIGINT)
+                    sets=BRIEF + ["output.csv_decimation=1"], popen=True)
+    time.sleep(5.0)  # handshake, arming, ~3 s of the climb to 60 mm
+    proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=60)
     trace = emu.stop()
-    assert proc.returncode == 1
+    # 1 today; issue 14 gives an interrupted run its own code, 130.
+    assert proc.returncode in (1, 130), stderr
     r = Run(proc.returncode, "", stderr, tmp_path / "hw")
-    assert "stop requested" in r.summary["outcome"]
+    summary = r.summary
+    assert "stop requested" in summary["outcome"]
+    assert summary["counters"]["landing_touchdown"] == 1
     rows = r.rows()
     landing = [row for row in rows if row["phase"] == "landing"]
-    assert landing, "no landing phase in the CSV"
-    # The descent: the commanded PWM falls at landing.pwm_ramp_us_per_s (400 us/s = 4 us per
-    # 10 ms tick) to the ESC minimum.
-    pwm = [float(row["tau_esc_us"]) for row in landing]
-    assert all(b <= a + 1e-9 for a, b in zip(pwm, pwm[1:]))
-    assert pwm[-1] == pytest.approx(1000.0)
-    check_lcm_log(r.out)
-    # The device followed the ramp down and was disarmed.
-    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
-    armed = [row for row in trace if row["device_state"] == 2]
-    assert armed[-1]["device_pwm_us"] <= 1010
+    assert len(landing) == summary["counters"]["landing_ticks"]  # every tick of it, in the CSV
+    assert float(landing[0]["z_meas_mm"]) > 10.0  # it started in the air ...
+    assert float(landing[-1]["z_meas_mm"]) <= 5.0  # ... and ended on the ground
+    assert float(landing[-1]["tau_esc_us"]) == pytest.approx(1000.0)
+    log = check_lcm_log(r.out)
+    assert log["DUAV_STATUS"].messages[-1].phase_name == "done"
+    start = rigtest.descent_start(trace)
+    assert start is not None
+    rigtest.assert_no_climb_after(trace, start)
+    rigtest.assert_landed_then_disarmed(trace)
 
 
 def test_dry_run_never_arms(duav_run, emulator, tmp_path):
