@@ -78,6 +78,9 @@ int run(const po::variables_map& vm) {
   f.disconnect_after_s = vm["disconnect-after"].as<double>();
   f.stuck_sensor_at_s = vm["stuck-sensor-at"].as<double>();
   f.esc_ignore_at_s = vm["esc-ignore-at"].as<double>();
+  f.laser_offset_at_s = vm["laser-offset-at"].as<double>();
+  f.garbage_bytes_per_s = vm["garbage-bps"].as<double>();
+  f.laser_offset_mm = vm["laser-offset-mm"].as<double>();
   for (double p : {f.drop_fraction, f.corrupt_fraction, f.delay_fraction}) {
     if (!(p >= 0.0 && p <= 1.0)) {
       std::cerr << "duav_emulator: --drop, --corrupt and --delay are fractions in [0, 1]\n";
@@ -180,6 +183,12 @@ int main(int argc, char** argv) {
         "after the disconnect, keep the device running this long, then exit")
     ("stuck-sensor-at", po::value<double>()->default_value(-1.0),
         "laser reading freezes this many s after the first host frame")
+    ("garbage-bps", po::value<double>()->default_value(0.0),
+        "random bytes per second toward the host, between frames (line noise)")
+    ("laser-offset-at", po::value<double>()->default_value(-1.0),
+        "laser reads --laser-offset-mm farther from this many s after the first host frame")
+    ("laser-offset-mm", po::value<double>()->default_value(0.0),
+        "the offset of --laser-offset-at (a jump; past the range end, a saturated reading)")
     ("esc-ignore-at", po::value<double>()->default_value(-1.0),
         "ESC ignores the pulse from this many s after the first host frame");
   // clang-format on

@@ -15,7 +15,8 @@
 // (v > 0 > -v_sink) always gets less than hover thrust, and one that cannot be measured (an
 // implausible or absent reading) gets the floor: a net downward acceleration, never a climb.
 // The floor bounds that acceleration to b x floor_below_hover_us, so the vehicle is not dropped.
-// Landed = the measured altitude at or below touchdown_altitude_mm for touchdown_time_s; then
+// Landed = touchdown_time_s worth of trusted readings at or below touchdown_altitude_mm, none
+// above it in between (ticks without a trusted reading neither count nor restart); then
 // the ESC minimum, and the caller disarms. Without a detected landing the descent ends after
 // max_duration_s (the timeout), also at the ESC minimum.
 

@@ -11,6 +11,7 @@
 #include "duav/descent.hpp"
 #include "duav/process.hpp"
 #include "duav/reference.hpp"
+#include "duav/sensor_check.hpp"
 #include "duav/telemetry.hpp"
 
 namespace duav {
@@ -39,6 +40,9 @@ struct SafetyLimits {
   double max_altitude_mm = 0.0;
   double max_tracking_error_mm = 0.0;
   int max_stale_ticks = 0;  ///< consecutive ticks without fresh telemetry (rig)
+  /// Plausibility of the altitude reading, judged for a process that reports its sensor's
+  /// range (Process::sensor_range: the rig).
+  SensorCheckParams sensor;
 };
 
 struct ExperimentOptions {

@@ -5,10 +5,13 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "duav/sensor_check.hpp"
 
 #include "duav/plant.hpp"
 
@@ -52,6 +55,9 @@ class Process {
   /// before safe_stop() (the rig): the loop then flies its descent after a completed run too.
   /// A simulation ends where the run ends, so that its records are those of the run.
   virtual bool lands_after_run() const { return false; }
+  /// The readings the altitude sensor can give, for the loop's plausibility checks
+  /// (duav/sensor_check.hpp); none for a simulation, whose sensor is the model's.
+  virtual std::optional<SensorRange> sensor_range() const { return std::nullopt; }
 };
 
 struct NoiseParams {

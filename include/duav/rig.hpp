@@ -241,8 +241,10 @@ struct RigParams {
   /// Consecutive ticks without fresh telemetry that count as a lost link: safety.max_stale_ticks,
   /// which the experiment loop enforces (copied here for the counters and the docs).
   int link_timeout_ticks = 25;
-  /// More than error_storm_max_errors rejected frames within error_storm_window_ticks ticks
-  /// end the run (SerialError): the link can no longer be trusted.
+  /// More than error_storm_max_errors frames lost or rejected (device frames missing from its
+  /// seq, ERROR replies, telemetry flagging RX_ERROR; not the decoder's resync of noise between
+  /// frames) within error_storm_window_ticks ticks end the run (SerialError): the link can no
+  /// longer be trusted.
   int error_storm_max_errors = 20;
   int error_storm_window_ticks = 100;
 
@@ -289,6 +291,10 @@ class RigProcess final : public Process {
   void safe_stop() noexcept override;
   /// The vehicle is in the air at the end of a run (unless dry_run): the loop flies it down.
   bool lands_after_run() const override { return !params_.dry_run; }
+  /// The laser's readings (Table 5: 200-1000 mm) as altitudes. A reading at the far end's
+  /// saturated code (2^bits - 1: at or beyond 1000 mm) lies above the range; the near end's code 0
+  /// is the ground where the vehicle rests at the laser's 200 mm (the configs), so it is within.
+  std::optional<SensorRange> sensor_range() const override;
   double sample_time_s() const override { return params_.sample_time_s; }
   Counters counters() const override;
   bool is_realtime() const override { return true; }
@@ -308,6 +314,7 @@ class RigProcess final : public Process {
   void wait_for_tick(std::int64_t tick);
   Measurement measure();
   void check_error_storm();
+  std::int64_t link_threats() const;
   std::uint16_t to_wire_pwm(double pwm_us) const;
 
   RigParams params_;

@@ -58,7 +58,14 @@ struct EmulatorFaults {
   double stall_duration_s = 0.0;
   double disconnect_after_s = -1.0;  ///< the USB cable is pulled (duav_emulator closes the pty)
   double stuck_sensor_at_s = -1.0;   ///< the laser reading freezes
-  double esc_ignore_at_s = -1.0;     ///< the ESC keeps its output whatever the pulse says
+  /// From this time on the laser reads laser_offset_mm farther than the truth (a jump; large
+  /// enough, the sensor saturates: a reading outside its range).
+  double laser_offset_at_s = -1.0;
+  double laser_offset_mm = 0.0;
+  double esc_ignore_at_s = -1.0;  ///< the ESC keeps its output whatever the pulse says
+  /// Random bytes toward the host at this rate, between frames (a noisy USB bridge, EMI): noise
+  /// the decoder resynchronises after, which costs no frame.
+  double garbage_bytes_per_s = 0.0;
 };
 
 struct EmulatorParams {
@@ -173,6 +180,7 @@ class EmulatedRig {
 
   EscModel esc_;
   std::optional<std::uint16_t> stuck_laser_;
+  double garbage_due_ = 0.0;  ///< garbage bytes owed to the wire (garbage_bytes_per_s)
   bool disconnected_ = false;
   bool tracing_ = false;
   std::uint32_t last_watchdog_trips_ = 0;

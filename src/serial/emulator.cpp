@@ -222,7 +222,10 @@ void EmulatedRig::sample(std::int64_t t_ns) {
 
   const bool running = !stalled(t_ns);
   if (running) {
-    const double z_sensed = x.sensed_z_mm + params_.noise_std_mm * gauss_(rng_);
+    double z_sensed = x.sensed_z_mm + params_.noise_std_mm * gauss_(rng_);
+    if (faults.laser_offset_at_s >= 0.0 && since_first >= faults.laser_offset_at_s) {
+      z_sensed += faults.laser_offset_mm;
+    }
     std::uint16_t laser = calibration_.laser_code(z_sensed);
     if (faults.stuck_sensor_at_s >= 0.0 && since_first >= faults.stuck_sensor_at_s) {
       if (!stuck_laser_) stuck_laser_ = laser;
@@ -236,6 +239,22 @@ void EmulatedRig::sample(std::int64_t t_ns) {
     adc_.load_adc = calibration_.load_code(load_kgf);
     duav_message_t reply{};
     if (duav_device_poll(&device_, device_us(t_ns), &adc_, &reply)) send(reply, t_ns);
+    if (faults.garbage_bytes_per_s > 0.0 && !disconnected_) {
+      // Whole chunks queue on the wire between frames, as noise on the line would arrive.
+      garbage_due_ += faults.garbage_bytes_per_s * static_cast<double>(period_ns_) * 1e-9;
+      if (garbage_due_ >= 1.0) {
+        TxFrame g;
+        g.bytes.resize(static_cast<std::size_t>(garbage_due_));
+        garbage_due_ -= static_cast<double>(g.bytes.size());
+        for (auto& b : g.bytes) b = static_cast<std::uint8_t>(rng_() & 0xFF);
+        const std::int64_t start = std::max(t_ns, tx_wire_free_ns_);
+        g.done_ns = start + static_cast<std::int64_t>(g.bytes.size()) * byte_ns_;
+        tx_wire_free_ns_ = g.done_ns;
+        g.deliver_ns = g.done_ns;
+        if (!tx_wire_.empty()) g.deliver_ns = std::max(g.deliver_ns, tx_wire_.back().deliver_ns);
+        tx_wire_.push_back(std::move(g));
+      }
+    }
     if (device_.watchdog_trips != last_watchdog_trips_) {
       stats_.watchdog_trips += device_.watchdog_trips - last_watchdog_trips_;
       last_watchdog_trips_ = device_.watchdog_trips;

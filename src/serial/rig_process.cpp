@@ -171,9 +171,15 @@ void RigProcess::arm() {
       continue;
     }
     if (reply->body.error.code == DUAV_ERR_CODE_BAD_STATE) {
-      // Armed although it accepted our HELLO: another session armed it since. A host never
-      // disarms a vehicle it did not arm (it may be in the air); a session that died leaves the
-      // device in FAILSAFE after its watchdog, which ARM accepts.
+      // Already arming or armed. After an earlier ARM of ours, that one got through and only
+      // its reply was lost: no other session can have armed it since (the lock, and the device
+      // refuses another session's HELLO once armed), so it is ours. On our first ARM, another
+      // session armed it after our HELLO: a host never disarms a vehicle it did not arm (it may
+      // be in the air); a session that died leaves the device in FAILSAFE, which ARM accepts.
+      if (attempt > 0) {
+        accepted = true;
+        continue;
+      }
       throw SerialError("device at " + params_.device +
                         " was armed by another session during the handshake; not touching it");
     }
@@ -232,7 +238,7 @@ Measurement RigProcess::start() {
   start_ns_ = monotonic_ns();
   tick_ = 0;
   // The storm window judges the flight; what the handshake weathered is in the counters.
-  errors_seen_ = link_->counters().rejected_frames() + link_->counters().device_errors;
+  errors_seen_ = link_threats();
   last_ = measure();
   last_.status = SampleStatus::kOk;
   last_pwm_us_ = last_.applied_pwm_us;
@@ -293,9 +299,17 @@ Measurement RigProcess::measure() {
   return m;
 }
 
-void RigProcess::check_error_storm() {
+std::int64_t RigProcess::link_threats() const {
+  // What threatens the link is a frame that did not get through, not the bytes the decoder
+  // discarded while resynchronising: noise between frames (1.6 kB/s of it was seen to end
+  // flights) costs no telemetry. Counted are the device's frames lost or corrupted (a gap in its
+  // seq), the ERROR replies, and the telemetry that says the device rejected one of ours.
   const LinkCounters& c = link_->counters();
-  const std::int64_t total = c.rejected_frames() + c.device_errors;
+  return c.lost_device_frames + c.device_errors + device_rx_error_ticks_;
+}
+
+void RigProcess::check_error_storm() {
+  const std::int64_t total = link_threats();
   const std::int64_t now = total - errors_seen_;
   errors_seen_ = total;
   errors_per_tick_[static_cast<std::size_t>(tick_) % errors_per_tick_.size()] = now;
@@ -304,7 +318,7 @@ void RigProcess::check_error_storm() {
   if (sum > params_.error_storm_max_errors) {
     storm_ = true;
     std::ostringstream os;
-    os << "protocol error storm: " << sum << " rejected frames in the last "
+    os << "protocol error storm: " << sum << " frames lost or rejected in the last "
        << errors_per_tick_.size() << " ticks (hardware.error_storm.max_errors is "
        << params_.error_storm_max_errors << "); check the cable, the baud rate and the ground";
     throw SerialError(os.str());
@@ -394,6 +408,16 @@ void RigProcess::safe_stop() noexcept {
     // safe_stop never throws; the device's watchdog covers whatever did not get through.
   }
   link_->close();
+}
+
+std::optional<SensorRange> RigProcess::sensor_range() const {
+  const double lsb = calibration_.z_resolution_mm();
+  const auto top_code = static_cast<std::uint16_t>((1u << params_.adc.bits) - 1u);
+  const double z_near = calibration_.z_mm(0);        // 200 mm: the range's start
+  const double z_far = calibration_.z_mm(top_code);  // saturated: at or past 1000 mm
+  // Half a code inside the saturated one, a whole code beyond the near end's.
+  if (z_far > z_near) return SensorRange{z_near - lsb, z_far - 0.5 * lsb};
+  return SensorRange{z_far + 0.5 * lsb, z_near + lsb};
 }
 
 Counters RigProcess::counters() const {

@@ -44,16 +44,23 @@ TEST(Descent, OnTheGroundItLandsAfterExactlyTheTouchdownTime) {
   EXPECT_EQ(d.ticks(), 50);
 }
 
-TEST(Descent, AnUntrustedTickRestartsTheTouchdownCount) {
+TEST(Descent, TheTouchdownCountsTrustedReadingsOnly) {
   LandingParams p;
-  p.touchdown_time_s = 0.05;  // 5 ticks
+  p.touchdown_time_s = 0.05;  // 5 readings
   Descent d(p, vehicle());
   d.start(0.0);
   for (int k = 0; k < 4; ++k) EXPECT_FALSE(d.update(0.0, true).done);
-  EXPECT_FALSE(d.update(0.0, false).done);  // stale: no evidence, the count restarts
-  for (int k = 0; k < 4; ++k) EXPECT_FALSE(d.update(0.0, true).done);
-  EXPECT_TRUE(d.update(0.0, true).done);
-  EXPECT_EQ(d.ticks(), 10);
+  EXPECT_FALSE(d.update(0.0, false).done);  // stale: no evidence, neither counted nor reset
+  EXPECT_TRUE(d.update(0.0, true).done);    // the 5th trusted reading on the ground
+  EXPECT_EQ(d.ticks(), 6);
+  // A trusted reading above the touchdown altitude restarts the count.
+  Descent e(p, vehicle());
+  e.start(0.0);
+  for (int k = 0; k < 4; ++k) EXPECT_FALSE(e.update(0.0, true).done);
+  EXPECT_FALSE(e.update(6.0, true).done);
+  for (int k = 0; k < 4; ++k) EXPECT_FALSE(e.update(0.0, true).done);
+  EXPECT_TRUE(e.update(0.0, true).done);
+  EXPECT_EQ(e.ticks(), 10);
 }
 
 TEST(Descent, WithoutATouchdownItEndsAtTheTimeout) {

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cmath>
 #include <ctime>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -41,10 +42,13 @@ class ScriptedProcess final : public Process {
   Counters counters() const override { return {{"steps", static_cast<std::int64_t>(sent.size())}}; }
   bool is_realtime() const override { return false; }
   bool lands_after_run() const override { return lands; }
+  std::optional<SensorRange> sensor_range() const override { return range; }
 
   std::vector<double> sent;
   bool lands = false;
-  bool on_ground = false;  ///< z = 0 whatever the PWM: a vehicle resting on the ground
+  bool on_ground = false;            ///< z = 0 whatever the PWM: a vehicle resting on the ground
+  std::optional<SensorRange> range;  ///< judged by the loop when given
+  std::optional<double> frozen_z;    ///< the reading, whatever the PWM
   int safe_stops = 0;
   int throw_at = -1;
   SampleStatus status = SampleStatus::kOk;
@@ -53,7 +57,7 @@ class ScriptedProcess final : public Process {
   Measurement measure(double pwm) {
     Measurement m;
     m.t_s = t_;
-    m.z_mm = on_ground ? 0.0 : pwm - 1580.0;
+    m.z_mm = frozen_z ? *frozen_z : on_ground ? 0.0 : pwm - 1580.0;
     m.z_true_mm = m.z_mm;
     m.applied_pwm_us = pwm;
     m.status = status;
@@ -80,6 +84,22 @@ class ConstantController final : public Controller {
   double tau_u_;
 
  private:
+  ControllerTelemetry telemetry_;
+};
+
+/// Asks for tau_u = slope x (number of updates so far): a command that keeps moving.
+class RampController final : public Controller {
+ public:
+  explicit RampController(double slope_us) : slope_(slope_us) {}
+  const char* name() const override { return "ramp"; }
+  void reset() override { n_ = 0; }
+  double update(const ControllerInput&) override { return slope_ * static_cast<double>(n_++); }
+  void on_applied(double) override {}
+  const ControllerTelemetry& telemetry() const override { return telemetry_; }
+
+ private:
+  double slope_;
+  int n_ = 0;
   ControllerTelemetry telemetry_;
 };
 
@@ -247,6 +267,46 @@ TEST(Experiment, ACompletedRunLandsOnlyAProcessThatMustLand) {
     EXPECT_EQ(counter_of(r.summary.counters, "landing_ticks"), 3);
     EXPECT_EQ(process.safe_stops, 1);
   }
+}
+
+TEST(Experiment, AFrozenReadingIsAFailsafeAndTheDescentFliesBlindToItsTimeout) {
+  // The rig's reading stuck at 50 mm while the controller's command ramps 2 us a tick: frozen
+  // for frozen_time_s (1 s = 100 readings after the first) with a command span of 200 us past
+  // at tick 100 as well: the failsafe at tick 100. The descent then cannot believe the sensor:
+  // the floor until landing.max_duration_s (0.5 s = 50 ticks), the last the ESC minimum.
+  ScriptedProcess process(0.01);
+  process.range = SensorRange{-1.0, 799.0};
+  process.frozen_z = 50.0;
+  RampController controller(2.0);
+  WaypointReference ref({{0.0, 50.0}, {10.0, 50.0}});
+  ExperimentOptions o = options(10.0);
+  o.landing.max_duration_s = 0.5;
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 o);
+  RecordingSink sink;
+  exp.add_sink(&sink);
+  const ExperimentResult r = exp.run(RunInfo{});
+  EXPECT_TRUE(r.aborted);
+  EXPECT_NE(r.summary.outcome.find("frozen"), std::string::npos) << r.summary.outcome;
+  EXPECT_NE(std::find(sink.phases.begin(), sink.phases.end(), RunPhase::kFailsafe),
+            sink.phases.end());
+  // Ticks 0-99 sent the controller's command; 50 descent ticks follow.
+  ASSERT_EQ(process.sent.size(), 150u);
+  EXPECT_DOUBLE_EQ(process.sent[99], 1580.0 + 2.0 * 99);
+  for (std::size_t k = 100; k < 149; ++k) EXPECT_DOUBLE_EQ(process.sent[k], o.hover_pwm_us - 300);
+  EXPECT_DOUBLE_EQ(process.sent.back(), 1000.0);
+  EXPECT_EQ(counter_of(r.summary.counters, "landing_touchdown"), 0);
+}
+
+TEST(Experiment, ASimulationsReadingIsNotJudged) {
+  // No sensor range (a simulation): the same frozen reading runs to the end.
+  ScriptedProcess process(0.01);
+  process.frozen_z = 50.0;
+  RampController controller(2.0);
+  WaypointReference ref({{0.0, 50.0}, {2.0, 50.0}});
+  Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 options(2.0));
+  EXPECT_EQ(exp.run(RunInfo{}).summary.outcome, "completed");
 }
 
 TEST(Experiment, TrackingErrorLimitAborts) {

@@ -573,7 +573,7 @@ TEST(RigProcess, SafeStopFliesTheDescentThenDisarms) {
   const Counters c = rig.counters();
   // The loop did not land (last command above the minimum): safe_stop flies the Descent. On the
   // ground (z = 0.39 mm) from its first reading, it is landed after touchdown_time_s = 20 fresh
-  // ticks, the 20th the ESC minimum; a stale tick (a loaded machine) restarts that count.
+  // readings, the 20th tick the ESC minimum; stale ticks (a loaded machine) add to that.
   EXPECT_GE(counter(c, "rig_safe_stop_ticks"), 20);
   EXPECT_EQ(counter(c, "rig_disarmed"), 1);
   emu.stop();
@@ -588,6 +588,33 @@ TEST(RigProcess, SafeStopFliesTheDescentThenDisarms) {
   EXPECT_NE(std::find(pwm.begin(), pwm.end(), 1298), pwm.end());
   EXPECT_EQ(pwm.back(), 1000);
   EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
+}
+
+TEST(RigProcess, SensorRangeIsTheLasersSpanByHand) {
+  // Table 5 through the 10-bit ADC (0.78125 mm a code): code 0 reads 0.39 mm (the ground, within
+  // the range), code 1023 799.61 mm (saturated at the far end: outside).
+  const RigProcess rig(rig_params("/dev/null"));
+  const std::optional<SensorRange> r = rig.sensor_range();
+  ASSERT_TRUE(r);
+  EXPECT_DOUBLE_EQ(r->min_mm, 0.390625 - 0.78125);
+  EXPECT_DOUBLE_EQ(r->max_mm, 799.609375 - 0.390625);
+}
+
+TEST(RigProcess, NoiseBetweenFramesIsNoErrorStorm) {
+  // 1.6 kB/s of random bytes toward the host (issue 14): the decoder rejects them as it
+  // resynchronises, but no telemetry is lost, so the storm limit (10 in 50 ticks here) holds.
+  EmulatorParams ep;
+  ep.esc_arming_s = 0.1;
+  ep.faults.garbage_bytes_per_s = 1600.0;
+  EmulatorThread emu(ep);
+  RigProcess rig(rig_params(emu.device()));
+  rig.start();
+  for (int k = 0; k < 150; ++k) EXPECT_NO_THROW(rig.step(1500.0)) << k;
+  const Counters c = rig.counters();
+  EXPECT_GT(counter(c, "link_rejected_frames"), 10);  // the noise was there and was rejected
+  EXPECT_EQ(counter(c, "rig_error_storm"), 0);
+  rig.safe_stop();
+  emu.stop();
 }
 
 TEST(RigProcess, DryRunNeverArms) {

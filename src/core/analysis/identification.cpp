@@ -157,6 +157,9 @@ std::vector<Waypoint> identification_waypoints(const IdentificationExperimentPar
 }
 
 void IdentificationRecorder::on_tick(const TickRecord& tick) {
+  // The experiment's record; the descent that follows every flight on the rig (and every
+  // abort) is in timeseries.csv, not among the samples to fit.
+  if (tick.phase == RunPhase::kLanding) return;
   IdentificationSample s;
   s.t_s = tick.t_s;
   s.z_mm = tick.meas.z_mm;

@@ -439,6 +439,17 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     cfg.safety.max_tracking_error_mm =
         s.number("max_tracking_error_mm", 0.0, NumberRange::non_negative());
     cfg.safety.max_stale_ticks = static_cast<int>(s.integer("max_stale_ticks", 0, 0, 1000000));
+    {
+      // Plausibility of the altitude reading (include/duav/sensor_check.hpp, docs/rig.md).
+      ConfigSection q = s.section("sensor");
+      SensorCheckParams& c = cfg.safety.sensor;
+      c.noise_band_mm = q.number("noise_band_mm", c.noise_band_mm, NumberRange::positive());
+      c.frozen_time_s = q.number("frozen_time_s", c.frozen_time_s, NumberRange::positive());
+      c.frozen_command_span_us =
+          q.number("frozen_command_span_us", c.frozen_command_span_us, NumberRange::positive());
+      c.max_speed_mm_s = q.number("max_speed_mm_s", c.max_speed_mm_s, NumberRange::positive());
+      q.finish();
+    }
     s.finish();
   }
   {

@@ -71,7 +71,9 @@ DescentCommand Descent::update(double z_mm, bool trusted) {
     return c;
   }
   ++ticks_;
-  ground_run_ = (trusted && z_mm <= p_.touchdown_altitude_mm) ? ground_run_ + 1 : 0;
+  // Fresh readings at the ground count, one above it restarts the count; a tick without a
+  // reading to believe (stale, implausible) is no evidence either way.
+  if (trusted) ground_run_ = z_mm <= p_.touchdown_altitude_mm ? ground_run_ + 1 : 0;
   if (ground_run_ >= touchdown_ticks_) {
     end_ = DescentEnd::kLanded;
   } else if (ticks_ >= max_ticks_) {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <exception>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -161,6 +162,11 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     emit_phase(RunPhase::kRunning, "running", m.t_s);
     int stale_run = 0;
     double last_zdot_mm_s = 0.0;  // carried into the landing's records
+    // The reading's plausibility, where the process says what its sensor can read (the rig).
+    const std::optional<SensorRange> range = process_.sensor_range();
+    std::optional<SensorCheck> sensor;
+    if (range)
+      sensor.emplace(options_.safety.sensor, *range, options_.landing.touchdown_altitude_mm, dt);
 
     for (; tick < n_ticks; ++tick) {
       const double t = static_cast<double>(tick) * dt;
@@ -202,8 +208,13 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         rec.phase = RunPhase::kRunning;
       }
 
+      const SensorFault sensor_fault =
+          sensor ? sensor->update(m.z_mm, m.status != SampleStatus::kStale, cmd.pwm_us)
+                 : SensorFault::kNone;
       if (cmd.status == CommandStatus::kNonFinite) {
         abort = {true, "controller returned a non-finite command", RunPhase::kLanding};
+      } else if (sensor_fault != SensorFault::kNone) {
+        abort = {true, sensor->reason(), RunPhase::kFailsafe};
       } else if (m.status == SampleStatus::kFailsafe) {
         abort = {true, "device reports failsafe", RunPhase::kFailsafe};
       } else if (options_.safety.max_altitude_mm > 0.0 &&
@@ -256,7 +267,10 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       // updated); the reference goes on as defined, so that the error column stays meaningful.
       rec.gains = controller_.telemetry();
       for (;;) {
-        const bool trusted = m.status != SampleStatus::kStale;
+        // A sensor found implausible is not believed again in this flight: the descent flies
+        // blind at its floor to the timeout (duav/descent.hpp).
+        const bool trusted =
+            m.status != SampleStatus::kStale && (!sensor || sensor->fault() == SensorFault::kNone);
         const DescentCommand d = descent.update(m.z_mm, trusted);
         if (!sinks_.empty() && tick % decimation == 0) {
           rec.tick = tick;
