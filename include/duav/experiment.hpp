@@ -56,6 +56,8 @@ struct ExperimentOptions {
   LandingParams landing;
   /// Hover thrust of the descent: tau_ESC0 + (-c / b) of the config's plant (eq. 1).
   double hover_pwm_us = 1597.94;
+  /// b of eq. (1), for the frozen-sensor check's expected motion.
+  double b_mm_s2_per_us = 0.024674;
   /// Time constant of the first-order prefilter on the reference (LagPlacement::kReference);
   /// 0 = the controller tracks the reference as defined.
   double reference_prefilter_time_constant_s = 0.0;

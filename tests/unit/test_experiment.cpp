@@ -87,22 +87,6 @@ class ConstantController final : public Controller {
   ControllerTelemetry telemetry_;
 };
 
-/// Asks for tau_u = slope x (number of updates so far): a command that keeps moving.
-class RampController final : public Controller {
- public:
-  explicit RampController(double slope_us) : slope_(slope_us) {}
-  const char* name() const override { return "ramp"; }
-  void reset() override { n_ = 0; }
-  double update(const ControllerInput&) override { return slope_ * static_cast<double>(n_++); }
-  void on_applied(double) override {}
-  const ControllerTelemetry& telemetry() const override { return telemetry_; }
-
- private:
-  double slope_;
-  int n_ = 0;
-  ControllerTelemetry telemetry_;
-};
-
 class RecordingSink final : public TelemetrySink {
  public:
   void on_run_start(const RunInfo&) override { ++starts; }
@@ -270,16 +254,16 @@ TEST(Experiment, ACompletedRunLandsOnlyAProcessThatMustLand) {
 }
 
 TEST(Experiment, AFrozenReadingIsAFailsafeAndTheDescentFliesBlindToItsTimeout) {
-  // The rig's reading stuck at 50 mm while the controller's command ramps 2 us a tick: frozen
-  // for frozen_time_s (1 s = 100 readings after the first) with a command span of 200 us past
-  // at tick 100 as well: the failsafe at tick 100. The descent then cannot believe the sensor:
-  // the floor until landing.max_duration_s (0.5 s = 50 ticks), the last the ESC minimum.
+  // The rig's reading stuck at 50 mm while the controller commands 400 us above hover: no
+  // motion under eq. (1) explains it after 190 ticks (test_sensor_check). The descent then
+  // cannot believe the sensor: the floor until landing.max_duration_s (0.5 s = 50 ticks), the
+  // last the ESC minimum.
   ScriptedProcess process(0.01);
   process.range = SensorRange{-1.0, 799.0};
   process.frozen_z = 50.0;
-  RampController controller(2.0);
-  WaypointReference ref({{0.0, 50.0}, {10.0, 50.0}});
   ExperimentOptions o = options(10.0);
+  ConstantController controller(o.hover_pwm_us + 400.0 - 1580.0);
+  WaypointReference ref({{0.0, 50.0}, {10.0, 50.0}});
   o.landing.max_duration_s = 0.5;
   Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
                  o);
@@ -290,10 +274,10 @@ TEST(Experiment, AFrozenReadingIsAFailsafeAndTheDescentFliesBlindToItsTimeout) {
   EXPECT_NE(r.summary.outcome.find("frozen"), std::string::npos) << r.summary.outcome;
   EXPECT_NE(std::find(sink.phases.begin(), sink.phases.end(), RunPhase::kFailsafe),
             sink.phases.end());
-  // Ticks 0-99 sent the controller's command; 50 descent ticks follow.
-  ASSERT_EQ(process.sent.size(), 150u);
-  EXPECT_DOUBLE_EQ(process.sent[99], 1580.0 + 2.0 * 99);
-  for (std::size_t k = 100; k < 149; ++k) EXPECT_DOUBLE_EQ(process.sent[k], o.hover_pwm_us - 300);
+  // Ticks 0-189 sent the controller's command; 50 descent ticks follow.
+  ASSERT_EQ(process.sent.size(), 240u);
+  EXPECT_NEAR(process.sent[189], o.hover_pwm_us + 400.0, 1e-9);
+  for (std::size_t k = 190; k < 239; ++k) EXPECT_DOUBLE_EQ(process.sent[k], o.hover_pwm_us - 300);
   EXPECT_DOUBLE_EQ(process.sent.back(), 1000.0);
   EXPECT_EQ(counter_of(r.summary.counters, "landing_touchdown"), 0);
 }
@@ -302,10 +286,10 @@ TEST(Experiment, ASimulationsReadingIsNotJudged) {
   // No sensor range (a simulation): the same frozen reading runs to the end.
   ScriptedProcess process(0.01);
   process.frozen_z = 50.0;
-  RampController controller(2.0);
-  WaypointReference ref({{0.0, 50.0}, {2.0, 50.0}});
+  ConstantController controller(400.0);
+  WaypointReference ref({{0.0, 50.0}, {3.0, 50.0}});
   Experiment exp(process, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
-                 options(2.0));
+                 options(3.0));
   EXPECT_EQ(exp.run(RunInfo{}).summary.outcome, "completed");
 }
 

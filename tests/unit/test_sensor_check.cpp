@@ -1,5 +1,5 @@
 // Plausibility of the altitude reading (include/duav/sensor_check.hpp) in virtual time: each
-// check fires at the tick computed by hand, and not before; the rig's laser range by hand.
+// check fires at the tick computed by hand, and not before.
 
 #include <gtest/gtest.h>
 
@@ -24,49 +24,61 @@ int first_fault(SensorCheck& c, int n, Z z, U u, SensorFault* fault = nullptr) {
   return -1;
 }
 
-TEST(SensorCheck, FrozenReadingWhileTheCommandMovesFiresAfterExactlyTheFrozenTime) {
-  // frozen_time_s 1 s = 100 readings after the stretch's first; the command ramps 3 us a tick,
-  // so its span passes 200 us at tick 67, before the stretch is long enough.
-  SensorCheck c(SensorCheckParams{}, kRange, 5.0, kDt);
-  EXPECT_EQ(c.frozen_ticks(), 100);
-  SensorFault f{};
-  EXPECT_EQ(first_fault(
-                c, 1000, [](int) { return 50.0; }, [](int k) { return 1600.0 + 3 * k; }, &f),
-            100);
-  EXPECT_EQ(f, SensorFault::kFrozen);
-  EXPECT_NE(c.reason().find("frozen"), std::string::npos) << c.reason();
+constexpr double kHover = 1597.94;
+constexpr double kB = 0.024674;
+
+SensorCheck check() {
+  return SensorCheck(SensorCheckParams{}, kRange, 5.0, kDt, kHover, kB);
 }
 
-TEST(SensorCheck, FrozenWaitsForTheCommandToMove) {
-  // The command holds for 150 ticks, then steps by 250 us: the fault comes with the step.
-  SensorCheck c(SensorCheckParams{}, kRange, 5.0, kDt);
+TEST(SensorCheck, AFrozenReadingUnderThrustFiresWhenNoMotionCanExplainIt) {
+  // 400 us above hover: eq. (1) drives a = 0.024674 x 400 - 1 (unmodelled) = 8.8696 mm/s^2.
+  // No motion stays within the 4-mm band (2 x 2 mm) longer than T with a T^2 / 8 = 4:
+  // T = sqrt(32 / 8.8696) = 1.8994 s, so the 190th tick after the stretch began.
+  SensorCheck c = check();
+  SensorFault f{};
   EXPECT_EQ(first_fault(
-                c, 1000, [](int) { return 50.0; }, [](int k) { return k < 150 ? 1600.0 : 1850.0; }),
-            150);
-  // A command spanning less than 200 us never makes a still reading a fault (a hover).
-  SensorCheck hover(SensorCheckParams{}, kRange, 5.0, kDt);
-  EXPECT_EQ(
-      first_fault(
-          hover, 1000, [](int) { return 50.0; }, [](int k) { return 1600.0 + (k % 2) * 199.0; }),
-      -1);
+                c, 1000, [](int) { return 50.0; }, [](int) { return kHover + 400.0; }, &f),
+            190);
+  EXPECT_EQ(f, SensorFault::kFrozen);
+  EXPECT_NE(c.reason().find("frozen"), std::string::npos) << c.reason();
+  // The same below hover: the vehicle must be falling.
+  SensorCheck down = check();
+  EXPECT_EQ(first_fault(
+                down, 1000, [](int) { return 50.0; }, [](int) { return kHover - 400.0; }),
+            190);
+}
+
+TEST(SensorCheck, AHoverThatChattersIsNotFrozen) {
+  // A sliding-mode command swinging 1000 us about hover while the vehicle holds (mean: hover):
+  // nothing to explain, never a fault; nor a command within the unmodelled 1 mm/s^2 (40 us).
+  SensorCheck chatter = check();
+  EXPECT_EQ(first_fault(
+                chatter, 3000, [](int) { return 50.0; },
+                [](int k) { return k % 2 ? kHover + 500.0 : kHover - 500.0; }),
+            -1);
+  SensorCheck near = check();
+  EXPECT_EQ(first_fault(
+                near, 3000, [](int) { return 50.0; }, [](int) { return kHover + 40.0; }),
+            -1);
 }
 
 TEST(SensorCheck, AReadingThatMovesOrRestsOnTheGroundIsNotFrozen) {
-  const auto swing = [](int k) { return 1300.0 + (k % 50) * 10.0; };  // 490 us of span
-  // Moving by more than the 2-mm band every 50 ticks restarts the stretch.
-  SensorCheck moving(SensorCheckParams{}, kRange, 5.0, kDt);
+  const auto thrust = [](int) { return kHover + 400.0; };
+  // Moving by more than the 2-mm band every 150 ticks restarts the stretch before 190.
+  SensorCheck moving = check();
   EXPECT_EQ(first_fault(
-                moving, 1000, [](int k) { return 50.0 + 2.1 * (k / 50); }, swing),
+                moving, 1000, [](int k) { return 50.0 + 2.1 * (k / 150); }, thrust),
             -1);
   // On the ground (at or below 5 mm) a still reading is what is expected.
-  SensorCheck ground(SensorCheckParams{}, kRange, 5.0, kDt);
+  SensorCheck ground = check();
   EXPECT_EQ(first_fault(
-                ground, 1000, [](int) { return 0.390625; }, swing),
+                ground, 1000, [](int) { return 0.390625; }, thrust),
             -1);
 }
 
 TEST(SensorCheck, OutOfRangeFiresAtTheFirstSuchReading) {
-  SensorCheck c(SensorCheckParams{}, kRange, 5.0, kDt);
+  SensorCheck c = check();
   SensorFault f{};
   // 799.61 mm: the saturated code of the laser's far end, at the top of a slow climb.
   EXPECT_EQ(first_fault(
@@ -78,18 +90,18 @@ TEST(SensorCheck, OutOfRangeFiresAtTheFirstSuchReading) {
 
 TEST(SensorCheck, AJumpNoMotionCanMakeFiresAtOnce) {
   // At most 500 mm/s x 0.01 s + 2 mm = 7 mm between consecutive fresh readings.
-  SensorCheck ok(SensorCheckParams{}, kRange, 5.0, kDt);
+  SensorCheck ok = check();
   EXPECT_EQ(first_fault(
                 ok, 3, [](int k) { return k == 0 ? 50.0 : 56.99; }, [](int) { return 1600.0; }),
             -1);
-  SensorCheck c(SensorCheckParams{}, kRange, 5.0, kDt);
+  SensorCheck c = check();
   SensorFault f{};
   EXPECT_EQ(first_fault(
                 c, 3, [](int k) { return k == 0 ? 50.0 : 57.01; }, [](int) { return 1600.0; }, &f),
             1);
   EXPECT_EQ(f, SensorFault::kJump);
   // Two stale ticks in between: three ticks of motion allowed, 17 mm.
-  SensorCheck gap(SensorCheckParams{}, kRange, 5.0, kDt);
+  SensorCheck gap = check();
   EXPECT_EQ(gap.update(50.0, true, 1600.0), SensorFault::kNone);
   EXPECT_EQ(gap.update(50.0, false, 1600.0), SensorFault::kNone);
   EXPECT_EQ(gap.update(50.0, false, 1600.0), SensorFault::kNone);

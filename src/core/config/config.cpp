@@ -444,9 +444,8 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
       ConfigSection q = s.section("sensor");
       SensorCheckParams& c = cfg.safety.sensor;
       c.noise_band_mm = q.number("noise_band_mm", c.noise_band_mm, NumberRange::positive());
-      c.frozen_time_s = q.number("frozen_time_s", c.frozen_time_s, NumberRange::positive());
-      c.frozen_command_span_us =
-          q.number("frozen_command_span_us", c.frozen_command_span_us, NumberRange::positive());
+      c.unmodelled_accel_mm_s2 =
+          q.number("unmodelled_accel_mm_s2", c.unmodelled_accel_mm_s2, NumberRange::non_negative());
       c.max_speed_mm_s = q.number("max_speed_mm_s", c.max_speed_mm_s, NumberRange::positive());
       q.finish();
     }

@@ -166,7 +166,8 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     const std::optional<SensorRange> range = process_.sensor_range();
     std::optional<SensorCheck> sensor;
     if (range)
-      sensor.emplace(options_.safety.sensor, *range, options_.landing.touchdown_altitude_mm, dt);
+      sensor.emplace(options_.safety.sensor, *range, options_.landing.touchdown_altitude_mm, dt,
+                     options_.hover_pwm_us, options_.b_mm_s2_per_us);
 
     for (; tick < n_ticks; ++tick) {
       const double t = static_cast<double>(tick) * dt;

@@ -6,9 +6,12 @@ What the harness measures is what the firmware really did at its pins: the ESC p
 OC1A (PB5) at cycle resolution, the bytes on UART0, the ADC inputs it was given."""
 from __future__ import annotations
 
+import os
+import re
 import signal
 import time
 
+import rigtest
 from conftest import Run, run_duav
 from rigtest import BRIEF, SHORT_TRAPEZOID, assert_clean_link, assert_rmse_close, first
 
@@ -107,3 +110,34 @@ def test_dry_run_then_flight_on_the_same_board(duav_run, hil, tmp_path):
                if 0.01 < r["t_s"] <= gap["t_s"])
     assert max(r["z_mm"] for r in trace if r["t_s"] <= gap["t_s"]) == 0.0
     assert max(r["z_mm"] for r in trace) > 40.0
+
+
+def test_hello_refused_while_armed(duav_run, hil, tmp_path):
+    # One pilot per device (docs/protocol.md) on the real firmware: a second duav_run is refused
+    # by the lock before it opens the port (opening resets an Arduino); a HELLO written straight
+    # to the flying board is answered by the firmware with ERROR BAD_STATE, and the flight goes
+    # on, lands and is disarmed.
+    board = hil()
+    a = run_duav(duav_run, tmp_path / "a", "--hw", board.device, sets=BRIEF, popen=True)
+    time.sleep(5.0)
+    b = run_duav(duav_run, tmp_path / "b", "--hw", board.device, sets=BRIEF, timeout=30)
+    assert b.returncode == 1, b.stderr
+    assert re.search(rf"in use by another pilot \(duav_run pid {a.pid}\b", b.stderr), b.stderr
+    try:
+        fd = os.open(board.device, os.O_WRONLY | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError:
+        fd = None  # TIOCEXCL keeps a second opener out without CAP_SYS_ADMIN
+    if fd is not None:
+        os.write(fd, rigtest.hello_frame(seq=7, nonce=0xC0FFEE))
+        os.close(fd)
+    _, stderr = a.communicate(timeout=60)
+    trace = board.stop()
+    assert a.returncode == 0, stderr
+    c = Run(a.returncode, "", stderr, tmp_path / "a").counters
+    if fd is not None:
+        assert c["link_device_errors"] == 1  # the firmware's ERROR, read by the flying pilot
+    assert c["rig_failsafe_ticks"] == 0 and c["landing_touchdown"] == 1
+    assert max(r["z_mm"] for r in trace) > 40.0
+    # Landed before the pin went back to the minimum for good.
+    last_flying = max(i for i, r in enumerate(trace) if r["pulse_us"] > PWM_MIN_US + EDGE_US)
+    assert trace[last_flying]["z_mm"] <= rigtest.LANDED_MM

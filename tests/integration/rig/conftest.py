@@ -30,6 +30,7 @@ BASE_SETS = [
     "safety.max_stale_ticks=100",
     "landing.sink_rate_mm_s=50",  # a quicker descent than the configs' 30 mm/s, for short tests
     "landing.floor_below_hover_us=500",
+    "landing.max_duration_s=20",
     "telemetry.publish=false",
     f"hardware.realtime_priority={RT_PRIORITY}",
 ]

@@ -162,6 +162,24 @@ def assert_no_climb_after(trace: List[Dict[str, float]], row: Dict[str, float]) 
     return top
 
 
+def hello_frame(seq: int, nonce: int, version: int = 2) -> bytes:
+    """A HELLO as docs/protocol.md frames it: 0x00 | COBS(version, type, seq, nonce, CRC) | 0x00,
+    with the CRC-16/CCITT-FALSE of binascii.crc_hqx(data, 0xFFFF)."""
+    import binascii
+    import struct
+    payload = struct.pack("<BBHI", version, 0x01, seq, nonce)
+    payload += struct.pack("<H", binascii.crc_hqx(payload, 0xFFFF))
+    out, block = bytearray(), bytearray()
+    for b in payload:  # COBS (payloads < 254 bytes)
+        if b == 0:
+            out += bytes([len(block) + 1]) + block
+            block = bytearray()
+        else:
+            block.append(b)
+    out += bytes([len(block) + 1]) + block
+    return b"\x00" + bytes(out) + b"\x00"
+
+
 def first(rows: Iterable[dict], predicate: Callable[[dict], bool]) -> Optional[dict]:
     return next((row for row in rows if predicate(row)), None)
 

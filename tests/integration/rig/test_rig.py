@@ -4,6 +4,8 @@ against the same scenario simulated, every injected fault with its documented ou
 experiments cut short, and every hw_* config briefly."""
 from __future__ import annotations
 
+import os
+import re
 import signal
 import time
 
@@ -59,10 +61,12 @@ def test_flight_matches_simulation(duav_run, emulator, tmp_path):
     assert_clean_link(hw)
     # The vehicle flew: the emulator's true altitude reached the hold at 80 mm.
     assert max(r["z_true_mm"] for r in trace) > 60.0
-    # ... and was brought down and disarmed at the end (device state 0, ESC at minimum).
-    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+    # ... and was flown down by the loop's descent (in the CSV) and disarmed on the ground.
+    rigtest.assert_landed_then_disarmed(trace)
+    assert hw.counters["landing_touchdown"] == 1
     rows = hw.rows()
     assert rows[0]["phase"] == "running" and len(rows) > 100
+    assert rows[-1]["phase"] == "landing"
     check_lcm_log(hw.out)
 
 
@@ -148,21 +152,68 @@ def test_disconnect_fails_and_device_goes_failsafe(duav_run, emulator, tmp_path)
     assert tripped["device_pwm_us"] == 1000
 
 
-def test_stuck_sensor_trips_the_tracking_limit(duav_run, emulator, tmp_path):
+# The plausibility checks (docs/rig.md, "Failsafes"): each ends the flight in a blind descent at
+# the floor (the sensor cannot see the ground any more) to landing.max_duration_s, here 6 s:
+# from at most 60 mm that is on the ground, b x 500 us = 12.3 mm/s^2 down reaching it in 3.1 s.
+BLIND = ["landing.max_duration_s=6"]
+
+
+def test_frozen_sensor_is_caught_within_the_frozen_time(duav_run, emulator, tmp_path):
+    # Issue 14: a laser frozen at 8 s in the climb was caught by the tracking error at 15 s,
+    # 640 mm up. The frozen check: a reading within 2 mm for T although the mean command drives
+    # eq. (1) at a (less 1 mm/s^2 unmodelled) that no motion survives that long: a T^2 / 8 >
+    # 4 mm. At full thrust (2000 us: a = 0.024674 x 402 - 1 = 8.92 mm/s^2) T = 1.89 s, 190 ticks;
+    # less thrust takes longer. Frozen 3 s into the climb to 60 mm.
     emu = emulator("--stuck-sensor-at", "3")
     r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
-                 sets=BRIEF + ["safety.max_tracking_error_mm=15"])
+                 sets=BRIEF + BLIND + ["output.csv_decimation=1"])
     trace = emu.stop()
-    assert r.returncode == 1
-    assert "tracking error" in r.summary["outcome"]
-    assert r.rows()[-1]["phase"] == "landing"
-    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+    assert r.returncode == 1, r.stderr
+    assert "frozen" in r.summary["outcome"], r.summary["outcome"]
+    rows = r.rows()
+    running = [row for row in rows if row["phase"] == "running"]
+    z = [float(row["z_meas_mm"]) for row in running]
+    last_move = max(i for i in range(1, len(z)) if abs(z[i] - z[i - 1]) > 0.0)
+    ticks_to_detect = len(running) - last_move
+    # Counted from the reading's last change; the stretch may have begun up to the 2-mm band
+    # earlier (at the climb's 10 mm/s: 20 ticks), so detection can come that much sooner.
+    assert 190 - 25 <= ticks_to_detect <= 400, ticks_to_detect
+    print(f"frozen sensor: detected {ticks_to_detect} ticks after the reading froze")
+    start = rigtest.descent_start(trace)
+    assert start is not None
+    top = rigtest.assert_no_climb_after(trace, start)
+    assert top < 120.0  # not the 640 mm (and the top stop) of issue 14
+    assert r.counters["landing_touchdown"] == 0  # blind: to the timeout
+    rigtest.assert_landed_then_disarmed(trace)
+
+
+@pytest.mark.parametrize("offset_mm,fault", [(2000.0, "outside the sensor's range"),
+                                              (100.0, "a jump")])
+def test_implausible_reading_is_caught_at_once(duav_run, emulator, tmp_path, offset_mm, fault):
+    # 3 s into the flight the laser reads offset_mm higher: past its range end (saturated at
+    # 1000 mm) or a 100-mm jump no motion makes in a tick. Either is caught at the first such
+    # reading: the CSV's last running row still has the true reading.
+    emu = emulator("--laser-offset-at", "3", "--laser-offset-mm", str(offset_mm))
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
+                 sets=BRIEF + BLIND + ["output.csv_decimation=1"])
+    trace = emu.stop()
+    assert r.returncode == 1, r.stderr
+    assert fault in r.summary["outcome"], r.summary["outcome"]
+    rows = r.rows()
+    running = [row for row in rows if row["phase"] == "running"]
+    landing = [row for row in rows if row["phase"] == "landing"]
+    assert float(running[-1]["z_meas_mm"]) < 100.0  # every running tick read the truth
+    assert float(landing[0]["z_meas_mm"]) > float(running[-1]["z_meas_mm"]) + 90.0
+    start = rigtest.descent_start(trace)
+    assert start is not None
+    rigtest.assert_no_climb_after(trace, start)
+    rigtest.assert_landed_then_disarmed(trace)
 
 
 def test_esc_ignoring_commands_trips_a_limit(duav_run, emulator, tmp_path):
     emu = emulator("--esc-ignore-at", "3")
     r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
-                 sets=BRIEF + ["safety.max_tracking_error_mm=15"])
+                 sets=BRIEF + BLIND + ["safety.max_tracking_error_mm=15"])
     trace = emu.stop()
     assert r.returncode == 1
     assert "tracking error" in r.summary["outcome"] or "altitude" in r.summary["outcome"]
@@ -225,6 +276,73 @@ def test_every_signal_lands_and_disarms(duav_run, emulator, tmp_path, sig):
     start = rigtest.descent_start(trace)
     assert start is not None
     rigtest.assert_no_climb_after(trace, start)
+    rigtest.assert_landed_then_disarmed(trace)
+
+
+def test_second_pilot_is_refused(duav_run, emulator, tmp_path):
+    # One pilot per device (docs/protocol.md): a second duav_run on the flying device is refused
+    # by the lock, naming the first one's pid, before it sends a byte; a HELLO written straight to
+    # the device (a pilot that ignores the lock; root passes TIOCEXCL) is refused by the device.
+    # The first flight goes on, lands and is disarmed on the ground.
+    emu = emulator()
+    a = run_duav(duav_run, tmp_path / "a", "--hw", emu.device, sets=BRIEF, popen=True)
+    time.sleep(5.0)  # flying
+    b = run_duav(duav_run, tmp_path / "b", "--hw", emu.device, sets=BRIEF, timeout=30)
+    assert b.returncode == 1, b.stderr
+    assert re.search(rf"in use by another pilot \(duav_run pid {a.pid}\b", b.stderr), b.stderr
+    hello_refused = False
+    try:
+        fd = os.open(emu.device, os.O_WRONLY | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError:  # TIOCEXCL keeps a second opener out without CAP_SYS_ADMIN
+        fd = None
+    if fd is not None:
+        os.write(fd, rigtest.hello_frame(seq=7, nonce=0xC0FFEE))
+        os.close(fd)
+        hello_refused = True
+    _, stderr = a.communicate(timeout=60)
+    trace = emu.stop()
+    assert a.returncode == 0, stderr
+    r = Run(a.returncode, "", stderr, tmp_path / "a")
+    assert r.summary["outcome"] == "completed"
+    if hello_refused:
+        # The device answered the foreign HELLO with ERROR BAD_STATE (read by the first pilot)
+        # and stayed armed: the flight did not see a failsafe.
+        assert r.counters["link_device_errors"] == 1
+        assert r.counters["rig_failsafe_ticks"] == 0
+    assert max(row["z_true_mm"] for row in trace) > 40.0
+    rigtest.assert_landed_then_disarmed(trace)
+    assert len(rigtest.disarms(trace)) == 1  # armed once, disarmed once: nobody else did
+
+
+def test_lost_link_lands_without_a_climb(duav_run, emulator, tmp_path):
+    # Issue 14: with frames dropped, a lost link used to start the descent from the last (even a
+    # saturated) command and disarm in the air. Now the descent starts at its floor whatever the
+    # last command was, and DISARM comes only once the ground is seen.
+    emu = emulator("--drop", "0.3")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device,
+                 sets=BRIEF + ["safety.max_stale_ticks=6", "hardware.error_storm.max_errors=100000"])
+    trace = emu.stop()
+    assert r.returncode == 1, r.stderr
+    assert "lost link: no telemetry for 7 ticks" in r.summary["outcome"]
+    assert r.counters["landing_touchdown"] == 1
+    start = rigtest.descent_start(trace)
+    if start is not None:  # the link was lost in the air (not yet lifted off: nothing to climb)
+        rigtest.assert_no_climb_after(trace, start)
+    rigtest.assert_landed_then_disarmed(trace)
+
+
+def test_garbage_on_the_line_is_no_error_storm(duav_run, emulator, tmp_path):
+    # 1.6 kB/s of random bytes toward the host between frames: the decoder rejects and
+    # resynchronises, no telemetry is lost, so the flight completes (issue 14, item 9).
+    emu = emulator("--garbage-bps", "1600")
+    r = run_duav(duav_run, tmp_path / "hw", "--hw", emu.device, sets=BRIEF)
+    trace = emu.stop()
+    assert r.returncode == 0, r.stderr
+    c = r.counters
+    assert r.summary["outcome"] == "completed"
+    assert c["link_rejected_frames"] > 100  # the noise arrived and was rejected ...
+    assert c["link_lost_device_frames"] == 0  # ... and cost no frame
+    assert c["rig_error_storm"] == 0
     rigtest.assert_landed_then_disarmed(trace)
 
 
