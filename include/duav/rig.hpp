@@ -241,10 +241,10 @@ struct RigParams {
   /// Consecutive ticks without fresh telemetry that count as a lost link: safety.max_stale_ticks,
   /// which the experiment loop enforces (copied here for the counters and the docs).
   int link_timeout_ticks = 25;
-  /// More than error_storm_max_errors frames lost or rejected (device frames missing from its
-  /// seq, ERROR replies, telemetry flagging RX_ERROR; not the decoder's resync of noise between
-  /// frames) within error_storm_window_ticks ticks end the run (SerialError): the link can no
-  /// longer be trusted.
+  /// More than error_storm_max_errors of the last error_storm_window_ticks ticks that lost or
+  /// had rejected frames (device frames missing from its seq, ERROR replies, telemetry flagging
+  /// RX_ERROR; not the decoder's resync of noise between frames; a tick counts once) end the run
+  /// (SerialError): the link can no longer be trusted.
   int error_storm_max_errors = 20;
   int error_storm_window_ticks = 100;
 

@@ -45,8 +45,10 @@ class SensorCheck {
   SensorCheck(const SensorCheckParams& params, const SensorRange& range, double ground_mm,
               double sample_time_s, double hover_pwm_us, double b_mm_s2_per_us);
   /// One tick: the reading, whether it is fresh (a stale tick repeats the last one and is not
-  /// judged), and the PWM commanded this tick. Returns the first fault seen (then stays there).
-  SensorFault update(double z_mm, bool fresh, double pwm_us);
+  /// judged), the PWM commanded this tick, and the time on the process's clock (the wall clock
+  /// on the rig), so that a jump is judged over the time that really passed: a host held off
+  /// the CPU works off its ticks at once. Returns the first fault seen (then stays there).
+  SensorFault update(double z_mm, bool fresh, double pwm_us, double now_s);
   SensorFault fault() const { return fault_; }
   /// Why, with the numbers, for the run's outcome.
   const std::string& reason() const { return reason_; }
@@ -60,6 +62,7 @@ class SensorCheck {
   double b_;
   bool have_last_ = false;
   double last_z_ = 0.0;
+  double last_fresh_s_ = 0.0;
   std::int64_t ticks_since_fresh_ = 0;
   double anchor_z_ = 0.0;
   std::int64_t stretch_ = 0;  ///< ticks since the stretch began (the reading within the band)

@@ -310,7 +310,10 @@ std::int64_t RigProcess::link_threats() const {
 
 void RigProcess::check_error_storm() {
   const std::int64_t total = link_threats();
-  const std::int64_t now = total - errors_seen_;
+  // A tick counts once however many frames it lost: a host that was held off the CPU and works
+  // off its backlog at once makes the device drop a burst of replies (its transmit queue is
+  // full), which is one event, not a storm; a link that loses frames tick after tick is.
+  const std::int64_t now = total - errors_seen_ > 0 ? 1 : 0;
   errors_seen_ = total;
   errors_per_tick_[static_cast<std::size_t>(tick_) % errors_per_tick_.size()] = now;
   std::int64_t sum = 0;
@@ -318,8 +321,8 @@ void RigProcess::check_error_storm() {
   if (sum > params_.error_storm_max_errors) {
     storm_ = true;
     std::ostringstream os;
-    os << "protocol error storm: " << sum << " frames lost or rejected in the last "
-       << errors_per_tick_.size() << " ticks (hardware.error_storm.max_errors is "
+    os << "protocol error storm: " << sum << " of the last " << errors_per_tick_.size()
+       << " ticks lost or had rejected frames (hardware.error_storm.max_errors is "
        << params_.error_storm_max_errors << "); check the cable, the baud rate and the ground";
     throw SerialError(os.str());
   }

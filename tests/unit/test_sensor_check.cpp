@@ -15,7 +15,7 @@ const SensorRange kRange{-0.390625, 799.21875};  // the rig's laser, RigProcess:
 template <class Z, class U>
 int first_fault(SensorCheck& c, int n, Z z, U u, SensorFault* fault = nullptr) {
   for (int k = 0; k < n; ++k) {
-    const SensorFault f = c.update(z(k), true, u(k));
+    const SensorFault f = c.update(z(k), true, u(k), k * kDt);
     if (f != SensorFault::kNone) {
       if (fault) *fault = f;
       return k;
@@ -102,13 +102,20 @@ TEST(SensorCheck, AJumpNoMotionCanMakeFiresAtOnce) {
   EXPECT_EQ(f, SensorFault::kJump);
   // Two stale ticks in between: three ticks of motion allowed, 17 mm.
   SensorCheck gap = check();
-  EXPECT_EQ(gap.update(50.0, true, 1600.0), SensorFault::kNone);
-  EXPECT_EQ(gap.update(50.0, false, 1600.0), SensorFault::kNone);
-  EXPECT_EQ(gap.update(50.0, false, 1600.0), SensorFault::kNone);
-  EXPECT_EQ(gap.update(66.9, true, 1600.0), SensorFault::kNone);
-  EXPECT_EQ(gap.update(84.0, true, 1600.0), SensorFault::kJump);
+  EXPECT_EQ(gap.update(50.0, true, 1600.0, 0.00), SensorFault::kNone);
+  EXPECT_EQ(gap.update(50.0, false, 1600.0, 0.01), SensorFault::kNone);
+  EXPECT_EQ(gap.update(50.0, false, 1600.0, 0.02), SensorFault::kNone);
+  EXPECT_EQ(gap.update(66.9, true, 1600.0, 0.03), SensorFault::kNone);
+  EXPECT_EQ(gap.update(84.0, true, 1600.0, 0.04), SensorFault::kJump);
   // Once a fault, always that fault.
-  EXPECT_EQ(gap.update(84.0, true, 1600.0), SensorFault::kJump);
+  EXPECT_EQ(gap.update(84.0, true, 1600.0, 0.05), SensorFault::kJump);
+  // A host held off the CPU for 0.5 s works off its ticks at once: the clock says how long
+  // the vehicle had to move (500 mm/s x 0.5 s + 2 mm), not the tick count.
+  SensorCheck paused = check();
+  EXPECT_EQ(paused.update(50.0, true, 1600.0, 10.0), SensorFault::kNone);
+  EXPECT_EQ(paused.update(20.0, true, 1600.0, 10.5), SensorFault::kNone);
+  EXPECT_EQ(paused.update(20.0, true, 1600.0, 10.5), SensorFault::kNone);
+  EXPECT_EQ(paused.update(35.0, true, 1600.0, 10.5), SensorFault::kJump);
 }
 
 }  // namespace

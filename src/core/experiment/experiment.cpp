@@ -210,7 +210,8 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       }
 
       const SensorFault sensor_fault =
-          sensor ? sensor->update(m.z_mm, m.status != SampleStatus::kStale, cmd.pwm_us)
+          sensor ? sensor->update(m.z_mm, m.status != SampleStatus::kStale, cmd.pwm_us,
+                                  wall_clock ? static_cast<double>(monotonic_ns()) * 1e-9 : t)
                  : SensorFault::kNone;
       if (cmd.status == CommandStatus::kNonFinite) {
         abort = {true, "controller returned a non-finite command", RunPhase::kLanding};

@@ -16,7 +16,7 @@ SensorCheck::SensorCheck(const SensorCheckParams& params, const SensorRange& ran
       hover_pwm_us_(hover_pwm_us),
       b_(b_mm_s2_per_us) {}
 
-SensorFault SensorCheck::update(double z_mm, bool fresh, double pwm_us) {
+SensorFault SensorCheck::update(double z_mm, bool fresh, double pwm_us, double now_s) {
   if (fault_ != SensorFault::kNone) return fault_;
   ++ticks_since_fresh_;
   if (!fresh) {
@@ -32,9 +32,11 @@ SensorFault SensorCheck::update(double z_mm, bool fresh, double pwm_us) {
     os << "implausible altitude reading: " << z_mm << " mm lies outside the sensor's range ["
        << range_.min_mm << ", " << range_.max_mm << "] mm";
     fault_ = SensorFault::kOutOfRange;
-  } else if (have_last_ && std::fabs(z_mm - last_z_) >
-                               p_.max_speed_mm_s * dt_ * static_cast<double>(ticks_since_fresh_) +
-                                   p_.noise_band_mm) {
+  } else if (have_last_ &&
+             std::fabs(z_mm - last_z_) >
+                 p_.max_speed_mm_s * std::max(dt_ * static_cast<double>(ticks_since_fresh_),
+                                              now_s - last_fresh_s_) +
+                     p_.noise_band_mm) {
     os << "implausible altitude reading: a jump from " << last_z_ << " to " << z_mm << " mm in "
        << ticks_since_fresh_ << " tick(s), faster than safety.sensor.max_speed_mm_s "
        << p_.max_speed_mm_s;
@@ -62,6 +64,7 @@ SensorFault SensorCheck::update(double z_mm, bool fresh, double pwm_us) {
   }
   have_last_ = true;
   last_z_ = z_mm;
+  last_fresh_s_ = now_s;
   ticks_since_fresh_ = 0;
   if (fault_ != SensorFault::kNone) reason_ = os.str();
   return fault_;

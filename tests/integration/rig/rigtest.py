@@ -145,10 +145,19 @@ def assert_landed_then_disarmed(trace: List[Dict[str, float]]) -> None:
 
 
 def descent_start(trace: List[Dict[str, float]]) -> Optional[Dict[str, float]]:
-    """The first row of the descent: the device's PWM at the descent's floor (hover - 500 us,
-    far below anything the controllers command in flight) with the vehicle in the air."""
-    return first(trace, lambda r: r["device_state"] == 2 and r["z_true_mm"] > LANDED_MM
-                 and r["device_pwm_us"] <= HOVER_PWM_US - FLOOR_BELOW_HOVER_US + 1.0)
+    """The first row of the descent in the air: the device's PWM at the descent's floor
+    (hover - 500 us, 1098 us on the wire) for 50 consecutive 1-ms rows while armed and airborne.
+    A descent that starts while the vehicle climbs or hovers holds the floor for seconds; a
+    controller's command (sliding-mode chatter passes 1098 us too) does not stay there."""
+    floor = round(HOVER_PWM_US - FLOOR_BELOW_HOVER_US)
+    run = 0
+    for i, r in enumerate(trace):
+        on_floor = r["device_state"] == 2 and r["device_pwm_us"] == floor
+        run = run + 1 if on_floor else 0
+        if run == 50:
+            start = trace[i - 49]
+            return start if start["z_true_mm"] > LANDED_MM else None
+    return None
 
 
 def assert_no_climb_after(trace: List[Dict[str, float]], row: Dict[str, float]) -> float:
