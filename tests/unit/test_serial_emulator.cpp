@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "duav/plant.hpp"
@@ -400,6 +401,43 @@ TEST(EmulatorFaults, StuckSensorFreezesTheLaser) {
   }
   EXPECT_EQ(s.laser_adc, at_stick);
   EXPECT_LT(s.laser_adc, calibration().laser_code(s.z_true_mm));
+}
+
+TEST(EmulatorFaults, LaserOffsetShiftsTheReadingFromItsTime) {
+  // On the ground (z = 0): code 0 before 0.5 s; 100 mm higher after it, floor(100 / 0.78125)
+  // = code 128 (Table 5 through the 10-bit ADC); 2000 mm higher saturates at code 1023.
+  for (const auto& [offset_mm, code] : {std::pair<double, int>{100.0, 128}, {2000.0, 1023}}) {
+    EmulatorParams p;
+    p.faults.laser_offset_at_s = 0.5;
+    p.faults.laser_offset_mm = offset_mm;
+    Bench b(p);
+    b.send_type(DUAV_MSG_HEARTBEAT);  // the first host frame starts the fault clock
+    b.run_to(1000 * kMs);
+    for (const auto& x : b.rig().trace()) {
+      if (x.t_s < 0.499) {
+        EXPECT_EQ(x.laser_adc, 0) << x.t_s;
+      } else if (x.t_s > 0.502) {
+        EXPECT_EQ(x.laser_adc, code) << x.t_s;
+      }
+    }
+  }
+}
+
+TEST(EmulatorFaults, GarbageArrivesAtItsRateAndCostsNoFrame) {
+  // 1600 bytes/s of noise for 1 s between the replies to 100 heartbeats: every reply decodes
+  // (no gap in the device's seq), the noise is rejected.
+  EmulatorParams p;
+  p.faults.garbage_bytes_per_s = 1600.0;
+  Bench b(p);
+  for (int i = 0; i < 100; ++i) {
+    b.send_type(DUAV_MSG_HEARTBEAT);
+    b.run_to(b.now() + 10 * kMs);
+  }
+  ASSERT_GE(b.received_.size(), 100u);
+  for (std::size_t i = 1; i < b.received_.size(); ++i) {
+    EXPECT_EQ(static_cast<std::uint16_t>(b.received_[i].seq - b.received_[i - 1].seq), 1) << i;
+  }
+  EXPECT_GT(b.rejected_, 20);  // 1600 random bytes hold some hundred delimiter-ended chunks
 }
 
 TEST(EmulatorFaults, EscIgnoresCommands) {
