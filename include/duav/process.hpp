@@ -5,12 +5,15 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "duav/counters.hpp"
+#include "duav/sensor_check.hpp"
+
 #include "duav/plant.hpp"
 
 namespace duav {
@@ -47,6 +50,13 @@ class Process {
   /// True when step() itself keeps wall-clock time (the rig): the loop then adds no pacing of its
   /// own and stamps telemetry with wall-clock time.
   virtual bool is_realtime() const = 0;
+  /// True for a process whose vehicle is in the air at the end of a run and must be flown down
+  /// before safe_stop() (the rig): the loop then flies its descent after a completed run too.
+  /// A simulation ends where the run ends, so that its records are those of the run.
+  virtual bool lands_after_run() const { return false; }
+  /// The readings the altitude sensor can give, for the loop's plausibility checks
+  /// (duav/sensor_check.hpp); none for a simulation, whose sensor is the model's.
+  virtual std::optional<SensorRange> sensor_range() const { return std::nullopt; }
 };
 
 struct NoiseParams {

@@ -5,15 +5,18 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sched.h>
+#include <sys/file.h>
 #include <termios.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <fstream>
 #include <memory>
 #include <thread>
 
@@ -193,7 +196,8 @@ TEST(RigConfig, CombinesConfigAndCommandLine) {
   EXPECT_DOUBLE_EQ(p.sample_time_s, 0.002);
   EXPECT_EQ(p.link_timeout_ticks, 20);
   EXPECT_DOUBLE_EQ(p.pwm_min_us, cfg.actuator.pwm_min_us);
-  EXPECT_DOUBLE_EQ(p.safe_stop_ramp_us_per_s, cfg.landing.pwm_ramp_us_per_s);
+  EXPECT_DOUBLE_EQ(p.landing.touchdown_time_s, cfg.landing.touchdown_time_s);
+  EXPECT_DOUBLE_EQ(p.hover_pwm_us, cfg.actuator.tau_esc0_us + cfg.plant.hover_tau_u_us());
   EXPECT_DOUBLE_EQ(p.spin_wait_us, 0.0);
   cli.baud = 1000000;
   EXPECT_EQ(parse_rig_params(cfg, cli).baud, 1000000);
@@ -324,6 +328,44 @@ TEST(SerialPort, RejectsWhatIsNotASerialPort) {
   }
 }
 
+TEST(SerialPort, OnePilotPerDeviceNamingTheRunningOne) {
+  RawPty pty;
+  SerialPort first(pty.slave, 115200);
+  const std::string pid = "pid " + std::to_string(::getpid());
+  // The lock file names the holder and is taken before the device is opened.
+  std::ifstream lock(DeviceLock::lock_file_for(pty.slave));
+  std::string owner;
+  std::getline(lock, owner);
+  EXPECT_EQ(owner, "duav_run " + pid);
+  // A second opener, through the same path or a symlink to it, is refused naming the first.
+  const std::string link = ::testing::TempDir() + "duav-lock-link";
+  ::unlink(link.c_str());
+  ASSERT_EQ(::symlink(pty.slave.c_str(), link.c_str()), 0);
+  for (const std::string& path : {pty.slave, link}) {
+    try {
+      SerialPort second(path, 115200);
+      ADD_FAILURE() << path;
+    } catch (const SerialError& e) {
+      EXPECT_NE(std::string(e.what()).find("in use by another pilot (duav_run " + pid),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  // The device itself is flock-ed too, for a pilot whose lock file lives elsewhere.
+  const int fd = ::open(pty.slave.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+  if (fd >= 0) {  // TIOCEXCL refuses the open itself without CAP_SYS_ADMIN
+    EXPECT_NE(::flock(fd, LOCK_EX | LOCK_NB), 0);
+    ::close(fd);
+  }
+  ::unlink(link.c_str());
+}
+
+TEST(SerialPort, TheLockIsReleasedWithThePort) {
+  RawPty pty;
+  { SerialPort first(pty.slave, 115200); }
+  EXPECT_NO_THROW(SerialPort(pty.slave, 115200));
+}
+
 TEST(SerialPort, ConfiguresRawModeAndSpeed) {
   RawPty pty;
   SerialPort port(pty.slave, 1000000);
@@ -419,7 +461,7 @@ RigParams rig_params(const std::string& device) {
   p.handshake_attempts = 3;
   p.error_storm_window_ticks = 50;
   p.error_storm_max_errors = 10;
-  p.safe_stop_ramp_us_per_s = 2500.0;
+  p.landing.touchdown_time_s = 0.2;  // 20 ticks on the ground end a descent
   return p;
 }
 
@@ -522,26 +564,57 @@ TEST(RigProcess, RefusesASpinWaitOfAPeriodOrMore) {
   EXPECT_NO_THROW(RigProcess{p});
 }
 
-TEST(RigProcess, SafeStopRampsDownThenDisarms) {
+TEST(RigProcess, SafeStopFliesTheDescentThenDisarms) {
   EmulatorThread emu(EmulatorParams{});
   RigProcess rig(rig_params(emu.device()));
   rig.start();
-  for (int k = 0; k < 10; ++k) rig.step(1500.0);
+  for (int k = 0; k < 10; ++k) rig.step(1500.0);  // below hover: still on the ground
   rig.safe_stop();
   const Counters c = rig.counters();
-  // 500 us at 2500 us/s and 100 Hz: 25 us per tick, 20 ticks.
-  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
+  // The loop did not land (last command above the minimum): safe_stop flies the Descent. On the
+  // ground (z = 0.39 mm) from its first reading, it is landed after touchdown_time_s = 20 fresh
+  // readings, the 20th tick the ESC minimum; stale ticks (a loaded machine) add to that.
+  EXPECT_GE(counter(c, "rig_safe_stop_ticks"), 20);
   EXPECT_EQ(counter(c, "rig_disarmed"), 1);
   emu.stop();
-  // The device saw a monotone descent from 1500 to 1000, then the DISARM.
+  // The device saw the floor (hover - 300 us = 1298 us, below the 1500 us it had: no climb),
+  // then the minimum, then the DISARM.
   std::vector<int> pwm;
   for (const auto& x : emu.rig().trace()) {
     if (!pwm.empty() || x.device_pwm_us == 1500) pwm.push_back(x.device_pwm_us);
   }
   ASSERT_FALSE(pwm.empty());
   for (std::size_t i = 1; i < pwm.size(); ++i) EXPECT_LE(pwm[i], pwm[i - 1]);
+  EXPECT_NE(std::find(pwm.begin(), pwm.end(), 1298), pwm.end());
   EXPECT_EQ(pwm.back(), 1000);
   EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
+}
+
+TEST(RigProcess, SensorRangeIsTheLasersSpanByHand) {
+  // Table 5 through the 10-bit ADC (0.78125 mm a code): code 0 reads 0.39 mm (the ground, within
+  // the range), code 1023 799.61 mm (saturated at the far end: outside).
+  const RigProcess rig(rig_params("/dev/null"));
+  const std::optional<SensorRange> r = rig.sensor_range();
+  ASSERT_TRUE(r);
+  EXPECT_DOUBLE_EQ(r->min_mm, 0.390625 - 0.78125);
+  EXPECT_DOUBLE_EQ(r->max_mm, 799.609375 - 0.390625);
+}
+
+TEST(RigProcess, NoiseBetweenFramesIsNoErrorStorm) {
+  // 1.6 kB/s of random bytes toward the host (issue 14): the decoder rejects them as it
+  // resynchronises, but no telemetry is lost, so the storm limit (10 in 50 ticks here) holds.
+  EmulatorParams ep;
+  ep.esc_arming_s = 0.1;
+  ep.faults.garbage_bytes_per_s = 1600.0;
+  EmulatorThread emu(ep);
+  RigProcess rig(rig_params(emu.device()));
+  rig.start();
+  for (int k = 0; k < 150; ++k) EXPECT_NO_THROW(rig.step(1500.0)) << k;
+  const Counters c = rig.counters();
+  EXPECT_GT(counter(c, "link_rejected_frames"), 10);  // the noise was there and was rejected
+  EXPECT_EQ(counter(c, "rig_error_storm"), 0);
+  rig.safe_stop();
+  emu.stop();
 }
 
 TEST(RigProcess, DryRunNeverArms) {
@@ -680,8 +753,10 @@ TEST(RigExperiment, AnExceptionInTheLoopDescendsAndDisarmsBeforeTheOutputsClose)
   ASSERT_EQ(sink.ends, 1);
   EXPECT_EQ(sink.summary.outcome, "error: timeseries.csv: disk full");
   const Counters& c = sink.summary.counters;
-  // Read after safe_stop: 500 us at 2500 us/s and 100 Hz = 20 ticks of descent, then DISARM.
-  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
+  // Read after safe_stop, which flew the Descent: on the ground at 1500 us, landed after the
+  // 20 fresh ticks of landing.touchdown_time_s (more if a loaded machine made some stale),
+  // then DISARM.
+  EXPECT_GE(counter(c, "rig_safe_stop_ticks"), 20);
   EXPECT_EQ(counter(c, "rig_disarmed"), 1);
   EXPECT_EQ(counter(c, "rig_link_lost"), 0);
   EXPECT_GE(counter(c, "link_acked_commands"), 29);
@@ -737,18 +812,59 @@ TEST(RigProcess, NoDeviceNoHandshake) {
   }
 }
 
+TEST(RigProcess, ADeviceArmedByAnotherSessionRefusesTheHandshake) {
+  // A pilot that got past the lock (another lock folder, another program) still cannot take the
+  // vehicle: the device refuses its HELLO while the first pilot flies (docs/protocol.md).
+  EmulatorParams ep;
+  ep.esc_arming_s = 0.1;
+  EmulatorThread emu(ep);
+  RigProcess first(rig_params(emu.device()));
+  first.start();
+  for (int k = 0; k < 5; ++k) first.step(1700.0);
+  // The second session speaks through its own link on the same pty (the lock is per open file
+  // description, so this bypasses it only in the test's own process: see the lock test above).
+  std::string error;
+  std::thread second([&] {
+    int fd = ::open(emu.device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+    if (fd < 0) {
+      error = "skip";
+      return;
+    }
+    duav_message_t hello{};
+    hello.type = DUAV_MSG_HELLO;
+    hello.version = DUAV_PROTOCOL_VERSION;
+    hello.seq = 4242;
+    std::uint8_t frame[DUAV_MAX_FRAME_SIZE];
+    const std::uint8_t n = duav_encode_frame(&hello, frame, sizeof frame);
+    (void)!::write(fd, frame, n);
+    ::close(fd);
+    error = "sent";
+  });
+  second.join();
+  if (error == "skip") GTEST_SKIP() << "TIOCEXCL keeps a second opener out without root";
+  // Every tick's reply is read by the first pilot's link, the ERROR included.
+  Measurement m;
+  for (int k = 0; k < 20; ++k) m = first.step(1700.0);
+  EXPECT_EQ(m.status, SampleStatus::kOk);
+  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1700.0);
+  EXPECT_GE(counter(first.counters(), "link_device_errors"), 1);
+  first.safe_stop();
+  emu.stop();
+  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
+}
+
 TEST(RigProcess, OtherProtocolVersionIsNamed) {
   try_realtime();
   RawPty pty;
   std::atomic<bool> stop{false};
-  // A device of protocol version 2: answers every frame with a version-2 DEVICE_INFO.
+  // A device of the next protocol version: answers every frame with such a DEVICE_INFO.
   std::thread device([&] {
     std::uint8_t payload[DUAV_MAX_PAYLOAD_SIZE];
     std::uint8_t length = 0;
     duav_message_t info{};
     info.type = DUAV_MSG_DEVICE_INFO;
     duav_encode_payload(&info, payload, sizeof payload, &length);
-    payload[0] = 2;
+    payload[0] = DUAV_PROTOCOL_VERSION + 1;
     const std::uint16_t crc = duav_crc16(payload, static_cast<std::uint8_t>(length - 2));
     payload[length - 2] = static_cast<std::uint8_t>(crc & 0xFF);
     payload[length - 1] = static_cast<std::uint8_t>(crc >> 8);
@@ -766,7 +882,10 @@ TEST(RigProcess, OtherProtocolVersionIsNamed) {
     rig.start();
     ADD_FAILURE();
   } catch (const SerialError& e) {
-    EXPECT_NE(std::string(e.what()).find("protocol version 2"), std::string::npos) << e.what();
+    EXPECT_NE(
+        std::string(e.what()).find("protocol version " + std::to_string(DUAV_PROTOCOL_VERSION + 1)),
+        std::string::npos)
+        << e.what();
   }
   stop = true;
   device.join();

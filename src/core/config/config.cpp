@@ -516,14 +516,35 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     cfg.safety.max_tracking_error_mm =
         s.number("max_tracking_error_mm", 0.0, NumberRange::non_negative());
     cfg.safety.max_stale_ticks = static_cast<int>(s.integer("max_stale_ticks", 0, 0, 1000000));
+    {
+      // Plausibility of the altitude reading (include/duav/sensor_check.hpp, docs/rig.md).
+      ConfigSection q = s.section("sensor");
+      SensorCheckParams& c = cfg.safety.sensor;
+      c.noise_band_mm = q.number("noise_band_mm", c.noise_band_mm, NumberRange::positive());
+      c.unmodelled_accel_mm_s2 =
+          q.number("unmodelled_accel_mm_s2", c.unmodelled_accel_mm_s2, NumberRange::non_negative());
+      c.max_speed_mm_s = q.number("max_speed_mm_s", c.max_speed_mm_s, NumberRange::positive());
+      q.finish();
+    }
     s.finish();
   }
   {
+    // The controlled descent (include/duav/descent.hpp; defaults and why: docs/rig.md).
     ConfigSection s = top.section("landing");
-    cfg.landing.pwm_ramp_us_per_s =
-        s.number("pwm_ramp_us_per_s", cfg.landing.pwm_ramp_us_per_s, NumberRange::positive());
-    cfg.landing.max_duration_s =
-        s.number("max_duration_s", cfg.landing.max_duration_s, NumberRange::positive());
+    LandingParams& l = cfg.landing;
+    l.sink_rate_mm_s = s.number("sink_rate_mm_s", l.sink_rate_mm_s, NumberRange::positive());
+    l.velocity_gain_us_per_mm_s =
+        s.number("velocity_gain_us_per_mm_s", l.velocity_gain_us_per_mm_s, NumberRange::positive());
+    l.floor_below_hover_us =
+        s.number("floor_below_hover_us", l.floor_below_hover_us, NumberRange::positive());
+    l.brake_above_hover_us =
+        s.number("brake_above_hover_us", l.brake_above_hover_us, NumberRange::non_negative());
+    l.velocity_window_s =
+        s.number("velocity_window_s", l.velocity_window_s, NumberRange::positive());
+    l.touchdown_altitude_mm =
+        s.number("touchdown_altitude_mm", l.touchdown_altitude_mm, NumberRange::non_negative());
+    l.touchdown_time_s = s.number("touchdown_time_s", l.touchdown_time_s, NumberRange::positive());
+    l.max_duration_s = s.number("max_duration_s", l.max_duration_s, NumberRange::positive());
     // The descent counts its ticks as the run does (a ceil that would overflow at 1e300 s).
     if (cfg.landing.max_duration_s / cfg.run.sample_time_s > kMaxRunTicks) {
       if (const auto problem =

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <exception>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -133,6 +134,8 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
   TickRecord rec;
   Abort abort;
   std::int64_t tick = 0;
+  std::int64_t descent_ticks = -1;  // -1: no descent flown
+  DescentEnd descent_end = DescentEnd::kFlying;
   auto finish = [&](std::string outcome) {
     summary.outcome = std::move(outcome);
     summary.final_phase = RunPhase::kDone;
@@ -141,6 +144,12 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     summary.counters = process_.counters();
     for (auto& c : controller_.counters()) summary.counters.push_back(std::move(c));
     if (pace) summary.counters.emplace_back("missed_deadlines", pacer.missed_deadlines());
+    if (descent_ticks >= 0) {
+      // The descent's record (docs/rig.md, "Landing"): how long, and whether it saw the ground.
+      summary.counters.emplace_back("landing_ticks", descent_ticks);
+      summary.counters.emplace_back("landing_touchdown",
+                                    descent_end == DescentEnd::kLanded ? 1 : 0);
+    }
     summary.ticks = tick;
     summary.wall_time_s = static_cast<double>(monotonic_ns() - wall_start_ns) * 1e-9;
   };
@@ -154,6 +163,12 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     emit_phase(RunPhase::kRunning, "running", m.t_s);
     int stale_run = 0;
     double last_zdot_mm_s = 0.0;  // carried into the landing's records
+    // The reading's plausibility, where the process says what its sensor can read (the rig).
+    const std::optional<SensorRange> range = process_.sensor_range();
+    std::optional<SensorCheck> sensor;
+    if (range)
+      sensor.emplace(options_.safety.sensor, *range, options_.landing.touchdown_altitude_mm, dt,
+                     options_.hover_pwm_us, options_.b_mm_s2_per_us);
 
     for (; tick < n_ticks; ++tick) {
       const double t = static_cast<double>(tick) * dt;
@@ -177,10 +192,11 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       metrics.add(t, error, cmd.tau_u_applied_us, cmd.saturated, dt);
 
       const double control_error_mm = m.z_mm - tracked.z_mm;
-      rec.command = cmd;  // the landing starts from the last command, emitted or not
+      rec.command = cmd;
       // The record only for a tick a sink receives: a sweep runs without sinks, and the wall
       // clock read alone was a twentieth of its tick.
-      if (!sinks_.empty() && tick % decimation == 0) {
+      const bool emit = !sinks_.empty() && tick % decimation == 0;
+      if (emit) {
         rec.tick = tick;
         rec.t_s = t;
         rec.wall_time_us = wall_clock_us();
@@ -192,15 +208,20 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         rec.control_error_mm = control_error_mm;
         rec.gains = controller_.telemetry();
         rec.phase = RunPhase::kRunning;
-        for (auto* s : sinks_) s->on_tick(rec);
       }
 
+      const SensorFault sensor_fault =
+          sensor ? sensor->update(m.z_mm, m.status != SampleStatus::kStale, cmd.pwm_us,
+                                  wall_clock ? static_cast<double>(monotonic_ns()) * 1e-9 : t)
+                 : SensorFault::kNone;
       if (controller_.faulted()) {
         // An external controller that stopped answering: its last command was held as long as
         // allowed (controller.external.hold_ticks).
         abort = {true, controller_.fault(), RunPhase::kFailsafe};
       } else if (cmd.status == CommandStatus::kNonFinite) {
         abort = {true, "controller returned a non-finite command", RunPhase::kLanding};
+      } else if (sensor_fault != SensorFault::kNone) {
+        abort = {true, sensor->reason(), RunPhase::kFailsafe};
       } else if (m.status == SampleStatus::kFailsafe) {
         abort = {true, "device reports failsafe", RunPhase::kFailsafe};
       } else if (options_.safety.max_altitude_mm > 0.0 &&
@@ -222,58 +243,70 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
         abort = {true, "lost link: no telemetry for " + std::to_string(stale_run) + " ticks",
                  RunPhase::kFailsafe};
       }
-      if (abort.requested) {
-        ++tick;
-        break;
+      // An aborting tick's command is never sent: the descent's first command replaces it, and
+      // the descent records this tick with what was sent.
+      if (abort.requested) break;
+      if (emit) {
+        for (auto* s : sinks_) s->on_tick(rec);
       }
       if (pace) pacer.wait_for_tick(tick + 1);
       m = process_.step(cmd.pwm_us);
     }
 
-    if (abort.requested) {
-      if (abort.phase != RunPhase::kLanding) {
-        emit_phase(abort.phase, abort.reason, static_cast<double>(tick) * dt);
+    // The controlled descent (duav/descent.hpp) after every abort, and after a completed run on
+    // a process that must land; a simulated run that completed ends where it ended, so that its
+    // records are those of the run. Then the safest state (the rig disarms here), before the
+    // counters are read, so that summary.json includes the descent.
+    if (abort.requested || process_.lands_after_run()) {
+      const double t_start = static_cast<double>(tick) * dt;
+      if (abort.requested && abort.phase != RunPhase::kLanding) {
+        emit_phase(abort.phase, abort.reason, t_start);
       }
-      emit_phase(RunPhase::kLanding, "controlled descent: " + abort.reason,
-                 static_cast<double>(tick) * dt);
-      // Controlled descent: ramp the PWM from where it is to the ESC minimum.
+      emit_phase(RunPhase::kLanding,
+                 abort.requested ? "controlled descent: " + abort.reason
+                                 : std::string("controlled descent after the run"),
+                 t_start);
       const ActuatorLimits& lim = chain_.limits();
-      // The landing's records carry the last estimate and gains of the run (the controller is
-      // no longer updated), whether or not that last tick was emitted.
-      rec.zdot_estimate_mm_s = last_zdot_mm_s;
+      Descent descent(options_.landing,
+                      DescentVehicle{options_.hover_pwm_us, lim.pwm_min_us, lim.pwm_max_us, dt});
+      descent.start(last_zdot_mm_s);
+      // The descent's records carry the last gains of the run (the controller is no longer
+      // updated); the reference goes on as defined, so that the error column stays meaningful.
       rec.gains = controller_.telemetry();
-      double pwm = chain_.last_pwm_us();
-      const std::int64_t max_ticks =
-          static_cast<std::int64_t>(std::ceil(options_.landing.max_duration_s / dt));
-      for (std::int64_t k = 0; k < max_ticks && pwm > lim.pwm_min_us; ++k, ++tick) {
-        pwm = std::max(lim.pwm_min_us, pwm - options_.landing.pwm_ramp_us_per_s * dt);
-        if (pace) pacer.wait_for_tick(tick + 1);
-        m = process_.step(pwm);
-        rec.tick = tick;
-        rec.t_s = static_cast<double>(tick) * dt;
-        rec.wall_time_us = wall_clock_us();
-        rec.ref = reference_.at(rec.t_s);
-        rec.tracked = rec.ref;
-        rec.meas = m;
-        rec.error_mm = (std::isfinite(m.z_true_mm) ? m.z_true_mm : m.z_mm) - rec.ref.z_mm;
-        rec.control_error_mm = m.z_mm - rec.ref.z_mm;
-        rec.command = CommandOutput{rec.command.tau_u_requested_us,
-                                    pwm - lim.tau_esc0_us,
-                                    pwm,
-                                    false,
-                                    false,
-                                    CommandStatus::kOk};
-        rec.phase = RunPhase::kLanding;
-        if (tick % decimation == 0) {
+      for (;;) {
+        // A sensor found implausible is not believed again in this flight: the descent flies
+        // blind at its floor to the timeout (duav/descent.hpp).
+        const bool trusted =
+            m.status != SampleStatus::kStale && (!sensor || sensor->fault() == SensorFault::kNone);
+        const DescentCommand d = descent.update(m.z_mm, trusted);
+        if (!sinks_.empty() && tick % decimation == 0) {
+          rec.tick = tick;
+          rec.t_s = static_cast<double>(tick) * dt;
+          rec.wall_time_us = wall_clock_us();
+          rec.ref = reference_.at(rec.t_s);
+          rec.tracked = rec.ref;
+          rec.meas = m;
+          rec.zdot_estimate_mm_s = d.zdot_mm_s;
+          rec.error_mm = (std::isfinite(m.z_true_mm) ? m.z_true_mm : m.z_mm) - rec.ref.z_mm;
+          rec.control_error_mm = m.z_mm - rec.ref.z_mm;
+          rec.command = CommandOutput{rec.command.tau_u_requested_us,
+                                      d.pwm_us - lim.tau_esc0_us,
+                                      d.pwm_us,
+                                      false,
+                                      false,
+                                      CommandStatus::kOk};
+          rec.phase = RunPhase::kLanding;
           for (auto* s : sinks_) s->on_tick(rec);
         }
+        if (pace) pacer.wait_for_tick(tick + 1);
+        m = process_.step(d.pwm_us);
+        ++tick;
+        if (d.done) break;
       }
-      process_.safe_stop();
-    } else {
-      // A completed run ends in the safest state too (the rig descends and disarms here), before
-      // the counters are read so that summary.json includes that last stretch.
-      process_.safe_stop();
+      descent_ticks = descent.ticks();
+      descent_end = descent.end();
     }
+    process_.safe_stop();
   } catch (...) {
     // The vehicle first: nothing else is attempted before the process is in its safest state.
     process_.safe_stop();
