@@ -433,7 +433,7 @@ TEST(ExternalControllerLoop, TheRemotePidReproducesTheBuiltInOneExactlyThroughSa
 TEST(ExternalControllerLoop, AControllerThatStopsAnsweringIsHeldThenLandedInFailsafe) {
   const ExperimentConfig cfg = load_config(
       kConfigs + "sim_pid.yaml", {"run.duration_s=10", "reference.type=hold", "reference.z_mm=100",
-                                  "integrator.method=rk4", "landing.pwm_ramp_us_per_s=1000"});
+                                  "integrator.method=rk4"});
   Fixture f;
   auto pid = make_controller(cfg.controller);
   f.shared.respond = [&](const ControllerRequest& r) {
@@ -460,7 +460,8 @@ TEST(ExternalControllerLoop, AControllerThatStopsAnsweringIsHeldThenLandedInFail
   EXPECT_EQ(log.requested[1001], log.requested[999]);
   for (std::size_t k = 3000; k <= 3003; ++k) EXPECT_EQ(log.requested[k], log.requested[2999]);
   for (double tau : log.requested) EXPECT_TRUE(std::isfinite(tau) && std::fabs(tau) < 1000.0);
-  // Failsafe at tick 3003 (the fourth miss), then the landing ramps to the ESC minimum.
+  // Failsafe at tick 3003 (the fourth miss), then the descent (duav/descent.hpp) lands and ends
+  // at the ESC minimum.
   EXPECT_EQ(log.phases[3003], RunPhase::kRunning);
   EXPECT_EQ(log.phases[3004], RunPhase::kLanding);
   ASSERT_GE(log.phase_changes.size(), 3u);

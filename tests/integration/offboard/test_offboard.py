@@ -184,7 +184,7 @@ def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, device_kind
     try:
         sets = board.base_sets + rigtest.BRIEF + [
             "controller.type=external", f"controller.external.lcm_url={BUS_URL}",
-            "output.csv_decimation=1", "landing.pwm_ramp_us_per_s=400"]
+            "output.csv_decimation=1"]
         proc = subprocess.Popen(
             ns.cmd([duav_run, "--config", CONFIGS / "hw_pid.yaml", "--output", out, "--quiet",
                     "--hw", board.device, *rigtest.set_args(sets)]),
@@ -212,8 +212,9 @@ def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, device_kind
     for before, row in zip(running[-12:-1], held):
         assert row["tau_u_req_us"] == before["tau_u_us"]
     assert float(held[0]["z_meas_mm"]) > 5.0  # in the air when the controller died
-    # Then the descent to the ESC minimum, and the device disarmed.
+    # Then the descent (docs/rig.md, "Landing"): never above hover thrust while not braking a
+    # fast sink, a touchdown detected, the ESC minimum, and the device disarmed.
     pwm = [float(r["tau_esc_us"]) for r in landing]
-    assert all(b <= a + 1e-9 for a, b in zip(pwm, pwm[1:])) and pwm[-1] == pytest.approx(1000.0)
-    assert c["rig_disarmed"] == 1
+    assert pwm[-1] == pytest.approx(1000.0)
+    assert c["landing_touchdown"] == 1 and c["rig_disarmed"] == 1
     assert final_pwm_us == pytest.approx(1000.0, abs=0.5)

@@ -134,7 +134,7 @@ def test_corruption_storm_lands_and_disarms(duav_run, emulator, tmp_path):
     trace = emu.stop()
     c = check_failed_run(r, "protocol error storm")
     assert c["rig_error_storm"] == 1 and c["rig_link_lost"] == 0
-    # safe_stop ramped down (one SET_PWM per tick at landing.pwm_ramp_us_per_s) and disarmed,
+    # safe_stop flew the descent (duav/descent.hpp, one SET_PWM per tick) and disarmed,
     # before summary.json was written; had every DISARM been lost, the watchdog took over. The
     # ESC ends at minimum either way, and the counter says which.
     assert c["rig_safe_stop_ticks"] > 0
