@@ -52,7 +52,7 @@ class Recorder final : public TelemetrySink {
   void on_tick(const TickRecord& t) override {
     if (t.tick % decimation_ == 0) ticks.push_back(t);
   }
-  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_phase(const PhaseEvent&) override {}
   void on_run_end(const RunSummary& s) override { summary = s; }
   std::vector<TickRecord> ticks;
   RunSummary summary;

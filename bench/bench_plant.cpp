@@ -218,7 +218,7 @@ class TrajectorySink final : public TelemetrySink {
   void on_tick(const TickRecord& tick) override {
     if (tick.phase == RunPhase::kRunning) z_->push_back(tick.meas.z_true_mm);
   }
-  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_phase(const PhaseEvent&) override {}
   void on_run_end(const RunSummary&) override {}
 
  private:

@@ -46,6 +46,12 @@ struct ExternalControllerParams {
 
 const char* to_string(ExternalControllerParams::Timing timing);
 
+/// The names of its counters (Controller::counters(): summary.json, summary_t, and the fields of
+/// status_t): ticks without a valid reply, replies after their tick, replies rejected.
+inline constexpr const char* kExternalMissedTicks = "external_missed_ticks";
+inline constexpr const char* kExternalLateReplies = "external_late_replies";
+inline constexpr const char* kExternalRejectedReplies = "external_rejected_replies";
+
 /// One tick's question to the external controller (controller_input_t).
 struct ControllerRequest {
   std::int64_t tick = 0;  ///< -1: the ping before the run

@@ -125,7 +125,7 @@ class IdentificationRecorder final : public TelemetrySink {
  public:
   void on_run_start(const RunInfo&) override {}
   void on_tick(const TickRecord& tick) override;
-  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_phase(const PhaseEvent&) override {}
   void on_run_end(const RunSummary&) override {}
   const IdentificationData& data() const { return data_; }
 

@@ -21,7 +21,7 @@ class CsvSink final : public TelemetrySink {
   CsvSink(const std::string& path, int decimation);
   void on_run_start(const RunInfo&) override {}
   void on_tick(const TickRecord& tick) override;
-  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_phase(const PhaseEvent&) override {}
   void on_run_end(const RunSummary&) override;
 
  private:
@@ -37,7 +37,7 @@ class SummaryJsonSink final : public TelemetrySink {
   explicit SummaryJsonSink(std::string path) : path_(std::move(path)) {}
   void on_run_start(const RunInfo& info) override { info_ = info; }
   void on_tick(const TickRecord&) override {}
-  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_phase(const PhaseEvent&) override {}
   void on_run_end(const RunSummary& summary) override;
 
  private:

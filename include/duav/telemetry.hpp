@@ -72,6 +72,16 @@ inline int telemetry_decimation(double rate_hz, double sample_time_s) {
   return std::max(1, static_cast<int>(std::lround(1.0 / (rate_hz * sample_time_s))));
 }
 
+/// A change of run phase, as in status_t.
+struct PhaseEvent {
+  RunPhase phase = RunPhase::kRunning;
+  std::string message;  ///< why the phase changed
+  double t_s = 0.0;     ///< experiment time of the change
+  /// The controller's counters at the change (Controller::counters(): an external controller's
+  /// missed ticks, late and rejected replies; empty for a built-in one).
+  Counters controller_counters;
+};
+
 /// Final result of a run, as in summary.json and summary_t.
 struct RunSummary {
   std::string run_id;
@@ -93,7 +103,7 @@ class TelemetrySink {
   virtual ~TelemetrySink() = default;
   virtual void on_run_start(const RunInfo& info) = 0;
   virtual void on_tick(const TickRecord& tick) = 0;
-  virtual void on_phase(RunPhase phase, const std::string& message, double t_s) = 0;
+  virtual void on_phase(const PhaseEvent& event) = 0;
   virtual void on_run_end(const RunSummary& summary) = 0;
 };
 

@@ -34,6 +34,7 @@
 
 #include "duav/command_t.hpp"
 #include "duav/error.hpp"
+#include "duav/external_controller.hpp"
 #include "duav/gains_t.hpp"
 #include "duav/run_info_t.hpp"
 #include "duav/state_t.hpp"
@@ -101,6 +102,14 @@ std::int64_t wall_clock_now_us() {
 
 std::int64_t experiment_time_to_utime(double t_s) {
   return std::llround(t_s * 1e6);
+}
+
+/// The value of the counter `name`, 0 when there is none.
+std::int64_t counter(const Counters& counters, const char* name) {
+  for (const auto& [n, value] : counters) {
+    if (n == name) return value;
+  }
+  return 0;
 }
 
 // One byte swap and one store each (a byte-by-byte loop compiles to a stack round trip that
@@ -295,14 +304,18 @@ class LcmSink final : public TelemetrySink {
     ring_.publish();
   }
 
-  void on_phase(RunPhase phase, const std::string& message, double t_s) override {
+  void on_phase(const PhaseEvent& event) override {
     if (!transport_) return;
     status_t msg;
-    msg.utime = wall_clock_ ? wall_clock_now_us() : experiment_time_to_utime(t_s);
-    msg.t_s = t_s;
-    msg.phase = static_cast<std::int8_t>(phase);
-    msg.phase_name = to_string(phase);
-    msg.message = message;
+    msg.utime = wall_clock_ ? wall_clock_now_us() : experiment_time_to_utime(event.t_s);
+    msg.t_s = event.t_s;
+    msg.phase = static_cast<std::int8_t>(event.phase);
+    msg.phase_name = to_string(event.phase);
+    msg.message = event.message;
+    // A built-in controller has none of these counters: 0.
+    msg.external_missed_ticks = counter(event.controller_counters, kExternalMissedTicks);
+    msg.external_late_replies = counter(event.controller_counters, kExternalLateReplies);
+    msg.external_rejected_replies = counter(event.controller_counters, kExternalRejectedReplies);
     emit(channel_status_, msg, msg.utime);
   }
 

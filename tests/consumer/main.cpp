@@ -30,7 +30,7 @@ class RmseSink : public duav::TelemetrySink {
     sum_sq_ += r.error_mm * r.error_mm;
     ++n_;
   }
-  void on_phase(duav::RunPhase, const std::string&, double) override {}
+  void on_phase(const duav::PhaseEvent&) override {}
   void on_run_end(const duav::RunSummary&) override {}
   double rmse_mm() const { return std::sqrt(sum_sq_ / static_cast<double>(n_)); }
   std::int64_t samples() const { return n_; }

@@ -29,7 +29,7 @@ class ErrorWatch final : public TelemetrySink {
     if (t.t_s > 250.0)
       late_max_abs_error_mm = std::max(late_max_abs_error_mm, std::fabs(t.error_mm));
   }
-  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_phase(const PhaseEvent&) override {}
   void on_run_end(const RunSummary&) override {}
   bool finite = true;
   double late_max_abs_error_mm = 0.0;

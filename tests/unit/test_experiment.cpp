@@ -91,9 +91,9 @@ class RecordingSink final : public TelemetrySink {
  public:
   void on_run_start(const RunInfo&) override { ++starts; }
   void on_tick(const TickRecord& t) override { ticks.push_back(t); }
-  void on_phase(RunPhase p, const std::string& msg, double) override {
-    phases.push_back(p);
-    messages.push_back(msg);
+  void on_phase(const PhaseEvent& e) override {
+    phases.push_back(e.phase);
+    messages.push_back(e.message);
   }
   void on_run_end(const RunSummary& s) override { summary = s; }
   int starts = 0;
@@ -341,7 +341,7 @@ class EndOrderSink final : public TelemetrySink {
       : process_(p), throw_at_end_(throw_at_end) {}
   void on_run_start(const RunInfo&) override {}
   void on_tick(const TickRecord&) override {}
-  void on_phase(RunPhase p, const std::string&, double) override { phases.push_back(p); }
+  void on_phase(const PhaseEvent& e) override { phases.push_back(e.phase); }
   void on_run_end(const RunSummary& s) override {
     summary = s;
     safe_stops_at_end = process_.safe_stops;

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <lcm/lcm-cpp.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <deque>
@@ -17,7 +19,9 @@
 #include "duav/config.hpp"
 #include "duav/error.hpp"
 #include "duav/external_controller.hpp"
+#include "duav/lcm_sinks.hpp"
 #include "duav/runner.hpp"
+#include "duav/status_t.hpp"
 
 namespace duav {
 namespace {
@@ -385,16 +389,19 @@ class CommandLog final : public TelemetrySink {
     pwm.push_back(t.command.pwm_us);
     phases.push_back(t.phase);
   }
-  void on_phase(RunPhase p, const std::string& m, double) override {
-    phase_changes.emplace_back(p, m);
+  void on_phase(const PhaseEvent& e) override {
+    phase_changes.emplace_back(e.phase, e.message);
+    phase_counters.push_back(e.controller_counters);
   }
   void on_run_end(const RunSummary&) override {}
   std::vector<double> requested, pwm;
   std::vector<RunPhase> phases;
   std::vector<std::pair<RunPhase, std::string>> phase_changes;
+  std::vector<Counters> phase_counters;  ///< the controller's, at each phase change
 };
 
-RunSummary fly(const ExperimentConfig& cfg, Controller& controller, CommandLog* log = nullptr) {
+RunSummary fly(const ExperimentConfig& cfg, Controller& controller, CommandLog* log = nullptr,
+               TelemetrySink* also = nullptr) {
   auto process = make_simulated_process(cfg);
   auto reference = make_reference(cfg.reference);
   ExperimentOptions options = make_experiment_options(cfg, RunSettings{});
@@ -402,6 +409,7 @@ RunSummary fly(const ExperimentConfig& cfg, Controller& controller, CommandLog* 
   Experiment exp(*process, controller, *reference, CommandChain(cfg.actuator),
                  VelocityEstimator(cfg.estimator), options);
   if (log) exp.add_sink(log);
+  if (also) exp.add_sink(also);
   return exp.run(RunInfo{}).summary;
 }
 
@@ -432,8 +440,8 @@ TEST(ExternalControllerLoop, TheRemotePidReproducesTheBuiltInOneExactlyThroughSa
 // actuator.
 TEST(ExternalControllerLoop, AControllerThatStopsAnsweringIsHeldThenLandedInFailsafe) {
   const ExperimentConfig cfg = load_config(
-      kConfigs + "sim_pid.yaml", {"run.duration_s=10", "reference.type=hold", "reference.z_mm=100",
-                                  "integrator.method=rk4"});
+      kConfigs + "sim_pid.yaml",
+      {"run.duration_s=10", "reference.type=hold", "reference.z_mm=100", "integrator.method=rk4"});
   Fixture f;
   auto pid = make_controller(cfg.controller);
   f.shared.respond = [&](const ControllerRequest& r) {
@@ -460,13 +468,81 @@ TEST(ExternalControllerLoop, AControllerThatStopsAnsweringIsHeldThenLandedInFail
   EXPECT_EQ(log.requested[1001], log.requested[999]);
   for (std::size_t k = 3000; k <= 3003; ++k) EXPECT_EQ(log.requested[k], log.requested[2999]);
   for (double tau : log.requested) EXPECT_TRUE(std::isfinite(tau) && std::fabs(tau) < 1000.0);
-  // Failsafe at tick 3003 (the fourth miss), then the descent (duav/descent.hpp) lands and ends
-  // at the ESC minimum.
-  EXPECT_EQ(log.phases[3003], RunPhase::kRunning);
-  EXPECT_EQ(log.phases[3004], RunPhase::kLanding);
+  // Failsafe at tick 3003 (the fourth miss): its command is never sent, the descent
+  // (duav/descent.hpp) records it with its own first command, lands and ends at the ESC minimum.
+  EXPECT_EQ(log.phases[3002], RunPhase::kRunning);
+  EXPECT_EQ(log.phases[3003], RunPhase::kLanding);
   ASSERT_GE(log.phase_changes.size(), 3u);
   EXPECT_EQ(log.phase_changes[1].first, RunPhase::kFailsafe);
   EXPECT_EQ(log.pwm.back(), cfg.actuator.pwm_min_us);
+}
+
+/// The status_t messages of a run, in order.
+struct StatusLog {
+  void handle(const lcm::ReceiveBuffer*, const std::string&, const status_t* m) {
+    messages.push_back(*m);
+  }
+  std::vector<status_t> messages;
+};
+
+// Every status_t carries the external controller's counts at its phase change (issue 17): a user
+// watching DUAV_STATUS sees the misses that led to the failsafe, as summary.json counts them.
+TEST(ExternalControllerLoop, StatusCarriesTheMissedLateAndRejectedCountsAtEachPhaseChange) {
+  const ExperimentConfig cfg = load_config(
+      kConfigs + "sim_pid.yaml",
+      {"run.duration_s=5", "reference.type=hold", "reference.z_mm=100", "integrator.method=rk4"});
+  Fixture f;
+  auto pid = make_controller(cfg.controller);
+  f.shared.respond = [&](const ControllerRequest& r) {
+    if (r.tick == 1000) return reply(r.tick, 5.0e4);  // out of range: rejected, a miss
+    if (r.tick >= 2000) {
+      Answer a;
+      a.silent = true;  // the controller is gone
+      return a;
+    }
+    Answer a = remote_pid(*pid, r);
+    // 0.7 ms after its publish, past the 0.5 ms deadline: a miss, and a late reply once it
+    // arrives (during tick 1504's wait, after the replies of ticks 1501-1504 at 0.05 ms each).
+    if (r.tick == 1500) a.latency_ns = 700'000;
+    return a;
+  };
+  auto external = f.make(params(ExternalControllerParams::Timing::kDeadline));
+
+  lcm::LCM bus("memq://");
+  ASSERT_TRUE(bus.good());
+  StatusLog statuses;
+  bus.subscribe(kChannelStatus, &StatusLog::handle, &statuses);
+  TelemetryParams telemetry;
+  telemetry.rate_hz = 10.0;  // the ticks are not what this test reads
+  auto publisher = make_lcm_publisher(bus.getUnderlyingLCM(), telemetry);
+  const RunSummary s = fly(cfg, *external, nullptr, publisher.get());
+  publisher.reset();  // sends what is queued
+  while (bus.handleTimeout(0) > 0) {
+  }
+
+  // Misses: tick 1000 (rejected), 1500 (late), then 2000-2003, the fourth of which faults
+  // (hold_ticks 3).
+  EXPECT_EQ(s.outcome.rfind("aborted: external controller: no valid reply for 4 consecutive", 0),
+            0u)
+      << s.outcome;
+  EXPECT_EQ(counter(s.counters, kExternalMissedTicks), 1 + 1 + 4);
+  EXPECT_EQ(counter(s.counters, kExternalLateReplies), 1);
+  EXPECT_EQ(counter(s.counters, kExternalRejectedReplies), 1);
+
+  const std::vector<std::int8_t> phases = {status_t::PHASE_RUNNING, status_t::PHASE_FAILSAFE,
+                                           status_t::PHASE_LANDING, status_t::PHASE_DONE};
+  ASSERT_EQ(statuses.messages.size(), phases.size());
+  for (std::size_t i = 0; i < phases.size(); ++i) {
+    const status_t& m = statuses.messages[i];
+    EXPECT_EQ(m.phase, phases[i]) << i;
+    // At the start nothing has been missed; from the failsafe on, the counts of the summary (the
+    // descent no longer asks the controller).
+    const bool start = i == 0;
+    EXPECT_EQ(m.external_missed_ticks, start ? 0 : 6) << m.phase_name;
+    EXPECT_EQ(m.external_late_replies, start ? 0 : 1) << m.phase_name;
+    EXPECT_EQ(m.external_rejected_replies, start ? 0 : 1) << m.phase_name;
+  }
+  EXPECT_DOUBLE_EQ(statuses.messages[1].t_s, 2.003);  // the fourth miss of the silence
 }
 
 TEST(ExternalControllerConfig, KeysAreValidatedOnceWithTheirDefaultsFromTheActuator) {

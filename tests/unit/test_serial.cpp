@@ -715,7 +715,7 @@ class EndSink final : public TelemetrySink {
   void on_tick(const TickRecord&) override {
     if (++ticks == throw_at_tick_) throw Error("timeseries.csv: disk full");
   }
-  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_phase(const PhaseEvent&) override {}
   void on_run_end(const RunSummary& s) override {
     summary = s;
     ++ends;

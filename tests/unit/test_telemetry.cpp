@@ -129,7 +129,8 @@ void feed(TelemetrySink& sink, const RunInfo& info) {
   sink.on_tick(make_tick(0, 0.0));
   // 2999.6 us rounds to 3000: utime is round(t_s * 1e6), not a truncation.
   sink.on_tick(make_tick(1, 0.0029996));
-  sink.on_phase(RunPhase::kDone, "reference finished", 280.0);
+  // A built-in controller has no counters: status_t's external counts are 0.
+  sink.on_phase(PhaseEvent{RunPhase::kDone, "reference finished", 280.0, {}});
   sink.on_run_end(make_summary());
 }
 
@@ -205,6 +206,9 @@ void expect_status(const status_t& m, std::int64_t utime) {
   EXPECT_EQ(m.phase, status_t::PHASE_DONE);
   EXPECT_EQ(m.phase_name, "done");
   EXPECT_EQ(m.message, "reference finished");
+  EXPECT_EQ(m.external_missed_ticks, 0);
+  EXPECT_EQ(m.external_late_replies, 0);
+  EXPECT_EQ(m.external_rejected_replies, 0);
 }
 
 void expect_summary(const summary_t& m, std::int64_t utime) {
@@ -287,6 +291,34 @@ TEST(LcmPublisher, EveryTypeCrossesMemqWithItsFieldsIntact) {
   feed(*sink, make_run_info());
   dispatch_all(bus);
   expect_simulation_run(recorder.messages, "RUN7_");
+}
+
+TEST(LcmPublisher, StatusCarriesTheExternalControllersCountsByName) {
+  lcm::LCM bus("memq://");
+  Recorder recorder;
+  bus.subscribe("DUAV_STATUS", &Recorder::handle, &recorder);
+  auto sink = make_lcm_publisher(bus.getUnderlyingLCM(), TelemetryParams{});
+  RunInfo info = make_run_info();
+  info.controller = "external";
+  sink->on_run_start(info);
+  // Found by name, in any order, among counters of other meaning.
+  sink->on_phase(PhaseEvent{RunPhase::kFailsafe,
+                            "external controller: no valid reply for 11 consecutive ticks",
+                            12.5,
+                            {{"external_rejected_replies", 3},
+                             {"something_else", 99},
+                             {"external_missed_ticks", 17},
+                             {"external_late_replies", 5}}});
+  sink.reset();
+  dispatch_all(bus);
+  ASSERT_EQ(recorder.messages.size(), 1u);
+  const status_t m = decode<status_t>(recorder.messages[0]);
+  EXPECT_EQ(m.utime, 12'500'000);
+  EXPECT_EQ(m.phase, status_t::PHASE_FAILSAFE);
+  EXPECT_EQ(m.message, "external controller: no valid reply for 11 consecutive ticks");
+  EXPECT_EQ(m.external_missed_ticks, 17);
+  EXPECT_EQ(m.external_late_replies, 5);
+  EXPECT_EQ(m.external_rejected_replies, 3);
 }
 
 TEST(LcmPublisher, RigRunsStampEveryMessageWithTheWallClock) {

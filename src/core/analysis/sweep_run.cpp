@@ -38,7 +38,7 @@ class SummaryCapture final : public TelemetrySink {
  public:
   void on_run_start(const RunInfo& info) override { info_ = info; }
   void on_tick(const TickRecord&) override {}
-  void on_phase(RunPhase, const std::string&, double) override {}
+  void on_phase(const PhaseEvent&) override {}
   void on_run_end(const RunSummary& summary) override { json_ = summary_to_json(info_, summary); }
   const std::string& json() const { return json_; }
 

@@ -120,9 +120,9 @@ class ExternalController final : public Controller {
   const ControllerTelemetry& telemetry() const override { return telemetry_; }
 
   Counters counters() const override {
-    return {{"external_missed_ticks", missed_},
-            {"external_late_replies", late_},
-            {"external_rejected_replies", rejected_}};
+    return {{kExternalMissedTicks, missed_},
+            {kExternalLateReplies, late_},
+            {kExternalRejectedReplies, rejected_}};
   }
 
   bool faulted() const override { return !fault_.empty(); }

@@ -120,8 +120,13 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
   summary.controller = info.controller;
   const std::int64_t wall_start_ns = monotonic_ns();
 
-  auto emit_phase = [&](RunPhase phase, const std::string& message, double t_s) {
-    for (auto* s : sinks_) s->on_phase(phase, message, t_s);
+  // Each phase change carries the controller's counters at that moment (status_t).
+  auto phase_event = [&](RunPhase phase, std::string message, double t_s) {
+    return PhaseEvent{phase, std::move(message), t_s, controller_.counters()};
+  };
+  auto emit_phase = [&](RunPhase phase, std::string message, double t_s) {
+    const PhaseEvent event = phase_event(phase, std::move(message), t_s);
+    for (auto* s : sinks_) s->on_phase(event);
   };
 
   const bool prefilter = options_.reference_prefilter_time_constant_s > 0.0;
@@ -319,7 +324,7 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
     }
     for (auto* s : sinks_) {
       try {
-        s->on_phase(RunPhase::kDone, summary.outcome, static_cast<double>(tick) * dt);
+        s->on_phase(phase_event(RunPhase::kDone, summary.outcome, static_cast<double>(tick) * dt));
         s->on_run_end(summary);
       } catch (...) {
       }
