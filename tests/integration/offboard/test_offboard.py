@@ -46,6 +46,12 @@ def rows(out: pathlib.Path):
         return list(csv.DictReader(f))
 
 
+def statuses(out: pathlib.Path):
+    """The run's status_t messages (DUAV_STATUS) from run.lcmlog, as duav.lcmlog reads them."""
+    from duav import lcmlog
+    return lcmlog.read_log(out / "run.lcmlog")["DUAV_STATUS"]
+
+
 def test_python_pid_reproduces_the_builtin_pid(ns, duav_run, tmp_path):
     # configs/sim_pid.yaml for its first 40 s (both ramps' corners and the hold); the whole 280 s
     # is the benchmark of docs/performance.md, with the same result.
@@ -131,6 +137,13 @@ def test_bad_replies_are_counted_and_never_applied(ns, duav_run, tmp_path):
     assert c["external_rejected_replies"] == 5
     assert c["external_missed_ticks"] == 3  # 300, 400, 500: answered, rejected, held
     assert c["external_late_replies"] == 0
+    # status_t carries the same counts at each phase change: none when the run starts, the
+    # summary's when it ends.
+    st = statuses(out)
+    assert list(st.phase_name) == ["running", "done"]
+    assert list(st.external_rejected_replies) == [0, 5]
+    assert list(st.external_missed_ticks) == [0, 3]
+    assert list(st.external_late_replies) == [0, 0]
     for tick in (100, 200, 300, 400, 500):
         assert f"tick {tick}: rejected" in r.stderr
     ts = rows(out)
@@ -203,13 +216,22 @@ def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, device_kind
                                    "consecutive ticks"), s["outcome"]
     c = s["counters"]
     assert c["external_missed_ticks"] >= 11 and c["external_rejected_replies"] == 0
+    # The failsafe's status_t already carries the misses that caused it: the descent no longer
+    # asks the controller, so they are the summary's.
+    st = statuses(out)
+    failsafe = list(st.phase_name).index("failsafe")
+    for name in ("external_missed_ticks", "external_late_replies", "external_rejected_replies"):
+        assert st[name][failsafe] == c[name], name
+        assert st[name][-1] == c[name], name
     ts = rows(out)
     running = [r for r in ts if r["phase"] == "running"]
     landing = [r for r in ts if r["phase"] == "landing"]
     assert float(running[-1]["t_s"]) > 3.0 and landing
-    # The last 11 running ticks held the command applied before them, which the vehicle flew on.
-    held = running[-11:]
-    for before, row in zip(running[-12:-1], held):
+    # The 11 missed ticks held the command applied before them, which the vehicle flew on: the
+    # last 10 running ticks, and the 11th, which aborted and which the descent records as its
+    # first landing tick (its command never sent, docs/rig.md).
+    held = running[-10:] + landing[:1]
+    for before, row in zip(running[-11:], held):
         assert row["tau_u_req_us"] == before["tau_u_us"]
     assert float(held[0]["z_meas_mm"]) > 5.0  # in the air when the controller died
     # Then the descent (docs/rig.md, "Landing"): never above hover thrust while not braking a

@@ -58,6 +58,7 @@ def test_spy_decodes_a_python_encoded_message_of_every_type(lcm_jar, types_jar, 
     gains.utime, gains.controller, gains.mu_k = 1234000, "fsmfc", [0.25, 0.75, 0.0]
     status = duav.status_t()
     status.utime, status.phase, status.phase_name = 5, duav.status_t.PHASE_LANDING, "landing"
+    status.external_missed_ticks, status.external_rejected_replies = 11, 2
     info = duav.run_info_t()
     info.run_id, info.seed, info.config_yaml = "r-1", -16, "a: 1\nb: 2\n"
     summary = duav.summary_t()
@@ -95,6 +96,9 @@ def test_spy_decodes_a_python_encoded_message_of_every_type(lcm_jar, types_jar, 
     assert by_channel["DUAV_COMMAND"][1]["saturated"] == "true"
     assert by_channel["DUAV_GAINS"][1]["mu_k"] == "[0.25,0.75,0.0]"
     assert by_channel["DUAV_STATUS"][1]["phase"] == "3"
+    assert (by_channel["DUAV_STATUS"][1]["external_missed_ticks"],
+            by_channel["DUAV_STATUS"][1]["external_late_replies"],
+            by_channel["DUAV_STATUS"][1]["external_rejected_replies"]) == ("11", "0", "2")
     assert by_channel["DUAV_RUN_INFO"][1]["seed"] == "-16"
     assert by_channel["DUAV_RUN_INFO"][1]["config_yaml"] == "a:\\s1\\nb:\\s2\\n"
     assert by_channel["DUAV_SUMMARY"][1]["rmse_mm"] == "12.72049"
