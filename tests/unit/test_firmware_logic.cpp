@@ -257,8 +257,10 @@ TEST_F(FirmwareApp, LineNoiseSetsRxErrorWithoutAReplyAndTheNextFrameIsUnderstood
 }
 
 TEST_F(FirmwareApp, IntactFrameOfAnotherVersionIsAnsweredWithError) {
-  // version 2 | HEARTBEAT | seq 0x0102 | CRC-16/CCITT-FALSE, little-endian.
-  Bytes payload = {2, DUAV_MSG_HEARTBEAT, 0x02, 0x01};
+  // A version the firmware does not speak (the next one) | HEARTBEAT | seq 0x0102 |
+  // CRC-16/CCITT-FALSE, little-endian.
+  constexpr std::uint8_t kOtherVersion = DUAV_PROTOCOL_VERSION + 1;
+  Bytes payload = {kOtherVersion, DUAV_MSG_HEARTBEAT, 0x02, 0x01};
   const std::uint16_t crc = duav_crc16(payload.data(), static_cast<std::uint8_t>(payload.size()));
   payload.push_back(static_cast<std::uint8_t>(crc & 0xFF));
   payload.push_back(static_cast<std::uint8_t>(crc >> 8));
@@ -273,7 +275,7 @@ TEST_F(FirmwareApp, IntactFrameOfAnotherVersionIsAnsweredWithError) {
   const duav_message_t r = only_reply();
   ASSERT_EQ(r.type, DUAV_MSG_ERROR);
   EXPECT_EQ(r.body.error.code, DUAV_ERR_CODE_BAD_VERSION);
-  EXPECT_EQ(r.body.error.detail, 2);
+  EXPECT_EQ(r.body.error.detail, kOtherVersion);
   EXPECT_EQ(r.body.error.ref_seq, 0x0102);
 }
 
