@@ -61,7 +61,7 @@ using namespace duav;
 struct Options {
   std::string controllers = "pid,smc,fsmfc";
   std::string lag = "actuator";
-  double rtol = 1e-8, atol = 1e-8;
+  double rtol = IntegratorParams{}.rtol, atol = IntegratorParams{}.atol;
   double sample_time_s = 1e-3;
   double duration_s = 280.0;
   int repeats = 3;
@@ -467,7 +467,7 @@ Result bare_split(const Options& o, Controller& ctl, bool actuator_lag, bool roo
                   IntegratorStats* stats, bool record) {
   SplitData data;
   data.held.actuator = actuator_lag;
-  Cvode cv(2, split_rhs, &data, o, true, detail::kCvodeMaxOrder);
+  Cvode cv(2, split_rhs, &data, o, true, 5);
   if (roots) {
     CVodeRootInit(cv.mem, 3, split_roots);
     int dirs[3] = {0, -1, +1};
@@ -682,15 +682,28 @@ int main(int argc, char** argv) {
         }
       }
       if (o.sweep) {
-        for (int q : {2, 3, 4, 5, 7, 12}) {
-          for (double tol : {1e-6, 1e-7, 1e-8, 1e-9, 1e-10}) {
-            IntegratorParams s = cv;
-            s.rtol = s.atol = tol;
-            const Result r = run_plant(
-                o, c, [&] { return detail::make_cvode_plant(plant, dist, s, q); }, o.repeats);
-            char name[64];
-            std::snprintf(name, sizeof name, "cvode q<=%d tol %.0e", q, tol);
-            row(o, c, name, r, &exact);
+        // The CVODE plant's SUNDIALS options (detail::CvodeTuning): Adams order cap, first step
+        // after a restart (fraction of the sample; 0 = CVODE's estimate), stop time at the
+        // samples, and tolerances.
+        for (int q : {2, 3, 5}) {
+          for (double h0 : {0.0, 1.0, 0.1}) {
+            for (bool stop : {true, false}) {
+              for (double tol : {1e-8, 1e-10, 1e-12}) {
+                IntegratorParams s = cv;
+                s.rtol = s.atol = tol;
+                detail::CvodeTuning tuning;
+                tuning.max_order = q;
+                tuning.init_step_fraction = h0;
+                tuning.stop_at_samples = stop;
+                const Result r = run_plant(
+                    o, c, [&] { return detail::make_cvode_plant(plant, dist, s, tuning); },
+                    o.repeats);
+                char name[96];
+                std::snprintf(name, sizeof name, "cvode q<=%d h0 %.1f %s tol %.0e", q, h0,
+                              stop ? "tstop" : "free ", tol);
+                row(o, c, name, r, &exact);
+              }
+            }
           }
         }
       }

@@ -35,8 +35,8 @@ plant:                     # eq. (1)-(3)
 
 integrator:
   method: cvode            # SUNDIALS CVODE with root finding for friction and contact; or rk4
-  rtol: 1.0e-8
-  atol: 1.0e-8
+  rtol: 1.0e-12
+  atol: 1.0e-12
   rk4_substeps: 1          # only for method: rk4
   max_step_s: 0            # 0 = no limit
 

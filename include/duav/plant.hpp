@@ -11,6 +11,7 @@
 // dynamics.
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -33,6 +34,43 @@ struct LagParams {
   double time_constant_s = 1.0;  ///< T in 1/(T s + 1); section 4 gives T = 1 s
 };
 
+/// The thrust map: z'' contributed by the ESC command p (the PWM the thrust follows), in mm/s^2,
+/// everything of eq. (1) except friction and d_sys. docs/model.md, "Rig effects".
+struct ThrustMap {
+  enum class Kind {
+    kLinear,      ///< eq. (1): b (p - tau_ESC0) + c, from PlantParams::b_mm_s2_per_us, c_mm_s2
+    kPolynomial,  ///< sum_k a_k (p - tau_ESC0)^k, a_0 in mm/s^2, a_k in mm/s^2 per us^k
+    kTable,       ///< a load-cell table: thrust T(p) in kgf, z'' = g (T(p)/m - 1)
+  };
+  Kind kind = Kind::kLinear;
+  std::vector<double> coefficients;      ///< kPolynomial: a_0, a_1, a_2, ... (at least quadratic)
+  std::vector<double> table_pwm_us;      ///< kTable: strictly increasing PWM
+  std::vector<double> table_thrust_kgf;  ///< kTable: strictly increasing thrust
+};
+
+/// The rig effects eq. (1) leaves out; each is off by default (docs/model.md, "Rig effects").
+struct RigEffects {
+  ThrustMap thrust;
+  /// First-order motor/ESC lag T_m p' = p_in - p, separate from the paper's 1/(T s + 1); 0 = off.
+  double motor_lag_time_constant_s = 0.0;
+  /// Aerodynamic drag -(k_1 z' + k_2 z'|z'|): k_1 in 1/s, k_2 in 1/mm; 0 = off.
+  double drag_linear_per_s = 0.0;
+  double drag_quadratic_per_mm = 0.0;
+  /// Ground effect (Cheeseman-Bennett): thrust x 1 / (1 - (R / (4 h))^2), h = z + offset the
+  /// rotor's height above the ground; off unless enabled.
+  bool ground_effect = false;
+  double rotor_radius_mm = 205.0;      ///< Table 5: hover (duct) diameter 410 mm
+  double rotor_height_at_z0_mm = 0.0;  ///< rotor plane above the ground at z = 0; must be set
+  bool any() const {
+    return thrust.kind != ThrustMap::Kind::kLinear || motor_lag_time_constant_s > 0.0 ||
+           drag_linear_per_s != 0.0 || drag_quadratic_per_mm != 0.0 || ground_effect;
+  }
+};
+
+/// Standard gravity in the model's units, for the effects that need the thrust's absolute size
+/// (load-cell table, ground effect).
+constexpr double kStandardGravity_mm_s2 = 9806.65;
+
 /// Parameters of eq. (1)-(2) and of the rig. Validated once by the config loader.
 struct PlantParams {
   double b_mm_s2_per_us = 0.024674;  ///< eq. (1), identified (section 2)
@@ -44,6 +82,7 @@ struct PlantParams {
   double ground_z_mm = 0.0;       ///< the vehicle rests on the ground: z >= ground
   double top_stop_z_mm = 1000.0;  ///< the guide bars' top stop: z <= top (laser range 200-1000 mm)
   LagParams lag;
+  RigEffects effects;
 
   /// f_b magnitude in the model's units: fbar_b [N] / m [kg] is m/s^2, times 1000 for mm/s^2.
   double friction_accel_mm_s2() const { return 1000.0 * friction_force_N / mass_kg; }
@@ -88,8 +127,10 @@ struct PlantState {
   double t_s = 0.0;
   double z_mm = 0.0;               ///< eq. (30): z(0) = 0
   double zdot_mm_s = 0.0;          ///< eq. (30): z'(0) = 0
-  double applied_pwm_us = 1580.0;  ///< PWM the thrust follows (lag output for kActuator)
-  double sensed_z_mm = 0.0;        ///< sensor output before noise (lag output for kSensor, else z)
+  double applied_pwm_us = 1580.0;  ///< PWM the thrust follows (output of the last lag on)
+  /// Output of the paper's actuator lag (kActuator) feeding the motor lag; NaN: applied_pwm_us.
+  double lagged_command_us = std::numeric_limits<double>::quiet_NaN();
+  double sensed_z_mm = 0.0;  ///< sensor output before noise (lag output for kSensor, else z)
   PlantMode mode = PlantMode::kOnGround;
 };
 
@@ -100,8 +141,11 @@ enum class IntegratorMethod {
 
 struct IntegratorParams {
   IntegratorMethod method = IntegratorMethod::kCvode;
-  double rtol = 1e-8;
-  double atol = 1e-8;
+  /// CVODE tolerances. CVODE restarts at every sample whose command changed (the ZOH jump) and so
+  /// starts each sample at order 1: 1e-12 keeps the paper loop within 1e-7 mm RMSE of the exact
+  /// ZOH solution (1e-8: 6e-4 mm); docs/model.md, "CVODE".
+  double rtol = 1e-12;
+  double atol = 1e-12;
   int rk4_substeps = 1;     ///< RK4 steps per control sample
   double max_step_s = 0.0;  ///< CVODE max step; 0 = no limit
 };
@@ -125,6 +169,13 @@ class Plant {
   virtual const PlantState& state() const = 0;
   virtual IntegratorStats stats() const = 0;
 };
+
+/// The thrust map A(p) of the plant model (eq. (1)'s b (p - tau_ESC0) + c or the configured
+/// polynomial or table), mm/s^2: what the emulator's load cell and the checks of a config use.
+double thrust_accel_mm_s2(const PlantParams& params, double pwm_us);
+/// The PWM in [lo_us, hi_us] at which A(p) = 0 and rises through it (hover without friction,
+/// drag, ground effect or disturbance), or NaN when there is none.
+double hover_pwm_us(const PlantParams& params, double lo_us, double hi_us);
 
 std::unique_ptr<Plant> make_plant(const PlantParams& params, const Disturbance& disturbance,
                                   const IntegratorParams& integrator);

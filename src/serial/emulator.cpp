@@ -27,10 +27,8 @@ constexpr std::int64_t kStarved_ns = 20'000'000;
 }  // namespace
 
 double load_cell_thrust_kgf(const PlantParams& plant, double applied_pwm_us) {
-  constexpr double kStandardGravity_mm_s2 = 9806.65;
-  const double accel_mm_s2 =
-      plant.b_mm_s2_per_us * (applied_pwm_us - plant.tau_esc0_us) + plant.c_mm_s2;
-  return plant.mass_kg * (1.0 + accel_mm_s2 / kStandardGravity_mm_s2);
+  // The plant model's own thrust map (eq. (1) or the configured rig effect): T = m (g + A(p)).
+  return plant.mass_kg * (1.0 + thrust_accel_mm_s2(plant, applied_pwm_us) / kStandardGravity_mm_s2);
 }
 
 double EscModel::on_pulse(double t_s, double pulse_us) {

@@ -570,46 +570,6 @@ TEST_P(ExactReference, CvodeAndRk4MatchTheExactDiscretisationInClosedLoop) {
   EXPECT_EQ(cv->stats().root_events, 0);
 }
 
-TEST(PlantCrossCheck, Rk4SineTermsStayExactOverLongIrregularRuns) {
-  // The RK4 plant carries the sine terms of d_sys by rotation, reusing the rotation while the
-  // step length stays within 1e-6 of the last one, and re-anchors every 1024 steps
-  // (src/core/plant/rk4_plant.cpp). Irregular samples exercise every path: 1 ms steps whose
-  // lengths differ in their last bits (as k dt - (k-1) dt do), steps 3e-7 relative off (reused
-  // and corrected), and every 997th sample 1.7 ms (a new rotation). Against the same RK4 written
-  // out here with sin evaluated at every stage, over 600 s: only the carried phase differs. The
-  // step is written as the plant rounds it (the command's b u added last to -b tau0 + c, the
-  // stages of a state-independent z'' collapsed), since this closed loop amplifies any other
-  // rounding difference to ~1e-9 mm over 600 s.
-  const PlantParams p = free_params();
-  const double a1 = 0.5, w1 = 1.0, a2 = 0.2, w2 = 7.3, phi2 = 0.4;
-  const Disturbance d({sine(a1, w1), sine(a2, w2, phi2)});
-  auto rk = make_plant(p, d, rk4());
-  rk->reset(state_at(0.0, 0.0, kTau0));
-  InlinePid pid;
-  double t = 0.0, z = 0.0, v = 0.0, worst = 0.0;
-  for (int k = 0; t < 600.0; ++k) {
-    const double dt = k % 997 == 0 ? 1.7e-3 : (k % 3 == 0 ? 1e-3 * (1.0 + 3e-7) : 1e-3);
-    const double pwm = pid(t, z, dt);
-    const double t_end = t + dt;
-    rk->advance_to(t_end, pwm);
-    const double h = t_end - t;
-    const double a = kB * pwm + (-kB * kTau0 + kC);
-    auto sines = [&](double ts) {
-      return 0.0 + a1 * std::sin(w1 * ts) + a2 * std::sin(w2 * ts + phi2);
-    };
-    const double d0 = sines(t), dm = sines(t + 0.5 * h), d1 = sines(t_end);
-    // k1 + 2 k2 + 2 k3 + k4 = 6 v + h (3 a + d0 + 2 dm) for z, 6 a + d0 + 4 dm + d1 for v.
-    const double s = h / 6.0;
-    z = (z + h * v + (h * s) * (d0 + 2.0 * dm)) + (0.5 * h * h) * a;
-    v = (v + s * (d0 + 4.0 * dm + d1)) + h * a;
-    t = t_end;
-    worst = std::max(worst, std::abs(rk->state().z_mm - z));
-  }
-  // Measured: 5.0e-12 mm. Without the first-order correction of the reused rotation the
-  // difference reaches 3.3e-5 mm; without the re-anchoring 6.1e-11 mm (rounding grows slowly).
-  EXPECT_LT(worst, 1e-10);
-}
-
 TEST(PlantCrossCheck, Rk4AgreesWithCvodeWithFrictionAndStops) {
   // The default plant (friction 0.0005 N, ground at 0 mm, eq. 30 start on the ground): lift-off,
   // stick-slip and the ground are events in both integrators, located independently.
@@ -623,36 +583,6 @@ TEST(PlantCrossCheck, Rk4AgreesWithCvodeWithFrictionAndStops) {
   EXPECT_GE(cv->stats().root_events, 1);      // at least the lift-off
   EXPECT_EQ(cv->stats().root_events, rk->stats().root_events);
   EXPECT_GT(z_cv.back(), 150.0);  // it flew
-}
-
-TEST(PlantCrossCheck, Rk4FreeFlightPathGivesTheGeneralPathsBits) {
-  // The RK4 plant takes a shorter path for its common step: free flight without lag, at most one
-  // sine term, no step disturbance (rk4_plant.cpp, free_step and free_substeps). A step term
-  // that never switches on forces the general path on the same problem; both must give the same
-  // trajectory to the bit, with the events of the default plant (lift-off from the ground,
-  // friction) resolved on the way, for one and for several substeps.
-  DisturbanceTerm never;
-  never.kind = DisturbanceTerm::Kind::kStep;
-  never.amplitude_mm_s2 = 1.0;
-  never.start_s = 1e6;
-  never.end_s = 2e6;
-  for (const int substeps : {1, 4}) {
-    SCOPED_TRACE("substeps " + std::to_string(substeps));
-    const PlantParams p;
-    auto fast = make_plant(p, Disturbance({sine(0.5, 1.0)}), rk4(substeps));
-    auto general = make_plant(p, Disturbance({sine(0.5, 1.0), never}), rk4(substeps));
-    const auto z_fast = fly(*fast, PlantState{}, 40.0, 1e-3);
-    const auto z_general = fly(*general, PlantState{}, 40.0, 1e-3);
-    ASSERT_EQ(z_fast.size(), z_general.size());
-    for (std::size_t i = 0; i < z_fast.size(); ++i) {
-      ASSERT_EQ(z_fast[i], z_general[i]) << "sample " << i;
-    }
-    EXPECT_GE(fast->stats().root_events, 1);  // the lift-off at least
-    EXPECT_EQ(fast->stats().root_events, general->stats().root_events);
-    EXPECT_EQ(fast->stats().steps, general->stats().steps);
-    EXPECT_EQ(fast->stats().rhs_evals, general->stats().rhs_evals);
-    EXPECT_GT(z_fast.back(), 150.0);  // it flew
-  }
 }
 
 // z_d of eq. (31), written out.
@@ -702,24 +632,25 @@ TEST(PlantCrossCheck, PaperLoopWithFrictionHasOnlyPhysicalEvents) {
   const IntegratorStats cv = plants[0]->stats(), rk = plants[1]->stats();
   EXPECT_LT(cv.root_events, 100);
   EXPECT_EQ(cv.root_events, rk.root_events);
-  // Restarts: one per event, plus the re-registrations of the root functions when the vehicle
-  // comes close to rest again after a stretch in which no event was possible.
-  EXPECT_GE(cv.reinits, cv.root_events);
-  EXPECT_LE(cv.reinits, 3 * cv.root_events);
+  // Restarts: one per sample whose command differs from the last one (the ZOH jump), plus one per
+  // event; never more.
+  EXPECT_LE(cv.reinits, 280000 + 1 + cv.root_events);
   EXPECT_LT(max_abs_diff(z[0], z[1]), 1e-5);
 }
 
-TEST(PlantStats, CvodeStepsAcrossSamplesWithoutRestarts) {
-  // The command jumps every sample, but CVODE only integrates the command-free remainder: fewer
-  // internal steps than samples and no restart without an event.
+TEST(PlantStats, CvodeRestartsOnlyWhereTheRightHandSideJumps) {
+  // A held command is no discontinuity: one start, then CVODE keeps its history across samples
+  // (and takes fewer steps than there are samples only because the stop time cuts each step at
+  // the sample). A command that changes every sample restarts CVODE at every sample.
   const PlantParams p = free_params(LagPlacement::kActuator);
   auto cv = make_plant(p, Disturbance({sine(0.5, 1.0)}), cvode());
-  fly(*cv, state_at(0.0, 0.0), 20.0, 1e-3);
-  const IntegratorStats s = cv->stats();
-  EXPECT_GT(s.steps, 0);
-  EXPECT_LT(s.steps, 20000 / 10);
-  EXPECT_EQ(s.reinits, 0);
-  EXPECT_EQ(s.root_events, 0);
+  cv->reset(state_at(0.0, 0.0));
+  hold(*cv, 1600.0, 2.0, 1e-3);
+  EXPECT_EQ(cv->stats().reinits, 1);
+  EXPECT_EQ(cv->stats().root_events, 0);
+  cv->reset(state_at(0.0, 0.0));
+  for (int k = 1; k <= 2000; ++k) cv->advance_to(k * 1e-3, 1600.0 + (k % 2));
+  EXPECT_EQ(cv->stats().reinits, 2000);
 }
 
 TEST(PlantStats, Rk4CountsFourRhsEvaluationsPerSubstep) {

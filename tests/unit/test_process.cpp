@@ -58,7 +58,8 @@ TEST(SimulatedProcess, StepAdvancesOneSampleUnderTheHeldCommand) {
   for (int k = 1; k <= 300; ++k) {
     m = proc->step(2000.0);
     ASSERT_EQ(m.t_s, k * 0.01);  // tick count times the sample time, no accumulated rounding
-    ASSERT_NEAR(m.applied_pwm_us, 2000.0 - 420.0 * std::exp(-m.t_s), 1e-9);
+    // CVODE integrates the lag state at rtol 1e-12 of its ~1600 us (measured: 2e-9 us).
+    ASSERT_NEAR(m.applied_pwm_us, 2000.0 - 420.0 * std::exp(-m.t_s), 1e-8);
   }
   EXPECT_GT(m.z_true_mm, 0.0);
   EXPECT_GT(m.zdot_true_mm_s, 0.0);

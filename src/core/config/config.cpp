@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "duav/config_reader.hpp"
@@ -151,6 +152,69 @@ std::pair<double, double> parse_bounds(ConfigSection& s, const std::string& key,
   if (v.size() != 2) s.fail(key, "expected [min, max]");
   if (!(v[0] > 0.0 && v[0] <= v[1])) s.fail(key, "expected 0 < min <= max");
   return {v[0], v[1]};
+}
+
+// plant.effects: the rig effects of docs/model.md, each off unless its section is present.
+ConfigSection parse_effects(ConfigSection s, PlantParams& p) {
+  RigEffects& e = p.effects;
+  if (s.has("thrust_map")) {
+    ConfigSection t = s.section("thrust_map");
+    e.thrust.kind = t.choice<ThrustMap::Kind>("model", ThrustMap::Kind::kLinear,
+                                              {{"linear", ThrustMap::Kind::kLinear},
+                                               {"polynomial", ThrustMap::Kind::kPolynomial},
+                                               {"table", ThrustMap::Kind::kTable}});
+    if (e.thrust.kind == ThrustMap::Kind::kPolynomial) {
+      e.thrust.coefficients = t.numbers("coefficients", {});
+      if (e.thrust.coefficients.size() < 3) {
+        t.fail("coefficients",
+               "a thrust polynomial needs at least a_0, a_1, a_2 (quadratic), in mm/s^2 per us^k");
+      }
+    }
+    if (e.thrust.kind == ThrustMap::Kind::kTable) {
+      e.thrust.table_pwm_us = t.numbers("pwm_us", {});
+      e.thrust.table_thrust_kgf = t.numbers("thrust_kgf", {});
+      const auto& pw = e.thrust.table_pwm_us;
+      const auto& th = e.thrust.table_thrust_kgf;
+      if (pw.size() < 2) t.fail("pwm_us", "a thrust table needs at least two points");
+      if (th.size() != pw.size()) t.fail("thrust_kgf", "needs one value per entry of pwm_us");
+      for (std::size_t i = 1; i < pw.size(); ++i) {
+        if (!(pw[i] > pw[i - 1])) t.fail("pwm_us", "must increase strictly");
+        if (!(th[i] > th[i - 1])) {
+          t.fail("thrust_kgf", "must increase strictly with pwm_us (entry " + std::to_string(i) +
+                                   "): a thrust map is monotonic");
+        }
+      }
+    }
+    t.finish();
+  }
+  if (s.has("motor_lag")) {
+    ConfigSection m = s.section("motor_lag");
+    e.motor_lag_time_constant_s = m.number("time_constant_s", 0.0, NumberRange::positive());
+    m.finish();
+  }
+  if (s.has("drag")) {
+    ConfigSection d = s.section("drag");
+    e.drag_linear_per_s = d.number("linear_per_s", 0.0, NumberRange::non_negative());
+    e.drag_quadratic_per_mm = d.number("quadratic_per_mm", 0.0, NumberRange::non_negative());
+    d.finish();
+  }
+  if (s.has("ground_effect")) {
+    ConfigSection g = s.section("ground_effect");
+    e.ground_effect = true;
+    e.rotor_radius_mm = g.number("rotor_radius_mm", e.rotor_radius_mm, NumberRange::positive());
+    if (!g.has("rotor_height_at_z0_mm")) {
+      g.fail("rotor_height_at_z0_mm",
+             "is required: the rotor plane's height above the ground at z = 0, in mm");
+    }
+    e.rotor_height_at_z0_mm = g.number("rotor_height_at_z0_mm", 0.0);
+    if (!(p.ground_z_mm + e.rotor_height_at_z0_mm > 0.25 * e.rotor_radius_mm)) {
+      g.fail("rotor_height_at_z0_mm",
+             "the rotor must stay above R/4 at the ground stop (Cheeseman-Bennett diverges there)");
+    }
+    g.finish();
+  }
+  s.finish();
+  return s;
 }
 
 ControllerModel parse_model(ConfigSection s, const PlantParams& plant) {
@@ -356,6 +420,7 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     cfg.output.csv_decimation = static_cast<int>(s.integer("csv_decimation", 1, 1, 1000000));
     s.finish();
   }
+  std::optional<ConfigSection> effects_section;  // for the hover check after the actuator
   {
     ConfigSection s = top.section("plant");
     PlantParams& p = cfg.plant;
@@ -379,6 +444,7 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
           lag.number("time_constant_s", p.lag.time_constant_s, NumberRange::positive());
       lag.finish();
     }
+    effects_section = parse_effects(s.section("effects"), p);
     {
       ConfigSection init = s.section("initial");
       cfg.initial.z_mm =
@@ -422,6 +488,15 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     }
     a.max_rate_us_per_s = s.number("max_rate_us_per_s", 0.0, NumberRange::non_negative());
     s.finish();
+    // A thrust map that cannot hold the vehicle anywhere in the ESC's range has no hover.
+    if (cfg.plant.effects.thrust.kind != ThrustMap::Kind::kLinear &&
+        std::isnan(hover_pwm_us(cfg.plant, a.pwm_min_us, a.pwm_max_us))) {
+      effects_section->fail("thrust_map",
+                            "the thrust map has no hover solution (A(p) = 0 rising) within the "
+                            "actuator's PWM range [" +
+                                std::to_string(a.pwm_min_us) + ", " + std::to_string(a.pwm_max_us) +
+                                "] us");
+    }
   }
   {
     ConfigSection s = top.section("estimator");

@@ -164,6 +164,10 @@ std::unique_ptr<Plant> make_exact_linear_plant(const PlantParams& params,
   if (!(params.lag.time_constant_s > 0.0)) {
     throw std::invalid_argument("make_exact_linear_plant: the lag time constant must be positive");
   }
+  if (params.effects.any()) {
+    throw std::invalid_argument(
+        "make_exact_linear_plant: the exact discretisation is eq. (1) alone, without rig effects");
+  }
   return std::make_unique<ExactLinearPlant>(params, disturbance);
 }
 

@@ -1,6 +1,8 @@
 #include "plant_model.hpp"
 
 #include <algorithm>
+#include <limits>
+#include <stdexcept>
 #include <string>
 
 #include "duav/error.hpp"
@@ -227,20 +229,146 @@ EventKind event_kind(const Regime& r, int slot) {
   return EventKind::kVelocityZero;
 }
 
-HeldChannel start_channel(const ModelConstants& m, const Regime& r, double t0, double z,
-                          double zdot, double lag, double u, double d_held) {
-  HeldChannel ch;
-  ch.t0 = t0;
-  ch.z0 = z;
-  ch.moving = !r.held();
-  ch.v0 = ch.moving ? zdot : 0.0;
-  ch.lag0 = lag;
-  ch.u = u;
-  // Thrust b (p - tau0) = b (u - tau0) + b (p0 - u) exp(-tau/T) with the actuator lag.
-  ch.accel = m.b * (u - m.tau0) + m.c - m.friction * r.dir + d_held;
-  ch.lag_gain = m.lag == PlantLag::kActuator ? m.b * (lag - u) : 0.0;
-  return ch;
+PlantModel::PlantModel(const PlantParams& p, const Disturbance& disturbance)
+    : m_(p),
+      d_(disturbance),
+      thrust_kind_(p.effects.thrust.kind),
+      ground_effect_(p.effects.ground_effect),
+      ge_quarter_radius_(0.25 * p.effects.rotor_radius_mm),
+      ge_offset_(p.effects.rotor_height_at_z0_mm),
+      k1_(p.effects.drag_linear_per_s),
+      k2_(p.effects.drag_quadratic_per_mm),
+      has_drag_(k1_ != 0.0 || k2_ != 0.0),
+      inv_lag_T_(1.0 / p.lag.time_constant_s),
+      inv_motor_T_(p.effects.motor_lag_time_constant_s > 0.0
+                       ? 1.0 / p.effects.motor_lag_time_constant_s
+                       : 0.0) {
+  const RigEffects& e = p.effects;
+  int n = 2;
+  if (m_.lag == PlantLag::kActuator) layout_.actuator = n++;
+  if (e.motor_lag_time_constant_s > 0.0) layout_.motor = n++;
+  if (m_.lag == PlantLag::kSensor) layout_.sensor = n++;
+  layout_.size = n;
+  if (!(e.motor_lag_time_constant_s >= 0.0)) {
+    throw std::invalid_argument("plant model: the motor lag time constant must be >= 0");
+  }
+  if (!(k1_ >= 0.0) || !(k2_ >= 0.0)) {
+    throw std::invalid_argument("plant model: drag coefficients must be >= 0");
+  }
+  switch (thrust_kind_) {
+    case ThrustMap::Kind::kLinear:
+      break;
+    case ThrustMap::Kind::kPolynomial:
+      if (e.thrust.coefficients.size() < 2) {
+        throw std::invalid_argument("plant model: a thrust polynomial needs at least a_0 and a_1");
+      }
+      poly_ = e.thrust.coefficients;
+      break;
+    case ThrustMap::Kind::kTable: {
+      const auto& tp = e.thrust.table_pwm_us;
+      const auto& tk = e.thrust.table_thrust_kgf;
+      if (tp.size() < 2 || tp.size() != tk.size()) {
+        throw std::invalid_argument("plant model: a thrust table needs >= 2 (PWM, kgf) pairs");
+      }
+      for (std::size_t i = 0; i < tp.size(); ++i) {
+        if (i > 0 && !(tp[i] > tp[i - 1] && tk[i] > tk[i - 1])) {
+          throw std::invalid_argument("plant model: the thrust table must increase strictly");
+        }
+        table_p_.push_back(tp[i]);
+        // z'' = T/m - g with T = m_T g: g (m_T / m - 1).
+        table_a_.push_back(kStandardGravity_mm_s2 * (tk[i] / p.mass_kg - 1.0));
+      }
+      break;
+    }
+  }
+  if (ground_effect_ && !(p.ground_z_mm + ge_offset_ > ge_quarter_radius_)) {
+    throw std::invalid_argument(
+        "plant model: the ground effect needs the rotor above R/4 at the ground stop");
+  }
 }
+
+double PlantModel::table_accel(double pwm_us) const {
+  // Segment i holds pwm in [p_i, p_{i+1}]; the end segments extend beyond the table.
+  const auto it = std::upper_bound(table_p_.begin() + 1, table_p_.end() - 1, pwm_us);
+  const auto i = static_cast<std::size_t>(it - table_p_.begin()) - 1;
+  const double w = (pwm_us - table_p_[i]) / (table_p_[i + 1] - table_p_[i]);
+  return table_a_[i] + w * (table_a_[i + 1] - table_a_[i]);
+}
+
+double PlantModel::thrust_slope(double pwm_us) const {
+  switch (thrust_kind_) {
+    case ThrustMap::Kind::kLinear:
+      return m_.b;
+    case ThrustMap::Kind::kPolynomial: {
+      const double x = pwm_us - m_.tau0;
+      double sum = 0.0;
+      for (std::size_t k = poly_.size(); k-- > 1;)
+        sum = sum * x + static_cast<double>(k) * poly_[k];
+      return sum;
+    }
+    case ThrustMap::Kind::kTable: {
+      const auto it = std::upper_bound(table_p_.begin() + 1, table_p_.end() - 1, pwm_us);
+      const auto i = static_cast<std::size_t>(it - table_p_.begin()) - 1;
+      return (table_a_[i + 1] - table_a_[i]) / (table_p_[i + 1] - table_p_[i]);
+    }
+  }
+  return 0.0;
+}
+
+StateVector PlantModel::pack(const PlantState& s) const {
+  StateVector x{};
+  x[StateLayout::kZ] = s.z_mm;
+  x[StateLayout::kV] = s.zdot_mm_s;
+  const double lagged = std::isfinite(s.lagged_command_us) ? s.lagged_command_us : s.applied_pwm_us;
+  if (layout_.actuator >= 0) {
+    x[static_cast<std::size_t>(layout_.actuator)] = layout_.motor >= 0 ? lagged : s.applied_pwm_us;
+  }
+  if (layout_.motor >= 0) x[static_cast<std::size_t>(layout_.motor)] = s.applied_pwm_us;
+  if (layout_.sensor >= 0) x[static_cast<std::size_t>(layout_.sensor)] = s.sensed_z_mm;
+  return x;
+}
+
+PlantState PlantModel::unpack(double t, const double* x, double u_us, PlantMode mode) const {
+  PlantState s;
+  s.t_s = t;
+  s.z_mm = x[StateLayout::kZ];
+  s.zdot_mm_s = x[StateLayout::kV];
+  s.applied_pwm_us = thrust_pwm(x, u_us);
+  s.lagged_command_us = layout_.actuator >= 0 ? x[layout_.actuator] : u_us;
+  s.sensed_z_mm = layout_.sensor >= 0 ? x[layout_.sensor] : x[StateLayout::kZ];
+  s.mode = mode;
+  return s;
+}
+
+}  // namespace detail
+
+double thrust_accel_mm_s2(const PlantParams& params, double pwm_us) {
+  return detail::PlantModel(params, Disturbance()).thrust_accel(pwm_us);
+}
+
+double hover_pwm_us(const PlantParams& params, double lo_us, double hi_us) {
+  const detail::PlantModel model(params, Disturbance());
+  // Scan in 1-us cells for the first rising sign change, then bisect it to rounding.
+  const int cells = std::max(1, static_cast<int>(std::ceil(hi_us - lo_us)));
+  double a = lo_us, fa = model.thrust_accel(a);
+  for (int i = 1; i <= cells; ++i) {
+    const double b = i == cells ? hi_us : lo_us + i;
+    const double fb = model.thrust_accel(b);
+    if (fa <= 0.0 && fb >= 0.0 && fb > fa) {
+      double l = a, h = b;
+      for (int k = 0; k < 200 && h - l > 1e-12; ++k) {
+        const double m = 0.5 * (l + h);
+        (model.thrust_accel(m) < 0.0 ? l : h) = m;
+      }
+      return 0.5 * (l + h);
+    }
+    a = b;
+    fa = fb;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+namespace detail {
 
 PlantState default_state(const ModelConstants& m) {
   PlantState s;

@@ -1,19 +1,16 @@
 #pragma once
-// What every integrator of the plant shares: the split of eq. (1)'s forcing, the hybrid mode
-// logic (friction stick/slip, ground and top stops) and the closed-form solution of the part of
-// eq. (1) that is piecewise constant or exponential over a control sample.
+// The plant model, stated once: the vertical dynamics of eq. (1)-(3) with the rig effects as a
+// right-hand side x' = f(t, x, u) over a declared state, and the event (witness) functions of
+// the hybrid plant (friction stick/slip, ground and top stops). Every term of the dynamics is
+// written here and only here (docs/model.md names each function); the integrators (CVODE,
+// RK4) call PlantModel::rhs, PlantModel::net_accel and the event functions and know nothing of
+// which terms the model has.
 //
-// Over one *piece* (a control sample, cut further at the switching times of step disturbances)
-// the commanded PWM u is constant (zero-order hold), the friction direction is fixed by the mode
-// and the constant/step terms of d_sys are constant, so
-//   z'' = b (p(t) - tau_esc0) + c - (fbar_b/m) dir + d_pc  +  d_sine(t)
-//         \_____________ "held" forcing ____________________/    \_ smooth _/
-// with p(t) = u + (p0 - u) exp(-(t - t0)/T) for the actuator lag and p = u otherwise. The held
-// forcing integrates in closed form (HeldChannel); only the smooth sine terms need a numerical
-// integrator. Because eq. (1) is linear in z and z' within a mode, the two parts superpose
-// exactly: z = Z_held + z_rest, z' = V_held + v_rest.
+// The exact zero-order-hold discretisation (exact_plant.cpp) is a separate oracle for the tests;
+// it uses only DisturbanceSplit and ModelConstants of this file.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -150,80 +147,155 @@ void event_functions(const ModelConstants& m, const Regime& r, double z, double 
 void event_directions(const ModelConstants& m, const Regime& r, int* dirs);
 EventKind event_kind(const Regime& r, int slot);
 
-/// Closed-form solution of the held forcing over one piece starting at t0 (see the file comment).
-/// In a held regime the vehicle does not move: Z = z0, V = 0, and only the lag evolves.
-struct HeldChannel {
-  double t0 = 0.0;
-  double z0 = 0.0, v0 = 0.0;  ///< Z_held, V_held at t0
-  double lag0 = 0.0;          ///< p (actuator lag) or the held part of the sensor state at t0
-  double u = 0.0;             ///< commanded PWM, held over the piece
-  double accel = 0.0;     ///< b (u - tau0) + c - friction dir + d_pc; thrust of p0 - u extra (lag)
-  double lag_gain = 0.0;  ///< b (p0 - u) for the actuator lag, else 0
-  bool moving = true;
-
-  struct Value {
-    double z, v, lag, pwm;
-  };
-  /// Held-channel values at t (t0 <= t, within the piece). pwm is the PWM the thrust follows.
-  Value at(const ModelConstants& m, double t) const {
-    const double tau = t - t0;
-    Value out;
-    if (tau == 0.0) {  // the origin of the piece, asked for at every sample start
-      out.z = z0;
-      out.v = moving ? v0 : 0.0;
-      out.lag = m.lag == PlantLag::kNone ? z0 : lag0;
-      out.pwm = m.lag == PlantLag::kActuator ? lag0 : u;
-      return out;
-    }
-    if (m.lag == PlantLag::kActuator) {
-      const double x = tau / m.lag_T;
-      // 1 - exp(-x) and x - (1 - exp(-x)) without cancellation for the small x of a 1-ms piece.
-      const double one_minus_e = -std::expm1(-x);
-      out.pwm = u + (lag0 - u) * (1.0 - one_minus_e);
-      out.lag = out.pwm;
-      if (moving) {
-        out.v = v0 + accel * tau + lag_gain * m.lag_T * one_minus_e;
-        out.z = z0 + v0 * tau + 0.5 * accel * tau * tau +
-                lag_gain * m.lag_T * m.lag_T * (x - one_minus_e);
-      } else {
-        out.v = 0.0;
-        out.z = z0;
-      }
-      return out;
-    }
-    out.pwm = u;
-    if (moving) {
-      out.v = v0 + accel * tau;
-      out.z = z0 + v0 * tau + 0.5 * accel * tau * tau;
-    } else {
-      out.v = 0.0;
-      out.z = z0;
-    }
-    if (m.lag == PlantLag::kSensor) {
-      // s' = (Z - s)/T with Z = z0 + v0 tau + accel tau^2 / 2: the particular solution is the
-      // polynomial Z - T Z' + T^2 Z'', plus the decaying homogeneous part.
-      const double T = m.lag_T;
-      const double a = moving ? accel : 0.0;
-      const double v = moving ? v0 : 0.0;
-      const double part0 = z0 - T * v + T * T * a;
-      const double part = out.z - T * (v + a * tau) + T * T * a;
-      out.lag = part + (lag0 - part0) * std::exp(-tau / T);
-    } else {
-      out.lag = out.z;
-    }
-    return out;
-  }
+/// What is held constant over one piece (a control sample, cut further at the switching times of
+/// step disturbances): the zero-order-held command and the constant/step level of d_sys.
+struct PieceInput {
+  double u = 0.0;       ///< commanded PWM, us
+  double d_held = 0.0;  ///< constant and step terms of d_sys on the piece, mm/s^2
 };
 
-/// Net acceleration of eq. (1) without friction for the thrust PWM pwm at time t.
-inline double net_accel(const ModelConstants& m, const DisturbanceSplit& d, double d_held,
-                        double pwm_us, double t_s) {
-  return m.b * (pwm_us - m.tau0) + m.c + d_held + d.smooth(t_s);
-}
+/// Index of each state in the declared state vector; -1 for a lag that is off.
+struct StateLayout {
+  static constexpr int kZ = 0, kV = 1;
+  int actuator = -1;  ///< the paper's 1/(T s + 1) on the command (LagPlacement::kActuator)
+  int motor = -1;     ///< the rig's motor/ESC lag (RigEffects::motor_lag_time_constant_s)
+  int sensor = -1;    ///< the paper's 1/(T s + 1) on the altitude (LagPlacement::kSensor)
+  int size = 2;
+};
+constexpr int kMaxStates = 5;
+using StateVector = std::array<double, kMaxStates>;
 
-/// Starts a held channel at t0 from the total state of the vehicle.
-HeldChannel start_channel(const ModelConstants& m, const Regime& r, double t0, double z,
-                          double zdot, double lag, double u, double d_held);
+/// The vertical dynamics, eq. (1)-(3) plus the rig effects (docs/model.md):
+///
+///   z'   = v
+///   v'   = a_net(t, x, u) - (fbar_b/m) dir                      (0 in a held regime)
+///   a_net = G(z) (g + A(p)) - g  - D(v) + d_sys(t)               eq. (1), (3) and the effects
+///   p_a' = (u - p_a) / T            the paper's actuator lag      (LagPlacement::kActuator)
+///   p_m' = (p_in - p_m) / T_m       the motor/ESC lag, p_in = p_a or u
+///   s'   = (z - s) / T              the paper's sensor lag        (LagPlacement::kSensor)
+///
+/// with p the PWM the thrust follows (p_m, else p_a, else u), A(p) the thrust map (thrust_accel),
+/// G(z) the ground effect (ground_factor; G = 1 when off, and then a_net = A(p) - D(v) + d_sys
+/// exactly, without adding and removing g), D(v) the drag (drag).
+class PlantModel {
+ public:
+  PlantModel(const PlantParams& params, const Disturbance& disturbance);
+
+  const ModelConstants& constants() const { return m_; }
+  const StateLayout& layout() const { return layout_; }
+  const DisturbanceSplit& disturbance_split() const { return d_; }
+
+  /// The input held over the piece that starts at t_s under command u_us.
+  PieceInput input(double u_us, double t_s) const { return {u_us, d_.held(t_s)}; }
+  /// First time after t_s at which d_sys jumps (a step term switches), or +inf.
+  double next_switch_after(double t_s) const { return d_.next_switch_after(t_s); }
+  /// d_sys(t) on the piece of `in`: the sine terms at t plus the held level.
+  double disturbance(double t_s, const PieceInput& in) const { return d_.smooth(t_s) + in.d_held; }
+
+  /// Thrust map A(p), mm/s^2: eq. (1)'s b (p - tau_ESC0) + c, a polynomial in p - tau_ESC0, or
+  /// the load-cell table g (T(p)/m - 1) interpolated linearly (extended linearly beyond its ends).
+  double thrust_accel(double pwm_us) const {
+    switch (thrust_kind_) {
+      case ThrustMap::Kind::kLinear:
+        return m_.b * (pwm_us - m_.tau0) + m_.c;
+      case ThrustMap::Kind::kPolynomial: {
+        const double x = pwm_us - m_.tau0;
+        double sum = 0.0;  // Horner
+        for (std::size_t k = poly_.size(); k-- > 0;) sum = sum * x + poly_[k];
+        return sum;
+      }
+      case ThrustMap::Kind::kTable:
+        return table_accel(pwm_us);
+    }
+    return 0.0;
+  }
+  /// dA/dp at p, mm/s^2 per us (identification, hover checks).
+  double thrust_slope(double pwm_us) const;
+  /// Ground effect G(z) = 1 / (1 - (R / (4 h))^2), h = z + rotor height at z = 0 (Cheeseman and
+  /// Bennett 1955); 1 when off. Valid for h > R/4; the config requires h(ground) > R/4.
+  double ground_factor(double z_mm) const {
+    if (!ground_effect_) return 1.0;
+    const double r = ge_quarter_radius_ / (z_mm + ge_offset_);
+    return 1.0 / (1.0 - r * r);
+  }
+  /// Aerodynamic drag D(v) = k_1 v + k_2 v |v|, mm/s^2 (opposes v).
+  double drag(double v_mm_s) const { return k1_ * v_mm_s + k2_ * v_mm_s * std::fabs(v_mm_s); }
+  /// The PWM the thrust follows in state x under command u.
+  double thrust_pwm(const double* x, double u_us) const {
+    if (layout_.motor >= 0) return x[layout_.motor];
+    if (layout_.actuator >= 0) return x[layout_.actuator];
+    return u_us;
+  }
+  /// Eq. (1) without friction: a_net = G(z) (g + A(p)) - g - D(v) + d, with d = d_sys(t).
+  double net_accel(const double* x, const PieceInput& in, double d) const {
+    const double a = thrust_accel(thrust_pwm(x, in.u));
+    const double thrust = ground_effect_
+                              ? ground_factor(x[StateLayout::kZ]) * (kStandardGravity_mm_s2 + a) -
+                                    kStandardGravity_mm_s2
+                              : a;
+    return thrust - (has_drag_ ? drag(x[StateLayout::kV]) : 0.0) + d;
+  }
+  /// a_net with the vehicle at rest at x (v = 0): the static-friction and release tests.
+  double rest_accel(const double* x, const PieceInput& in, double d) const {
+    StateVector r{};
+    for (int i = 0; i < layout_.size; ++i) r[static_cast<std::size_t>(i)] = x[i];
+    r[StateLayout::kV] = 0.0;
+    return net_accel(r.data(), in, d);
+  }
+
+  /// x' = f(t, x, u) in regime r, with d = d_sys(t) (see the class comment). xdot has size().
+  void rhs(const double* x, const PieceInput& in, double d, const Regime& r, double* xdot) const {
+    if (r.held()) {
+      // The stop or static friction carries whatever net force there is; only the lags move.
+      xdot[StateLayout::kZ] = 0.0;
+      xdot[StateLayout::kV] = 0.0;
+    } else {
+      xdot[StateLayout::kZ] = x[StateLayout::kV];
+      xdot[StateLayout::kV] = net_accel(x, in, d) - m_.friction * r.dir;
+    }
+    if (layout_.actuator >= 0) {
+      xdot[layout_.actuator] = (in.u - x[layout_.actuator]) * inv_lag_T_;
+    }
+    if (layout_.motor >= 0) {
+      const double p_in = layout_.actuator >= 0 ? x[layout_.actuator] : in.u;
+      xdot[layout_.motor] = (p_in - x[layout_.motor]) * inv_motor_T_;
+    }
+    if (layout_.sensor >= 0) {
+      xdot[layout_.sensor] = (x[StateLayout::kZ] - x[layout_.sensor]) * inv_lag_T_;
+    }
+  }
+
+  /// The event functions of regime r at state x (see event_functions below).
+  void events(const double* x, const PieceInput& in, double d, const Regime& r, double* g) const {
+    const double a = r.held() ? rest_accel(x, in, d) : 0.0;
+    event_functions(m_, r, x[StateLayout::kZ], x[StateLayout::kV], a, g);
+  }
+
+  /// The state vector of a PlantState (the lags start where the state says).
+  StateVector pack(const PlantState& s) const;
+  /// The PlantState of a state vector at t under command u in mode `mode`.
+  PlantState unpack(double t, const double* x, double u_us, PlantMode mode) const;
+
+  /// Whether every term is linear in the state and the input (the exact discretisation's model).
+  bool is_linear() const {
+    return thrust_kind_ == ThrustMap::Kind::kLinear && !ground_effect_ && k2_ == 0.0;
+  }
+
+ private:
+  double table_accel(double pwm_us) const;
+
+  ModelConstants m_;
+  DisturbanceSplit d_;
+  StateLayout layout_;
+  ThrustMap::Kind thrust_kind_;
+  std::vector<double> poly_;
+  std::vector<double> table_p_, table_a_;
+  bool ground_effect_;
+  double ge_quarter_radius_, ge_offset_;
+  double k1_, k2_;
+  bool has_drag_;
+  double inv_lag_T_, inv_motor_T_;
+};
 
 /// The state a plant holds before its first reset(): eq. (30), moved onto the nearer stop when the
 /// rig's stops do not include z = 0.
