@@ -587,7 +587,7 @@ void usage() {
       "                   [--duration S] [--sample-time S] [--no-baselines] [--no-textbook]\n"
       "                   [--sweep] [--events] [--only "
       "exact,cvode,rk4,experiment,hand,inline,\n"
-      "                   bare,textbook]\n");
+      "                   bare,textbook,effects]\n");
 }
 
 Options parse(int argc, char** argv) {
@@ -668,6 +668,34 @@ int main(int argc, char** argv) {
         rrk = run_plant(
             o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);
         row(o, c, "rk4 x" + std::to_string(o.rk4_substeps) + " (plant)", rrk, &exact);
+      }
+      if (o.runs("effects")) {
+        // Every rig effect on (docs/model.md, "Rig effects"), weak enough that the loop still
+        // tracks: the cost of the general model against the linear one, on the same loop. The
+        // error columns are against the exact linear solution, i.e. what the effects change.
+        PlantParams all = plant;
+        all.effects.thrust.kind = ThrustMap::Kind::kPolynomial;
+        all.effects.thrust.coefficients = {plant.c_mm_s2, plant.b_mm_s2_per_us, 1e-6};
+        all.effects.motor_lag_time_constant_s = 0.02;
+        all.effects.drag_linear_per_s = 1e-3;
+        all.effects.drag_quadratic_per_mm = 1e-5;
+        all.ground_z_mm = 0.0;  // the ground effect needs a ground (z starts there)
+        all.effects.ground_effect = true;
+        all.effects.rotor_height_at_z0_mm = 1e4;
+        for (int pass = 0; pass < 2; ++pass) {  // interleaved: linear, all effects, twice
+          const Result lin = run_plant(
+              o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);
+          row(o, c, "rk4 x" + std::to_string(o.rk4_substeps) + " linear", lin, &exact);
+          const Result eff = run_plant(
+              o, c, [&] { return make_plant(all, dist, rk); }, o.repeats);
+          row(o, c, "rk4 x" + std::to_string(o.rk4_substeps) + " all effects", eff, &exact);
+          std::printf("#   rk4 all effects / linear: cpu %.2fx\n", eff.cpu_s / lin.cpu_s);
+          if (o.runs("cvode")) {
+            const Result ceff = run_plant(
+                o, c, [&] { return make_plant(all, dist, cv); }, o.repeats);
+            row(o, c, "cvode all effects", ceff, &eff);
+          }
+        }
       }
       if (o.runs("experiment")) {
         if (o.runs("cvode")) {

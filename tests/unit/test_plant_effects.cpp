@@ -220,14 +220,16 @@ TEST(PlantEffectsConfig, EffectsAreOffByDefaultAndLoadWhenGiven) {
       "controller: {type: pid}\n"
       "plant:\n"
       "  effects:\n"
-      "    thrust_map: {model: polynomial, coefficients: [-0.44, 0.0247, 1.0e-5]}\n"
+      "    thrust_map: {model: quadratic, curvature_mm_s2_per_us2: 1.0e-5}\n"
       "    motor_lag: {time_constant_s: 0.05}\n"
       "    drag: {linear_per_s: 0.1, quadratic_per_mm: 1.0e-4}\n"
       "    ground_effect: {rotor_height_at_z0_mm: 300}\n",
       "a.yaml", {});
   const RigEffects& e = all.plant.effects;
   EXPECT_EQ(e.thrust.kind, ThrustMap::Kind::kPolynomial);
-  EXPECT_EQ(e.thrust.coefficients.size(), 3u);
+  ASSERT_EQ(e.thrust.coefficients.size(), 3u);  // [c, b, a_2]: eq. (1) plus the curvature
+  EXPECT_DOUBLE_EQ(e.thrust.coefficients[1], PlantParams{}.b_mm_s2_per_us);
+  EXPECT_DOUBLE_EQ(e.thrust.coefficients[2], 1e-5);
   EXPECT_DOUBLE_EQ(e.motor_lag_time_constant_s, 0.05);
   EXPECT_DOUBLE_EQ(e.drag_quadratic_per_mm, 1e-4);
   EXPECT_TRUE(e.ground_effect);

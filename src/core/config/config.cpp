@@ -159,11 +159,22 @@ ConfigSection parse_effects(ConfigSection s, PlantParams& p) {
   RigEffects& e = p.effects;
   if (s.has("thrust_map")) {
     ConfigSection t = s.section("thrust_map");
-    e.thrust.kind = t.choice<ThrustMap::Kind>("model", ThrustMap::Kind::kLinear,
-                                              {{"linear", ThrustMap::Kind::kLinear},
-                                               {"polynomial", ThrustMap::Kind::kPolynomial},
-                                               {"table", ThrustMap::Kind::kTable}});
-    if (e.thrust.kind == ThrustMap::Kind::kPolynomial) {
+    // "quadratic" is eq. (1) plus a_2 (p - tau_ESC0)^2: the polynomial [c, b, a_2], with one
+    // number to sweep (configs/sweeps/rig_thrust_curvature.yaml).
+    enum class Model { kLinear, kQuadratic, kPolynomial, kTable };
+    const Model model = t.choice<Model>("model", Model::kLinear,
+                                        {{"linear", Model::kLinear},
+                                         {"quadratic", Model::kQuadratic},
+                                         {"polynomial", Model::kPolynomial},
+                                         {"table", Model::kTable}});
+    e.thrust.kind = model == Model::kLinear  ? ThrustMap::Kind::kLinear
+                    : model == Model::kTable ? ThrustMap::Kind::kTable
+                                             : ThrustMap::Kind::kPolynomial;
+    if (model == Model::kQuadratic) {
+      e.thrust.coefficients = {p.c_mm_s2, p.b_mm_s2_per_us,
+                               t.number("curvature_mm_s2_per_us2", 0.0)};
+    }
+    if (model == Model::kPolynomial) {
       e.thrust.coefficients = t.numbers("coefficients", {});
       if (e.thrust.coefficients.size() < 3) {
         t.fail("coefficients",

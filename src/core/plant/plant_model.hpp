@@ -244,7 +244,8 @@ class PlantModel {
   }
 
   /// x' = f(t, x, u) in regime r, with d = d_sys(t) (see the class comment). xdot has size().
-  void rhs(const double* x, const PieceInput& in, double d, const Regime& r, double* xdot) const {
+  void rhs(const double* __restrict x, const PieceInput& in, double d, const Regime& r,
+           double* __restrict xdot) const {
     if (r.held()) {
       // The stop or static friction carries whatever net force there is; only the lags move.
       xdot[StateLayout::kZ] = 0.0;
