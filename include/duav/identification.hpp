@@ -24,6 +24,7 @@
 
 #include <Eigen/Dense>
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -153,6 +154,25 @@ struct FitParams {
   /// Known frequencies of a periodic d_sys (eq. 3; eq. 29 has 1 rad/s): each adds a sine and a
   /// cosine amplitude to the fit, so that the disturbance does not bias b, c and F.
   std::vector<double> disturbance_frequencies_rad_s;
+  /// Rig effects (docs/model.md, "Rig effects") to fit beside b, c and F, each one more column:
+  ///   kThrustCurvature  a_2 of A(p) = c + b tau_u + a_2 tau_u^2: regressor the double integral
+  ///                     of tau_u^2 (exact for the held command, like U);
+  ///   kDragLinear       k_1 of D = k_1 z': regressor -(integral of the measured z), whose
+  ///                     z0 t part the stretch's line absorbs;
+  ///   kMotorLag         refused: T_m enters z through exp(-t/T_m), not linearly.
+  enum class Term { kThrustCurvature, kDragLinear, kMotorLag };
+  std::vector<Term> terms;
+};
+
+/// An extended term's estimate with its significance: a two-sided test of "the term is 0" at
+/// the 5 % level, |value / std_error| > 1.96 (the t distribution with this many degrees of
+/// freedom is the normal one to 1e-3).
+struct TermEstimate {
+  FitParams::Term term = FitParams::Term::kThrustCurvature;
+  std::string name;  ///< the config key it fills, e.g. "curvature_mm_s2_per_us2"
+  double value = 0.0, std_error = 0.0;
+  double t_ratio() const { return std_error > 0.0 ? value / std_error : 0.0; }
+  bool significant() const { return std::fabs(t_ratio()) > 1.96; }
 };
 
 struct Estimate {
@@ -178,7 +198,8 @@ struct IdentificationResult {
   Estimate friction_accel_mm_s2;  ///< F = fbar_b / m; std_error 0 when fixed
   bool friction_estimated = true;
   std::vector<DisturbanceEstimate> disturbance;
-  /// Covariance of (b, c, F, A_sin1, A_cos1, ...) in parameter_names' order (the F row and
+  std::vector<TermEstimate> terms;  ///< FitParams::terms, in their order
+  /// Covariance of (b, c, F, A_sin1, A_cos1, ..., terms) in parameter_names' order (the F row and
   /// column are zero when F is fixed).
   Eigen::MatrixXd covariance;
   std::vector<std::string> parameter_names;
@@ -246,7 +267,9 @@ void write_identification_data(const std::string& dir, const IdentificationData&
 //                excitation: {start_s, prbs: {...}, steps: [[t_s, offset_us], ...]}}
 //   fit: {friction: estimate|fixed, friction_force_N (fixed), velocity_half_window_s,
 //         sign_confidence, min_speed_mm_s, min_stretch_s, contact_margin_mm,
-//         disturbance_frequencies_rad_s: [1.0]}
+//         disturbance_frequencies_rad_s: [1.0],
+//         terms: [thrust_curvature, drag_linear]}   # rig effects (FitParams::Term); motor_lag
+//                                                   # is refused with the reason
 
 struct IdentificationSpec {
   std::string source_file;

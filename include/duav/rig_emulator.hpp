@@ -21,9 +21,10 @@
 
 namespace duav {
 
-/// What the load cell carries while the motor runs, in kgf: the weight the thrust of eq. (1)
-/// supports, m (1 + (b tau_u + c) / g) with tau_u = tau_ESC - tau_ESC0 (eq. 30). Both simulated
-/// rigs (EmulatedRig, duav_hil) load the cell with it.
+/// What the load cell carries while the motor runs, in kgf: the weight the thrust supports,
+/// m (1 + A(p) / g), with A the plant model's thrust map (eq. (1)'s b tau_u + c, tau_u =
+/// tau_ESC - tau_ESC0 (eq. 30), or plant.effects.thrust_map). Both simulated rigs (EmulatedRig,
+/// duav_hil) load the cell with it.
 double load_cell_thrust_kgf(const PlantParams& plant, double applied_pwm_us);
 
 /// The ESC between the device's pulse and the motor, in both simulated rigs: it arms only after

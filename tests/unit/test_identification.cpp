@@ -290,10 +290,12 @@ struct ExperimentRun {
 };
 
 /// The identification experiment on the duav plant through the experiment loop.
-ExperimentRun run_plant_experiment(const std::string& disturbance_yaml) {
+ExperimentRun run_plant_experiment(const std::string& disturbance_yaml,
+                                   const std::string& plant_effects = "") {
   ExperimentRun out{parse_config(R"(
 run: {sample_time_s: 0.002, duration_s: 300, seed: 7}
-plant: {b_mm_s2_per_us: 0.0231, c_mm_s2: -0.47, friction_force_N: 0.0008, mass_kg: 2.39}
+plant: {b_mm_s2_per_us: 0.0231, c_mm_s2: -0.47, friction_force_N: 0.0008, mass_kg: 2.39)" +
+                                     plant_effects + R"(}
 noise: {std_mm: 0.5}
 integrator: {method: rk4, rk4_substeps: 4}
 controller: {type: pid}
@@ -390,6 +392,51 @@ TEST(IdentificationExperiment, FitsAKnownPeriodicDisturbanceAlongside) {
       << identified_plant_yaml(r, 2.39, "t");
 }
 
+TEST(IdentificationExperiment, RecoversThrustCurvatureAndDragWithinTheirErrorBars) {
+  // A simulated rig with two effects eq. (1) lacks (docs/model.md, "Rig effects"): the thrust
+  // map c + b tau_u + a_2 tau_u^2 and linear drag k_1 z'. The fit names them (fit.terms) and
+  // must recover each within its error bars, call both significant, and write a plant file that
+  // loads back with them.
+  const double a2 = 5e-5, k1 = 0.05;
+  const ExperimentRun run = run_plant_experiment(
+      "disturbance: []\n",
+      ", effects: {thrust_map: {model: quadratic, curvature_mm_s2_per_us2: 5.0e-5}, "
+      "drag: {linear_per_s: 0.05}}");
+  FitParams fp;
+  fp.terms = {FitParams::Term::kThrustCurvature, FitParams::Term::kDragLinear};
+  const IdentificationResult r = fit_plant_model(run.data, fp);
+  ASSERT_EQ(r.terms.size(), 2u);
+  expect_within(r.b_mm_s2_per_us, 0.0231, 4, "b");
+  expect_within(r.c_mm_s2, -0.47, 4, "c");
+  expect_within(r.friction_accel_mm_s2, run.cfg.plant.friction_accel_mm_s2(), 4, "F");
+  expect_within({r.terms[0].value, r.terms[0].std_error}, a2, 4, "a_2");
+  expect_within({r.terms[1].value, r.terms[1].std_error}, k1, 4, "k_1");
+  EXPECT_TRUE(r.terms[0].significant()) << r.terms[0].value << " +- " << r.terms[0].std_error;
+  EXPECT_TRUE(r.terms[1].significant()) << r.terms[1].value << " +- " << r.terms[1].std_error;
+  EXPECT_EQ(r.covariance.rows(), 5);
+  const std::string yaml = identified_plant_yaml(r, 2.39, "test");
+  const ExperimentConfig back = parse_config(yaml + "controller: {type: pid}\n", "identified", {});
+  ASSERT_EQ(back.plant.effects.thrust.coefficients.size(), 3u) << yaml;
+  EXPECT_NEAR(back.plant.effects.thrust.coefficients[2], r.terms[0].value, 1e-8 * a2);
+  EXPECT_NEAR(back.plant.effects.drag_linear_per_s, r.terms[1].value, 1e-8 * k1);
+  // The fit on eq. (1) alone (no terms) is biased by what it leaves out.
+  const IdentificationResult plain = fit_plant_model(run.data, FitParams{});
+  EXPECT_GT(plain.residual_std_mm, r.residual_std_mm);
+}
+
+TEST(IdentificationFit, RefusesTheMotorLagWithAClearMessage) {
+  const auto data = simulate_exact(experiment_in_the_air(), 0.1, 1);
+  FitParams fp;
+  fp.terms = {FitParams::Term::kMotorLag};
+  try {
+    fit_plant_model(data, fp);
+    ADD_FAILURE() << "the motor lag was fitted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("motor_lag cannot be identified"), std::string::npos)
+        << e.what();
+  }
+}
+
 // ---- the experiment file ---------------------------------------------------------------------
 
 TEST(IdentificationSpec, ParsesAndRejectsBadKeys) {
@@ -421,6 +468,11 @@ fit: {friction: fixed, friction_force_N: 0.001}
     return std::string("<none>");
   };
   EXPECT_EQ(key_of("experiment: {bogus: 1}\n"), "experiment.bogus");
+  EXPECT_EQ(key_of("fit: {terms: [thrust_curvature, drag_lnear]}\n"), "fit.terms");
+  EXPECT_EQ(
+      parse_identification_spec("fit: {terms: [thrust_curvature, drag_linear]}\n", "spec.yaml", ".")
+          .fit.terms.size(),
+      2u);
   EXPECT_EQ(key_of("experiment: {excitation: {steps: [[5, 1], [2, 1]]}}\n"),
             "experiment.excitation.steps");
   EXPECT_EQ(key_of("experiment: {prior: {b_mm_s2_per_us: 0.02}}\n"), "experiment.prior.c_mm_s2");

@@ -120,6 +120,15 @@ void write_identification_outputs(const std::string& dir, const IdentificationDa
                     {"amplitude_mm_s2", std::hypot(d.sine_mm_s2.value, d.cosine_mm_s2.value)}});
   }
   j["disturbance"] = dist;
+  nlohmann::json terms = nlohmann::json::array();
+  for (const TermEstimate& t : r.terms) {
+    terms.push_back({{"name", t.name},
+                     {"value", t.value},
+                     {"std_error", t.std_error},
+                     {"t_ratio", t.t_ratio()},
+                     {"significant_at_5_percent", t.significant()}});
+  }
+  j["effect_terms"] = terms;
   nlohmann::json cov = nlohmann::json::array();
   for (Eigen::Index i = 0; i < r.covariance.rows(); ++i) {
     nlohmann::json row = nlohmann::json::array();

@@ -170,6 +170,25 @@ IdentificationSpec parse_identification_spec(const std::string& text, const std:
     p.contact_margin_mm =
         f.number("contact_margin_mm", p.contact_margin_mm, NumberRange::non_negative());
     p.disturbance_frequencies_rad_s = f.numbers("disturbance_frequencies_rad_s", {});
+    if (f.has("terms")) {
+      YAML::Node terms = f.raw("terms");
+      if (!terms.IsSequence()) f.fail("terms", "expected a list of rig-effect terms");
+      for (const YAML::Node& t : terms) {
+        const std::string name = t.IsScalar() ? t.Scalar() : std::string();
+        if (name == "thrust_curvature") {
+          p.terms.push_back(FitParams::Term::kThrustCurvature);
+        } else if (name == "drag_linear") {
+          p.terms.push_back(FitParams::Term::kDragLinear);
+        } else if (name == "motor_lag") {
+          p.terms.push_back(FitParams::Term::kMotorLag);
+        } else {
+          f.fail("terms", "unknown term '" + name +
+                              "'; expected thrust_curvature, drag_linear or motor_lag");
+        }
+      }
+    } else {
+      f.raw("terms");
+    }
     for (double w : p.disturbance_frequencies_rad_s) {
       if (!(w > 0.0)) f.fail("disturbance_frequencies_rad_s", "frequencies must be > 0");
     }

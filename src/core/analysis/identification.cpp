@@ -331,11 +331,21 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
   // start. A sinusoidal disturbance A_s sin(w t) + A_c cos(w t) in eq. (3) adds
   // -(A_s sin(w t) + A_c cos(w t)) / w^2 to z, plus a line the stretch's (z0, v0) absorb.
   const std::size_t harmonics = fp.disturbance_frequencies_rad_s.size();
-  const std::size_t p = (res.friction_estimated ? 3 : 2) + 2 * harmonics;
+  for (FitParams::Term term : fp.terms) {
+    if (term == FitParams::Term::kMotorLag) {
+      throw Error(
+          "identification: fit.terms: motor_lag cannot be identified by this fit: the lag's time "
+          "constant enters z through exp(-t/T_m), not linearly, and with the 1-2 s stretches of "
+          "this experiment a lag of tens of ms changes z by less than the noise. Measure it with "
+          "a step of the command on the load cell instead (docs/model.md, \"Rig effects\")");
+    }
+  }
+  const std::size_t extra = fp.terms.size();
+  const std::size_t p = (res.friction_estimated ? 3 : 2) + 2 * harmonics + extra;
   // Column c of X holds parameter full[c] of (b, c, F, A_s1, A_c1, ...).
   std::vector<std::size_t> full{0, 1};
   if (res.friction_estimated) full.push_back(2);
-  for (std::size_t h = 0; h < 2 * harmonics; ++h) full.push_back(3 + h);
+  for (std::size_t h = 0; h < 2 * harmonics + extra; ++h) full.push_back(3 + h);
   std::vector<std::string> names{"b", "c", "F = fbar_b/m"};
   for (double w : fp.disturbance_frequencies_rad_s) {
     if (!(w > 0.0) || !std::isfinite(w)) {
@@ -344,6 +354,11 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
     names.push_back("A_sin(" + std::to_string(w) + " rad/s)");
     names.push_back("A_cos(" + std::to_string(w) + " rad/s)");
   }
+  for (FitParams::Term term : fp.terms) {
+    names.push_back(term == FitParams::Term::kThrustCurvature ? "a_2 (thrust curvature)"
+                                                              : "k_1 (linear drag)");
+  }
+  const std::size_t first_term = (res.friction_estimated ? 3 : 2) + 2 * harmonics;
   const std::size_t first_harmonic = res.friction_estimated ? 3 : 2;
   std::size_t rows = 0;
   for (const auto& st : res.stretches) rows += st.last - st.first + 1;
@@ -359,7 +374,7 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
     (st.direction > 0 ? up : down) += 1;
     const std::size_t m = st.last - st.first + 1;
     const double t0 = s[st.first].t_s;
-    double U1 = 0.0, U2 = 0.0;
+    double U1 = 0.0, U2 = 0.0, W1 = 0.0, W2 = 0.0, Z1 = 0.0;
     for (std::size_t i = 0; i < m; ++i) {
       const std::size_t k = st.first + i;
       const double tau = s[k].t_s - t0;
@@ -377,6 +392,9 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
         X(row + i, first_harmonic + 2 * h) = -std::sin(w * s[k].t_s) / (w * w);
         X(row + i, first_harmonic + 2 * h + 1) = -std::cos(w * s[k].t_s) / (w * w);
       }
+      for (std::size_t e = 0; e < extra; ++e) {
+        X(row + i, first_term + e) = fp.terms[e] == FitParams::Term::kThrustCurvature ? W2 : -Z1;
+      }
       y(row + i) = yk;
       res.stretch_of_sample[k] = static_cast<int>(j);
       if (i + 1 < m) {
@@ -385,6 +403,11 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
         const double u = s[k].tau_u_us;
         U2 += U1 * h + 0.5 * u * h * h;
         U1 += u * h;
+        // tau_u^2 is held too: W'' = tau_u^2 exactly. z' = v integrates to z - z0; the drag
+        // regressor is the integral of the measured z (trapezoid), -k_1 (Z - z0 t).
+        W2 += W1 * h + 0.5 * u * u * h * h;
+        W1 += u * u * h;
+        Z1 += 0.5 * (s[k].z_mm + s[k + 1].z_mm) * h;
         u_min = std::min(u_min, u);
         u_max = std::max(u_max, u);
       }
@@ -474,7 +497,7 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
                         scale.cwiseInverse().asDiagonal() * cov_s *
                         scale.cwiseInverse().asDiagonal();
   res.parameter_names = names;
-  res.covariance = Eigen::MatrixXd::Zero(3 + 2 * harmonics, 3 + 2 * harmonics);
+  res.covariance = Eigen::MatrixXd::Zero(3 + 2 * harmonics + extra, 3 + 2 * harmonics + extra);
   for (std::size_t a = 0; a < p; ++a) {
     for (std::size_t c = 0; c < p; ++c) res.covariance(full[a], full[c]) = cov(a, c);
   }
@@ -489,6 +512,16 @@ IdentificationResult fit_plant_model(const IdentificationData& data, const FitPa
     d.sine_mm_s2 = {theta(cs), std::sqrt(cov(cs, cs))};
     d.cosine_mm_s2 = {theta(cs + 1), std::sqrt(cov(cs + 1, cs + 1))};
     res.disturbance.push_back(d);
+  }
+  for (std::size_t e = 0; e < extra; ++e) {
+    const std::size_t col = first_term + e;
+    TermEstimate te;
+    te.term = fp.terms[e];
+    te.name =
+        te.term == FitParams::Term::kThrustCurvature ? "curvature_mm_s2_per_us2" : "linear_per_s";
+    te.value = theta(col);
+    te.std_error = std::sqrt(cov(col, col));
+    res.terms.push_back(te);
   }
 
   // The fitted curve: each stretch's (z0, v0) from the unprojected residual.
@@ -559,6 +592,26 @@ std::string identified_plant_yaml(const IdentificationResult& r, double mass_kg,
   std::snprintf(buf, sizeof buf, "  mass_kg: %.9g   # m, given (converts F = fbar_b/m to N)\n",
                 mass_kg);
   os << buf;
+  if (!r.terms.empty()) {
+    // The extended terms as plant.effects (docs/model.md); each with its test of "= 0".
+    os << "  effects:\n";
+    for (const TermEstimate& t : r.terms) {
+      const char* verdict = t.significant() ? "significant" : "NOT significant";
+      if (t.term == FitParams::Term::kThrustCurvature) {
+        std::snprintf(buf, sizeof buf,
+                      "    thrust_map: {model: quadratic, curvature_mm_s2_per_us2: %.9g}   # +- "
+                      "%.3g (1 sigma), t = %.3g: %s at 5 %% (|t| > 1.96)\n",
+                      t.value, t.std_error, t.t_ratio(), verdict);
+      } else {
+        std::snprintf(buf, sizeof buf,
+                      "    drag: {linear_per_s: %.9g}   # +- %.3g (1 sigma), t = %.3g: %s at 5 %% "
+                      "(|t| > 1.96)%s\n",
+                      std::max(0.0, t.value), t.std_error, t.t_ratio(), verdict,
+                      t.value < 0.0 ? "; the estimate was negative and is clipped to 0" : "");
+      }
+      os << buf;
+    }
+  }
   for (const DisturbanceEstimate& d : r.disturbance) {
     // A sin(w t + phi) = A cos(phi) sin(w t) + A sin(phi) cos(w t).
     const double a = std::hypot(d.sine_mm_s2.value, d.cosine_mm_s2.value);
