@@ -14,6 +14,7 @@ apt_packages=(
   default-jdk-headless
   gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev
   python3-venv
+  slurm-wlm munge parallel
 )
 missing=()
 for p in "${apt_packages[@]}"; do
@@ -30,3 +31,7 @@ if [[ ! -x .venv/bin/python ]]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -r requirements.txt
+# The duav Python package (pyproject.toml: the LCM types, duav.lcmlog, duav-plot), editable so
+# that python/duav/ is imported in place. Its build needs setuptools and lcm-gen, both already in
+# .venv, hence no isolated build environment (and no download).
+.venv/bin/python -m pip install -q --no-build-isolation -e .

@@ -11,6 +11,7 @@
 #include "analysis_common.hpp"
 #include "duav/error.hpp"
 #include "duav/experiment.hpp"
+#include "duav/output_folder.hpp"
 #include "duav/tuning.hpp"
 #include "duav/version.hpp"
 #include "mode.hpp"
@@ -23,10 +24,9 @@ namespace {
 void add_options(po::options_description& opts) {
   // clang-format off
   opts.add_options()
-    ("tune-zn", po::value<std::string>()->implicit_value(""),
-        "reaction-curve tuning: a step test, FOPDT fit (tangent and least squares), PID "
-        "configs by Table 1 and by the classic Ziegler-Nichols table: --tune-zn=FILE "
-        "(configs/experiments/tune_zn_*.yaml) or --tune-zn with --config; simulation or --hw");
+    ("tune-zn", po::value<std::string>()->implicit_value("", "")->value_name("FILE"),
+        "the step test FILE (configs/experiments/tune_zn_*.yaml: its config and step_test:); "
+        "without FILE the built-in step test on --config");
   // clang-format on
 }
 
@@ -65,6 +65,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   }
   const std::string out_dir =
       common.output.empty() ? "out/tune_zn-" + config.run.name : common.output;
+  // Created and locked before the experiment: a bad folder is refused (exit 2) before any
+  // flight, and a second run into it while this one writes is refused too.
+  const OutputFolder folder = OutputFolder::claim(out_dir);
 
   bool is_rig = false;
   auto process = analysis::make_process(config, vm, &is_rig);
@@ -120,6 +123,24 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 
 }  // namespace
 
-const Mode kTuneZnMode{"tune-zn", "tune-zn", add_options, run};
+const Mode kTuneZnMode{
+    "tune-zn",
+    "tune-zn",
+    "reaction-curve tuning: PID gains by Table 1 and by Ziegler-Nichols",
+    "--tune-zn[=FILE] [--config FILE] [--hw DEVICE] [options]",
+    "Steps tau_u on the lightly stabilised vehicle (in simulation, or on the rig with --hw), "
+    "fits a first-order-plus-dead-time model by the tangent method and by least squares, and "
+    "writes the PID gains of Table 1's formula and of the classic Ziegler-Nichols table as "
+    "runnable configs: tune_zn.json, step_response.csv, pid_table1.yaml, pid_zn_classic.yaml "
+    "and step_response.png into --output (default out/tune_zn-<run.name>). The step test's "
+    "length is step_test.duration_s: --duration does not apply.",
+    "--tune-zn=configs/experiments/tune_zn_sim.yaml\n"
+    "tune on the simulated plant; then run out/tune_zn-sim_pid/pid_table1.yaml with --config\n"
+    "--tune-zn --config configs/hw_pid.yaml --hw /dev/ttyACM0\n"
+    "the built-in step test on the rig\n",
+    "Tuning options",
+    add_options,
+    run,
+    {&kRigMode, nullptr}};
 
 }  // namespace duav::cli

@@ -4,12 +4,14 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "duav/command_chain.hpp"
 #include "duav/controller.hpp"
 #include "duav/experiment.hpp"
+#include "duav/external_controller.hpp"
 #include "duav/plant.hpp"
 #include "duav/process.hpp"
 #include "duav/reference.hpp"
@@ -47,11 +49,12 @@ struct ReferenceParams {
 };
 
 struct ControllerParams {
-  enum class Kind { kPid, kSmc, kFsmfc };
+  enum class Kind { kPid, kSmc, kFsmfc, kExternal };
   Kind kind = Kind::kFsmfc;
   PidParams pid;
   SmcParams smc;
   FsmfcParams fsmfc;
+  ExternalControllerParams external;  ///< controller.external (docs/offboard.md)
 };
 
 struct ExperimentConfig {
@@ -83,9 +86,22 @@ ExperimentConfig load_config(const std::string& path, const std::vector<std::str
 ExperimentConfig parse_config(const std::string& yaml_text, const std::string& source_name,
                               const std::vector<std::string>& overrides);
 
+/// The most control ticks one run may hold: 10^9, i.e. 11.6 days at 1 kHz. Longer is no
+/// experiment this tool runs, and the bound keeps every tick count and time far inside the
+/// range where they are exact.
+constexpr double kMaxRunTicks = 1e9;
+
+/// Why a run of `duration_s` cannot be run at `sample_time_s` (> 0): not a positive finite
+/// number, shorter than one control tick, or more than kMaxRunTicks ticks; nothing when it can.
+/// Used for run.duration_s and for every duration given on the command line (--duration), so
+/// that the experiment loop only sees runs it can count.
+std::optional<std::string> run_duration_problem(double duration_s, double sample_time_s);
+
 const char* to_string(ControllerParams::Kind kind);
 
 std::unique_ptr<Reference> make_reference(const ReferenceParams& params);
+/// kExternal needs the transport installed by duav::telemetry (enable_external_controllers());
+/// without it, throws duav::Error.
 std::unique_ptr<Controller> make_controller(const ControllerParams& params);
 
 }  // namespace duav

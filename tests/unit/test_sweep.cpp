@@ -18,6 +18,7 @@
 #include "duav/error.hpp"
 #include "duav/output.hpp"
 #include "duav/runner.hpp"
+#include "duav/sha256.hpp"
 #include "duav/sweep.hpp"
 
 namespace duav {
@@ -101,6 +102,86 @@ parameters:
   EXPECT_EQ(cfg.noise.std_mm, 1.0);
   EXPECT_EQ(cfg.run.seed, 4u);
   EXPECT_EQ(cfg.run.realtime_factor, 0.0);
+}
+
+// --max-runs: shares as even as they go, spread over each arm's runs, renumbered as jobs.
+TEST(SweepSample, CoversEveryArmAndSpreadsEachShare) {
+  const SweepPlan plan = expand_sweep(spec_from(R"(
+name: sample
+configs: [sim_pid.yaml, sim_smc.yaml, sim_fsmfc.yaml]
+mode: random
+samples: 10
+parameters:
+  - {key: plant.b_mm_s2_per_us, uniform: [0.8, 1.2], relative: true}
+)"));
+  ASSERT_EQ(plan.runs.size(), 30u);
+  // 7 = 3 + 2 + 2; of 10 runs per arm, floor(j * 10 / 3) = 0, 3, 6 and floor(j * 10 / 2) = 0, 5.
+  const SweepPlan seven = sample_sweep(plan, 7);
+  ASSERT_EQ(seven.runs.size(), 7u);
+  const std::vector<std::pair<std::size_t, std::size_t>> expected = {{0, 0}, {0, 3}, {0, 6}, {1, 0},
+                                                                     {1, 5}, {2, 0}, {2, 5}};
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(seven.runs[i].index, i);
+    EXPECT_EQ(seven.runs[i].arm, expected[i].first);
+    EXPECT_EQ(seven.runs[i].point, expected[i].second);
+    // Random draw i runs with seed i + 1: the run is the plan's own, unchanged but for its index.
+    const SweepRun& original = plan.runs[expected[i].first * 10 + expected[i].second];
+    EXPECT_EQ(seven.runs[i].seed, original.seed);
+    EXPECT_EQ(seven.runs[i].overrides, original.overrides);
+  }
+  EXPECT_EQ(seven.sample,
+            "7 of the 30 runs: per arm (sim_pid 3, sim_smc 2, sim_fsmfc 2), spread evenly over "
+            "each arm's runs (run floor(j m / q) of m, j < q) (points, then seeds, in plan order)");
+  // The job a sample's run i becomes carries that run.
+  EXPECT_NE(job_command(seven, 4, "duav_run", "/tmp/j", std::nullopt).find("job-000004"),
+            std::string::npos);
+
+  const SweepPlan six = sample_sweep(plan, 6);
+  EXPECT_EQ(six.sample,
+            "6 of the 30 runs: 2 of each of the 3 arms (sim_pid, sim_smc, sim_fsmfc), runs 0, 5 "
+            "of each arm's 10 (points, then seeds, in plan order)");
+  // 12 = 4 per arm does not divide 10: runs 0, 2, 5, 7 of each arm.
+  EXPECT_NE(sample_sweep(plan, 12).sample.find("spread evenly"), std::string::npos);
+  EXPECT_EQ(sample_sweep(plan, 12).runs[2].point, 5u);
+  EXPECT_NE(sample_sweep(plan, 15).sample.find("runs 0, 2, ..., 8 of each arm's 10"),
+            std::string::npos);
+  EXPECT_EQ(sample_sweep(plan, 3).runs.size(), 3u);
+  EXPECT_NE(sample_sweep(plan, 3).sample.find("run 0 of each arm's 10"), std::string::npos);
+  EXPECT_THROW(sample_sweep(plan, 2), std::invalid_argument);
+  // As many runs as the plan has, or more: the plan itself.
+  EXPECT_EQ(sample_sweep(plan, 30).runs.size(), 30u);
+  EXPECT_TRUE(sample_sweep(plan, 31).sample.empty());
+}
+
+TEST(SweepSample, AGridSampleReachesEveryPoint) {
+  // 2 arms x 6 points x 2 seeds: 6 runs of each arm's 12, every 2nd, are the 6 points at seed 3.
+  const SweepPlan plan = expand_sweep(spec_from(R"(
+name: grid
+configs: [sim_pid.yaml, sim_smc.yaml]
+seeds: [3, 4]
+parameters:
+  - {key: plant.c_mm_s2, values: [-0.5, -0.4]}
+  - {key: noise.std_mm, linspace: [0, 1, 3]}
+)"));
+  const SweepPlan sample = sample_sweep(plan, 12);
+  ASSERT_EQ(sample.runs.size(), 12u);
+  for (std::size_t i = 0; i < 12; ++i) {
+    EXPECT_EQ(sample.runs[i].arm, i / 6);
+    EXPECT_EQ(sample.runs[i].point, i % 6);
+    EXPECT_EQ(sample.runs[i].seed, 3u);
+  }
+  // Statistics: per arm 6 runs, per point one.
+  std::vector<SweepResult> results;
+  for (const SweepRun& r : sample.runs) {
+    SweepResult res;
+    res.index = r.index;
+    res.completed = true;
+    res.outcome = "completed";
+    results.push_back(res);
+  }
+  for (const GroupStatistics& g : sweep_statistics(sample, results)) {
+    EXPECT_EQ(g.runs, g.point ? 1u : 6u) << g.group;
+  }
 }
 
 TEST(SweepFile, NominalModelKeepsTheControllerOnTheUnperturbedPlant) {
@@ -408,6 +489,85 @@ TEST(SweepJobs, MergeListsMissingJobs) {
               std::string::npos)
         << e.what();
   }
+}
+
+TEST(SweepJobs, ChunkSummariesMergeToTheInProcessResultsAndSkipOnRerun) {
+  const SweepPlan plan = expand_sweep(spec_from(kSmallSweep));
+  const fs::path dir =
+      fs::temp_directory_path() / ("duav_test_sweep_chunk_" + std::to_string(::getpid()));
+  SweepOptions opts;
+  opts.threads = 2;
+  opts.summaries_dir = dir.string();
+  opts.jobs = {1, 4, 5};
+  const auto part = run_sweep(plan, opts);
+  ASSERT_EQ(part.size(), 3u);
+  EXPECT_EQ(part[1].index, 4u);
+  const JobSummaries found = collect_job_summaries(plan, {dir.string()});
+  EXPECT_EQ(found.results.size(), 3u);
+  EXPECT_EQ(found.missing.size(), 9u);
+  EXPECT_TRUE(found.invalid.empty());
+  EXPECT_FALSE(found.complete());
+  opts.jobs.clear();
+  const auto all = run_sweep(plan, opts);  // every job, rewriting 1, 4 and 5 identically
+  const auto merged = merge_job_summaries(plan, {dir.string()});
+  ASSERT_EQ(merged.size(), all.size());
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    EXPECT_EQ(merged[i].index, i);
+    EXPECT_EQ(merged[i].outcome, all[i].outcome);
+    EXPECT_EQ(merged[i].ticks, all[i].ticks);
+    for (const MetricField& f : sweep_metric_fields()) {
+      EXPECT_EQ(merged[i].metrics.*(f.member), all[i].metrics.*(f.member)) << f.name;
+    }
+  }
+  EXPECT_THROW(run_sweep(plan,
+                         [&] {
+                           SweepOptions bad;
+                           bad.jobs = {3, 2};
+                           return bad;
+                         }()),
+               Error);
+  fs::remove_all(dir);
+}
+
+TEST(SweepJobs, SummaryOfAnotherPlanIsRefusedEvenWhereSeedAndValuesAgree) {
+  const SweepPlan plan = expand_sweep(spec_from(kSmallSweep));
+  std::string other_noise = kSmallSweep;
+  other_noise.replace(other_noise.find("noise.std_mm=0.5"), 16, "noise.std_mm=0.7");
+  const SweepPlan other = expand_sweep(spec_from(other_noise));
+  std::string summary;
+  run_sweep_job(other, 2, 1.0, nullptr, &summary);
+  try {
+    result_from_summary(plan, 2, summary, "s.json");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("std_mm: 0.7"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("another plan"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(result_from_summary(other, 2, summary, "s.json"));
+  EXPECT_NE(plan_sha256(plan, std::nullopt), plan_sha256(other, std::nullopt));
+  EXPECT_NE(plan_sha256(plan, std::nullopt), plan_sha256(plan, 5.0));
+  EXPECT_EQ(plan_sha256(plan, std::nullopt),
+            plan_sha256(expand_sweep(spec_from(kSmallSweep)), std::nullopt));
+  // A run cut short by a signal is not a result.
+  std::atomic<bool> stop{true};
+  run_sweep_job(plan, 2, 1.0, &stop, &summary);
+  try {
+    result_from_summary(plan, 2, summary, "s.json");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("interrupted"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Sha256, Fips180TestVectors) {
+  // FIPS 180-4 examples (one and two blocks) and the empty string.
+  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(sha256_hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  // A million 'a' (many blocks).
+  EXPECT_EQ(sha256_hex(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
 TEST(SweepOutputs, FilesHoldOneRowPerRunAndParseBack) {

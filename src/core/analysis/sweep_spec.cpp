@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,11 +11,14 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 #include "duav/config.hpp"
 #include "duav/config_reader.hpp"
 #include "duav/error.hpp"
+#include "duav/sha256.hpp"
 #include "duav/sweep.hpp"
+#include "duav/version.hpp"
 #include "sweep_internal.hpp"
 
 namespace duav {
@@ -175,12 +179,7 @@ SweepParameter parse_parameter(ConfigSection& s, SweepSpec::Mode mode) {
 
 SweepSpec parse_sweep(const std::string& yaml_text, const std::string& source_name,
                       const std::string& base_dir) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(source_name, "", e.mark.line + 1, "YAML syntax error: " + e.msg);
-  }
+  const YAML::Node root = load_yaml(yaml_text, source_name);
   if (!root.IsMap()) throw ConfigError(source_name, "", 1, "a sweep file is a mapping of keys");
   auto origin = std::make_shared<ConfigOrigin>();
   origin->file = source_name;
@@ -188,10 +187,7 @@ SweepSpec parse_sweep(const std::string& yaml_text, const std::string& source_na
 
   SweepSpec spec;
   spec.source_file = source_name;
-  spec.name = top.string("name", "sweep");
-  if (spec.name.empty() || spec.name.find('/') != std::string::npos) {
-    top.fail("name", "must be a non-empty name without '/'");
-  }
+  spec.name = top.folder_name("name", "sweep");
   {
     const YAML::Node configs = top.raw("configs");
     if (!configs.IsDefined() || !configs.IsSequence() || configs.size() == 0) {
@@ -257,7 +253,9 @@ SweepSpec load_sweep(const std::string& path) {
   std::stringstream buf;
   buf << in.rdbuf();
   const fs::path dir = fs::absolute(fs::path(path)).parent_path();
-  return parse_sweep(buf.str(), path, dir.string());
+  SweepSpec spec = parse_sweep(buf.str(), path, dir.string());
+  spec.source_sha256 = sha256_hex(buf.str());
+  return spec;
 }
 
 namespace {
@@ -351,7 +349,7 @@ std::vector<SweepPoint> sweep_points(const SweepSpec& spec) {
   return points;
 }
 
-SweepPlan expand_sweep(const SweepSpec& spec) {
+SweepPlan expand_sweep(const SweepSpec& spec, bool validate) {
   SweepPlan plan;
   plan.spec = spec;
   // Sweeps run as fast as possible, whatever pace the arm's config asks for.
@@ -416,7 +414,7 @@ SweepPlan expand_sweep(const SweepSpec& spec) {
         overrides.push_back(format_override(spec.parameters[j].key, v));
       }
       try {
-        (void)parse_config(arm.config_text, arm.config_path, overrides);
+        if (validate) (void)parse_config(arm.config_text, arm.config_path, overrides);
       } catch (const ConfigError& e) {
         throw ConfigError(spec.source_file, "parameters", 0,
                           "arm " + arm.name + " at point " + std::to_string(pi) + " (" +
@@ -442,6 +440,87 @@ SweepPlan expand_sweep(const SweepSpec& spec) {
     }
   }
   return plan;
+}
+
+SweepPlan sample_sweep(const SweepPlan& plan, std::size_t max_runs) {
+  if (max_runs >= plan.runs.size()) return plan;
+  const std::size_t arms = plan.arms.size();
+  if (max_runs < arms) {
+    throw std::invalid_argument("a sample of " + std::to_string(max_runs) +
+                                " runs cannot cover the " + std::to_string(arms) + " arms");
+  }
+  std::vector<std::vector<std::size_t>> of_arm(arms);
+  for (const SweepRun& r : plan.runs) of_arm[r.arm].push_back(r.index);
+  // Shares as even as they go; an arm with fewer runs than its share passes the rest on.
+  std::vector<std::size_t> share(arms, 0);
+  for (std::size_t left = max_runs; left > 0;) {
+    bool any = false;
+    for (std::size_t a = 0; a < arms && left > 0; ++a) {
+      if (share[a] < of_arm[a].size()) {
+        ++share[a];
+        --left;
+        any = true;
+      }
+    }
+    if (!any) break;
+  }
+  std::vector<bool> chosen(plan.runs.size(), false);
+  for (std::size_t a = 0; a < arms; ++a) {
+    const std::size_t m = of_arm[a].size(), q = share[a];
+    for (std::size_t j = 0; j < q; ++j) chosen[of_arm[a][j * m / q]] = true;
+  }
+  SweepPlan sample = plan;
+  sample.runs.clear();
+  for (const SweepRun& r : plan.runs) {
+    if (!chosen[r.index]) continue;
+    sample.runs.push_back(r);
+    sample.runs.back().index = sample.runs.size() - 1;
+  }
+
+  std::ostringstream how;
+  how << max_runs << " of the " << plan.runs.size() << " runs: ";
+  const bool equal_shares =
+      std::all_of(share.begin(), share.end(), [&](std::size_t q) { return q == share[0]; });
+  if (equal_shares) {
+    how << share[0] << " of each of the " << arms << " arms (";
+  } else {
+    how << "per arm (";
+  }
+  for (std::size_t a = 0; a < arms; ++a) {
+    how << (a ? ", " : "") << plan.arms[a].name;
+    if (!equal_shares) how << " " << share[a];
+  }
+  how << ")";
+  const std::size_t m0 = of_arm[0].size();
+  const bool equal_runs =
+      std::all_of(of_arm.begin(), of_arm.end(), [&](const auto& v) { return v.size() == m0; });
+  if (equal_shares && equal_runs && m0 % share[0] == 0) {
+    const std::size_t q = share[0], k = m0 / q;
+    how << (q == 1 ? ", run 0" : ", runs 0, " + std::to_string(k));
+    if (q > 2) how << ", ..., " << (q - 1) * k;
+    how << " of each arm's " << m0;
+  } else {
+    how << ", spread evenly over each arm's runs (run floor(j m / q) of m, j < q)";
+  }
+  how << " (points, then seeds, in plan order)";
+  sample.sample = how.str();
+  return sample;
+}
+
+std::string plan_sha256(const SweepPlan& plan, const std::optional<double>& duration_s) {
+  // Fields separated by bytes that no config text or override holds (0x1e between runs, 0x1f
+  // within), so that no two different plans serialise alike.
+  std::string text = std::string("duav ") + kVersion + "\x1f" + plan.spec.name + "\x1f" +
+                     (duration_s ? format_override("duration", *duration_s) : "") + "\x1e";
+  for (const SweepArm& arm : plan.arms) {
+    text += sha256_hex(arm.config_text) + "\x1e";  // the text, not where it lies
+  }
+  for (const SweepRun& run : plan.runs) {
+    text += std::to_string(run.arm);
+    for (const std::string& o : run.overrides) text += "\x1f" + o;
+    text += "\x1e";
+  }
+  return sha256_hex(text);
 }
 
 }  // namespace duav

@@ -2,10 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <system_error>
 
 #include "duav/config_reader.hpp"
 #include "duav/error.hpp"
@@ -18,6 +21,20 @@ namespace {
 
 bool is_index(const std::string& part) {
   return !part.empty() && part.find_first_not_of("0123456789") == std::string::npos;
+}
+
+/// The list entry `part` names (is_index(part)), or throws when the list has no such entry; an
+/// index too long for any integer type is past the end of every list too.
+std::size_t list_index(const YAML::Node& list, const std::string& part, const std::string& key,
+                       const std::string& source) {
+  std::size_t idx = 0;
+  const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), idx);
+  if (ec != std::errc() || end != part.data() + part.size() || idx >= list.size()) {
+    throw ConfigError(source + " (--set " + key + ")", key, 0,
+                      "index " + part + " is past the end of the list, which has " +
+                          std::to_string(list.size()) + (list.size() == 1 ? " entry" : " entries"));
+  }
+  return idx;
 }
 
 std::vector<std::string> split_key(const std::string& key) {
@@ -38,51 +55,57 @@ std::string apply_override(YAML::Node& root, const std::string& assignment,
   }
   const std::string key = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
+  if (text.find_first_not_of(" \t") == std::string::npos) {
+    // YAML reads an empty value as null, i.e. the default: almost always a forgotten value.
+    throw ConfigError(source + " (--set " + key + ")", key, 0,
+                      "has no value: give --set " + key +
+                          "=VALUE (to keep the default, leave the --set out; an explicit null "
+                          "is written ~)");
+  }
   YAML::Node value;
   try {
-    value = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError("--set", key, 0, "value is not valid YAML: " + e.msg);
+    value = load_yaml(text, "--set " + key);
+  } catch (const ConfigError& e) {
+    throw ConfigError(source + " (--set " + key + ")", key, 0,
+                      std::string("value is not valid YAML: ") + e.what());
   }
   const auto parts = split_key(key);
   if (parts.empty()) throw ConfigError("--set", key, 0, "empty key");
+  // Walks the parts, assigning at the last: a list takes an index, a mapping (or nothing yet) a
+  // key, and a single value neither (yaml-cpp would throw BadSubscript, or turn a list into a
+  // mapping).
   YAML::Node cur;
   cur.reset(root);
   std::string dotted;
-  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+  const auto fail_at = [&](const std::string& why) -> ConfigError {
+    return ConfigError(source + " (--set " + key + ")", key, 0,
+                       "'" + (dotted.empty() ? std::string("the top level") : dotted) + "' " + why);
+  };
+  for (std::size_t i = 0; i < parts.size(); ++i) {
     const std::string& p = parts[i];
-    YAML::Node next;
-    if (cur.IsSequence() && is_index(p)) {
-      const std::size_t idx = std::stoul(p);
-      if (idx >= cur.size()) {
-        throw ConfigError(source + " (--set " + key + ")", key, 0,
-                          "index " + p + " is past the end of the list");
-      }
-      next.reset(cur[idx]);
+    const bool last = i + 1 == parts.size();
+    if (cur.IsSequence()) {
+      if (!is_index(p)) throw fail_at("is a list: give an index (0, 1, ...), not '" + p + "'");
+      const std::size_t idx = list_index(cur, p, key, source);
       dotted += "[" + p + "]";
-    } else {
-      if (!cur[p].IsDefined() || cur[p].IsNull()) cur[p] = YAML::Node(YAML::NodeType::Map);
-      next.reset(cur[p]);
+      if (last) {
+        cur[idx] = value;
+      } else {
+        YAML::Node next = cur[idx];
+        cur.reset(next);
+      }
+    } else if (cur.IsMap() || cur.IsNull()) {
       dotted += (dotted.empty() ? "" : ".") + p;
+      if (last) {
+        cur[p] = value;
+      } else {
+        if (!cur[p].IsDefined() || cur[p].IsNull()) cur[p] = YAML::Node(YAML::NodeType::Map);
+        YAML::Node next = cur[p];
+        cur.reset(next);
+      }
+    } else {
+      throw fail_at("is a single value, not a mapping with '" + p + "' in it");
     }
-    cur.reset(next);
-  }
-  const std::string& last = parts.back();
-  if (cur.IsSequence() && is_index(last)) {
-    const std::size_t idx = std::stoul(last);
-    if (idx >= cur.size()) {
-      throw ConfigError(source + " (--set " + key + ")", key, 0,
-                        "index " + last + " is past the end of the list");
-    }
-    cur[idx] = value;
-    dotted += "[" + last + "]";
-  } else {
-    if (!cur.IsMap() && !cur.IsNull()) {
-      throw ConfigError(source + " (--set " + key + ")", key, 0,
-                        "'" + dotted + "' is not a mapping");
-    }
-    cur[last] = value;
-    dotted += (dotted.empty() ? "" : ".") + last;
   }
   return dotted;
 }
@@ -320,6 +343,59 @@ FsmfcParams parse_fsmfc(ConfigSection s, const ControllerModel& model) {
                                     {{"inverse_dynamics", VirtualInputMapping::kInverseDynamics},
                                      {"direct", VirtualInputMapping::kDirect}});
   p.compensate_friction = s.boolean("compensate_friction", p.compensate_friction);
+  p.surface = s.choice<FsmfcSurface>("surface", p.surface,
+                                     {{"printed", FsmfcSurface::kPrinted},
+                                      {"derivative", FsmfcSurface::kDerivative},
+                                      {"damped", FsmfcSurface::kDamped}});
+  p.tolerated_lag_s = s.number("tolerated_lag_s", p.tolerated_lag_s, NumberRange::non_negative());
+  s.finish();
+  return p;
+}
+
+ExternalControllerParams parse_external(ConfigSection s, const ActuatorLimits& actuator) {
+  ExternalControllerParams p;
+  const YAML::Node cmd = s.raw("command");
+  if (cmd.IsDefined() && !cmd.IsNull()) {
+    if (!cmd.IsSequence() || cmd.size() == 0) {
+      s.fail("command",
+             "expected the program and its arguments as a list, e.g. [python3, "
+             "examples/offboard_pid.py]");
+    }
+    for (const auto& a : cmd) {
+      if (!a.IsScalar() || a.Scalar().empty()) s.fail("command", "every entry must be a string");
+      p.command.push_back(a.Scalar());
+    }
+  }
+  p.lcm_url = s.string("lcm_url", "");
+  if (p.lcm_url.rfind("udpm://", 0) == 0) {
+    // Control traffic never leaves the machine (docs/offboard.md): ttl=0, given or implied.
+    const auto at = p.lcm_url.find("ttl=");
+    if (at != std::string::npos) {
+      const auto end = p.lcm_url.find('&', at);
+      const std::string ttl =
+          p.lcm_url.substr(at + 4, end == std::string::npos ? end : end - at - 4);
+      if (ttl != "0") {
+        s.fail("lcm_url", "a udpm URL must keep ttl=0: control traffic never leaves the machine");
+      }
+    }
+  }
+  p.channel = s.string("channel", p.channel);
+  if (p.channel.empty()) s.fail("channel", "must not be empty");
+  using T = ExternalControllerParams::Timing;
+  p.timing =
+      s.choice<T>("timing", p.timing,
+                  {{"auto", T::kAuto}, {"lockstep", T::kLockstep}, {"deadline", T::kDeadline}});
+  p.timeout_s = s.number("timeout_s", p.timeout_s, NumberRange::positive());
+  p.deadline_s = s.number("deadline_s", p.deadline_s, NumberRange::non_negative());
+  p.hold_ticks = static_cast<int>(s.integer("hold_ticks", p.hold_ticks, 0, 1000000));
+  // Not saturation (the command chain clips any request to the PWM range): a guard against
+  // garbage and unit mistakes. A noisy difference-estimated z' makes the built-in PID ask for
+  // several times the PWM span (0.5 mm of noise at 1 ms: |K_D e'| ~ 5000 us), so the default
+  // is a hundred spans: far beyond any law's request, far below a unit slip of 1e3 or 1e6.
+  p.max_abs_tau_u_us =
+      s.number("max_abs_tau_u_us", 100.0 * (actuator.pwm_max_us - actuator.pwm_min_us),
+               NumberRange::positive());
+  p.initial_hold_tau_u_us = actuator.pwm_min_us - actuator.tau_esc0_us;
   s.finish();
   return p;
 }
@@ -411,7 +487,7 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
   cfg.effective_yaml = text_after_overrides;
   ConfigSection top(root, origin, "");
 
-  cfg.run.name = top.string("name", "run");
+  cfg.run.name = top.folder_name("name", "run");
   {
     ConfigSection s = top.section("run");
     cfg.run.duration_s = s.number("duration_s", cfg.run.duration_s, NumberRange::positive());
@@ -419,8 +495,8 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
         s.number("sample_time_s", cfg.run.sample_time_s, NumberRange{0.0, 1.0, true, false});
     cfg.run.seed = static_cast<std::uint64_t>(s.integer("seed", 1, 0, INT64_MAX));
     cfg.run.realtime_factor = s.number("realtime_factor", 0.0, NumberRange::non_negative());
-    if (cfg.run.sample_time_s > cfg.run.duration_s) {
-      s.fail("sample_time_s", "is longer than run.duration_s");
+    if (const auto problem = run_duration_problem(cfg.run.duration_s, cfg.run.sample_time_s)) {
+      s.fail("duration_s", *problem);
     }
     s.finish();
   }
@@ -533,6 +609,13 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
         s.number("pwm_ramp_us_per_s", cfg.landing.pwm_ramp_us_per_s, NumberRange::positive());
     cfg.landing.max_duration_s =
         s.number("max_duration_s", cfg.landing.max_duration_s, NumberRange::positive());
+    // The descent counts its ticks as the run does (a ceil that would overflow at 1e300 s).
+    if (cfg.landing.max_duration_s / cfg.run.sample_time_s > kMaxRunTicks) {
+      if (const auto problem =
+              run_duration_problem(cfg.landing.max_duration_s, cfg.run.sample_time_s)) {
+        s.fail("max_duration_s", *problem);
+      }
+    }
     s.finish();
   }
   {
@@ -549,13 +632,15 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
   {
     ConfigSection s = top.section("controller");
     using K = ControllerParams::Kind;
-    if (!s.has("type")) s.fail("type", "missing; expected one of pid, smc, fsmfc");
-    cfg.controller.kind =
-        s.choice<K>("type", K::kFsmfc, {{"pid", K::kPid}, {"smc", K::kSmc}, {"fsmfc", K::kFsmfc}});
+    if (!s.has("type")) s.fail("type", "missing; expected one of pid, smc, fsmfc, external");
+    cfg.controller.kind = s.choice<K>(
+        "type", K::kFsmfc,
+        {{"pid", K::kPid}, {"smc", K::kSmc}, {"fsmfc", K::kFsmfc}, {"external", K::kExternal}});
     const ControllerModel model = parse_model(s.section("model"), cfg.plant);
     cfg.controller.pid = parse_pid(s.section("pid"), model);
     cfg.controller.smc = parse_smc(s.section("smc"), model);
     cfg.controller.fsmfc = parse_fsmfc(s.section("fsmfc"), model);
+    cfg.controller.external = parse_external(s.section("external"), cfg.actuator);
     s.finish();
   }
   {
@@ -567,7 +652,10 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     }
     t.channel_prefix = s.string("channel_prefix", "");
     t.lcm_url = s.string("lcm_url", "");
-    t.publish = s.boolean("publish", true);
+    using Publish = TelemetryParams::Publish;
+    t.publish = s.choice<Publish>(
+        "publish", Publish::kAuto,
+        {{"auto", Publish::kAuto}, {"true", Publish::kAlways}, {"false", Publish::kNever}});
     s.finish();
   }
   {
@@ -587,12 +675,7 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
 
 ExperimentConfig parse_config(const std::string& yaml_text, const std::string& source_name,
                               const std::vector<std::string>& overrides) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(source_name, "", e.mark.line + 1, "YAML syntax error: " + e.msg);
-  }
+  YAML::Node root = load_yaml(yaml_text, source_name);
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap()) {
     throw ConfigError(source_name, "", 1, "the top level must be a mapping of sections");
@@ -608,12 +691,37 @@ ExperimentConfig parse_config(const std::string& yaml_text, const std::string& s
 }
 
 ExperimentConfig load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw ConfigError(path, "", 0, "is a directory, not a config file");
+  }
   std::ifstream in(path);
   if (!in) throw ConfigError(path, "", 0, "cannot read the file");
   std::stringstream buf;
   buf << in.rdbuf();
   if (in.bad()) throw ConfigError(path, "", 0, "cannot read the file");
   return parse_config(buf.str(), path, overrides);
+}
+
+std::optional<std::string> run_duration_problem(double duration_s, double sample_time_s) {
+  std::ostringstream os;
+  if (!std::isfinite(duration_s) || !(duration_s > 0.0)) {
+    os << "must be a positive finite number of seconds, got " << duration_s;
+    return os.str();
+  }
+  // Both are positive and finite here, so the quotient is a number (possibly inf).
+  const double ticks = duration_s / sample_time_s;
+  if (duration_s < sample_time_s) {
+    os << duration_s << " s is shorter than one control tick (run.sample_time_s = " << sample_time_s
+       << " s)";
+    return os.str();
+  }
+  if (!(ticks <= kMaxRunTicks)) {
+    os << duration_s << " s is " << ticks << " control ticks of " << sample_time_s
+       << " s; a run holds at most " << kMaxRunTicks << " ticks";
+    return os.str();
+  }
+  return std::nullopt;
 }
 
 const char* to_string(ControllerParams::Kind kind) {
@@ -624,6 +732,8 @@ const char* to_string(ControllerParams::Kind kind) {
       return "smc";
     case ControllerParams::Kind::kFsmfc:
       return "fsmfc";
+    case ControllerParams::Kind::kExternal:
+      return "external";
   }
   return "?";
 }
@@ -655,6 +765,13 @@ std::unique_ptr<Controller> make_controller(const ControllerParams& c) {
       return make_smc(c.smc);
     case ControllerParams::Kind::kFsmfc:
       return make_fsmfc(c.fsmfc);
+    case ControllerParams::Kind::kExternal:
+      if (const ExternalControllerFactory factory = external_controller_factory()) {
+        return factory(c.external);
+      }
+      throw Error(
+          "controller.type external needs the LCM transport: link duav::telemetry and call "
+          "duav::enable_external_controllers()");
   }
   throw Error("unknown controller kind");
 }

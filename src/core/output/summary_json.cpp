@@ -1,9 +1,13 @@
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 
 #include "duav/error.hpp"
+#include "duav/metrics.hpp"
 #include "duav/output.hpp"
 
 namespace duav {
@@ -32,11 +36,17 @@ std::string summary_to_json(const RunInfo& info, const RunSummary& s) {
   j["controller"] = info.controller;
   j["version"] = info.version;
   j["seed"] = info.seed;
+  // Whether the record can be recreated (a simulation, from config and seed) or not (a flight):
+  // a later run into the same folder removes the one and moves the other aside (OutputFolder).
+  j["process"] = info.utime_is_wall_clock ? "rig" : "simulation";
   j["sample_time_s"] = info.sample_time_s;
   j["outcome"] = s.outcome;
   j["ticks"] = s.ticks;
   j["wall_time_s"] = s.wall_time_s;
   j["metrics"] = metrics_json(s.overall);
+  nlohmann::json warnings = nlohmann::json::array();
+  if (const std::string w = saturation_warning(s.overall); !w.empty()) warnings.push_back(w);
+  j["warnings"] = warnings;
   nlohmann::json segs = nlohmann::json::array();
   for (const auto& seg : s.segments) {
     nlohmann::json e = metrics_json(seg.values);
@@ -53,11 +63,23 @@ std::string summary_to_json(const RunInfo& info, const RunSummary& s) {
   return j.dump(2) + "\n";
 }
 
+void write_file_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp);
+    out << text;
+    out.flush();
+    if (!out) throw Error("cannot write " + tmp);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw Error("cannot rename " + tmp + " to " + path);
+  }
+}
+
 void SummaryJsonSink::on_run_end(const RunSummary& summary) {
-  std::ofstream out(path_);
-  out << summary_to_json(info_, summary);
-  out.flush();
-  if (!out) throw Error("cannot write " + path_);
+  // Atomically: a job killed while writing leaves no half summary for --merge to trip on.
+  write_file_atomically(path_, summary_to_json(info_, summary));
 }
 
 }  // namespace duav
