@@ -539,16 +539,27 @@ class Renderer:
         pid_r = [self.seg("pid", t) for t in (0, 60)]
         pid_h = [self.seg("pid", t) for t in (30, 90)]
         smc_r, smc_h = self.seg("smc", 0), self.seg("smc", 30)
+        # The printed F-SMFC's segments, ranked against the other two from the data: its limit
+        # cycle, not its tracking, sets them, so which segments it wins is not a property to assume.
+        segs = self.base("pid")["segments"]
+        per = {c: [s["rmse_mm"] for s in self.base(c)["segments"]] for c in study.CONTROLLERS}
+        wins = sum(f < min(a, b) for a, b, f in zip(per["pid"], per["smc"], per["fsmfc"]))
+        lo, hi = int(np.argmin(per["fsmfc"])), int(np.argmax(per["fsmfc"]))
+        def name(i: int) -> str:
+            return f"{segs[i]['kind']} {segs[i]['start_s']:g}-{segs[i]['end_s']:g} s"
         self.p(self.claim(
-            min(pid_r) > max(pid_h) and smc_h > smc_r,
+            min(pid_r) > max(pid_h) and smc_h > smc_r
+            and self.base("fsmfc")["time_saturated_s"] > 140.0,
             f"Without a filter the controllers meet the corners of eq. (31) as they are: z_d' "
             f"changes by 10 or 20/3 mm/s from one sample to the next. The PID lags every ramp; "
             f"its worst segments are the two ascents ({f4(pid_r[0])} and {f4(pid_r[1])} mm). The "
             f"SMC's error outlasts the corners: after each one its state must reach the surface "
             f"sigma_1 = e' + k_1 e and then slides in with the time constant 1/k_1 = 7.9 s, so "
             f"the hold after the first ascent carries more error than the ascent itself "
-            f"({f4(smc_h)} against {f4(smc_r)} mm). The F-SMFC's segment RMSEs are the smallest, "
-            f"but they measure its limit cycle (Figures, below), not tracking."))
+            f"({f4(smc_h)} against {f4(smc_r)} mm). The F-SMFC's segment RMSEs measure its "
+            f"limit cycle (Figures, below), not tracking: from {f4(per['fsmfc'][lo])} mm "
+            f"({name(lo)}) to {f4(per['fsmfc'][hi])} mm ({name(hi)}), the smallest of the three "
+            f"in {wins} of {len(segs)} segments."))
         self.p()
 
     def figures(self) -> None:
@@ -569,15 +580,26 @@ class Renderer:
         self.p()
         self.img("baseline_tracking.png", "altitude tracking, PID, SMC and F-SMFC")
         pid, smc, fs = (self.log(c)["hold_overshoot_mm"] for c in study.CONTROLLERS)
+        # Where the printed F-SMFC's overshoot ranks against the other two, corner by corner: a
+        # phase of its limit cycle, so the ranking is read from the data, not assumed.
+        least = [k for k, a, b, f in zip("ABCD", pid, smc, fs) if f < min(a, b)]
+        most = [k for k, a, b, f in zip("ABCD", pid, smc, fs) if f > max(a, b)]
+        if len(least) == 4:
+            rank = "overshoots least at every corner"
+        else:
+            rank = (f"overshoots less than both at {', '.join(least) or 'no corner'}"
+                    + (f" and more than both at {', '.join(most)}" if most else ""))
         self.p(self.claim(
             len(pid) == len(smc) == len(fs) == 4 and min(pid + smc) > 5.0
-            and max(fs) < min(pid + smc),
+            and self.base("fsmfc")["time_saturated_s"] > 140.0,
             f"Fig. 10, the corners A-D: without a prefilter every controller overshoots the "
             f"holds of eq. (31): the PID by {', '.join(f'{v:.1f}' for v in pid)} mm, the SMC by "
             f"{', '.join(f'{v:.1f}' for v in smc)} mm (it arrives late and slides in slowly), "
             f"the F-SMFC by {', '.join(f'{v:.1f}' for v in fs)} mm. The paper's F-SMFC makes "
-            f"\"the quickest responses\" at the corners (section 4); duav's overshoots least, "
-            f"but it does not settle: it oscillates about every hold, the limit cycle."))
+            f"\"the quickest responses\" at the corners (section 4); duav's does not settle: "
+            f"it oscillates about every hold, the limit cycle (saturated more than half the "
+            f"run), so its overshoot is where that cycle happens to be when a hold begins: it "
+            f"{rank}."))
         self.p()
         self.img("baseline_corners.png", "corner details")
         self.p("Figs. 11 and 12, the error against eq. (31) and its running RMS:")
