@@ -24,7 +24,7 @@ _duav_report_test(figures test_figures.py 300)
 # the fingerprints of the showcase figures.
 _duav_report_test(reproduction test_reproduction.py 900)
 
-# The whole robustness study (3603 runs at 10 ms on RK4, a minute or less on 2 cores) against
+# The whole robustness study (4804 runs at 10 ms on RK4, about 2.5 min on 2 loaded cores) against
 # the committed docs/robustness.md, number for number.
 add_test(NAME report.robustness
   COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/robustness.sh --check)
