@@ -49,7 +49,7 @@ struct Mode {
   const Mode* also[2];
 };
 
-/// Set by SIGINT/SIGTERM; the experiment loop lands when it turns true.
+/// Set by SIGINT, SIGTERM, SIGHUP or SIGQUIT; the experiment loop lands when it turns true.
 std::atomic<bool>& stop_flag();
 /// The first stop signal received, 0 while there was none.
 std::atomic<int>& stop_signal();

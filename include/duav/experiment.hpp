@@ -8,8 +8,10 @@
 
 #include "duav/command_chain.hpp"
 #include "duav/controller.hpp"
+#include "duav/descent.hpp"
 #include "duav/process.hpp"
 #include "duav/reference.hpp"
+#include "duav/sensor_check.hpp"
 #include "duav/telemetry.hpp"
 
 namespace duav {
@@ -38,12 +40,9 @@ struct SafetyLimits {
   double max_altitude_mm = 0.0;
   double max_tracking_error_mm = 0.0;
   int max_stale_ticks = 0;  ///< consecutive ticks without fresh telemetry (rig)
-};
-
-/// The descent that follows an abort: PWM ramps from its last value to the ESC minimum.
-struct LandingParams {
-  double pwm_ramp_us_per_s = 100.0;
-  double max_duration_s = 10.0;
+  /// Plausibility of the altitude reading, judged for a process that reports its sensor's
+  /// range (Process::sensor_range: the rig).
+  SensorCheckParams sensor;
 };
 
 struct ExperimentOptions {
@@ -52,7 +51,13 @@ struct ExperimentOptions {
   /// process that is_realtime() is always paced at 1.
   double realtime_factor = 0.0;
   SafetyLimits safety;
+  /// The controlled descent (duav/descent.hpp), flown after every abort, and after a completed
+  /// run too when the process must land (Process::lands_after_run: the rig).
   LandingParams landing;
+  /// Hover thrust of the descent: tau_ESC0 + (-c / b) of the config's plant (eq. 1).
+  double hover_pwm_us = 1597.94;
+  /// b of eq. (1), for the frozen-sensor check's expected motion.
+  double b_mm_s2_per_us = 0.024674;
   /// Time constant of the first-order prefilter on the reference (LagPlacement::kReference);
   /// 0 = the controller tracks the reference as defined.
   double reference_prefilter_time_constant_s = 0.0;
@@ -86,7 +91,8 @@ class Experiment {
   Experiment(Process& process, Controller& controller, const Reference& reference,
              CommandChain chain, VelocityEstimator estimator, ExperimentOptions options);
   void add_sink(TelemetrySink* sink) { sinks_.push_back(sink); }
-  /// Runs to duration_s, or until stop_requested turns true (then lands). On an exception the
+  /// Runs to duration_s, or until stop_requested turns true, then flies the descent (after a
+  /// completed run only if process.lands_after_run()) and safe-stops. On an exception the
   /// process is safe-stopped first, then the sinks get on_run_end with the outcome "error: ..."
   /// and the process's counters, then the exception is rethrown.
   ExperimentResult run(const RunInfo& info, const std::atomic<bool>* stop_requested = nullptr);

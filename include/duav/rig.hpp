@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "duav/descent.hpp"
 #include "duav/process.hpp"
 #include "duav/protocol.h"
 
@@ -91,10 +92,33 @@ class RigCalibration {
 // ---------------------------------------------------------------------------------------------
 // The serial port.
 
+/// One pilot per device (docs/rig.md, "One pilot"): an exclusive flock on a lock file named
+/// after the device (its resolved path), which holds the owner's pid. Taken before the device
+/// is even opened, because opening an Arduino's port resets it (DTR). flock is advisory and
+/// holds against root too (TIOCEXCL does not: CAP_SYS_ADMIN passes it); the kernel releases it
+/// when its holder exits, however it exits, so a lock file is never stale.
+class DeviceLock {
+ public:
+  /// Throws SerialError naming the pid that holds the device.
+  explicit DeviceLock(const std::string& device_path);
+  ~DeviceLock();
+  DeviceLock(const DeviceLock&) = delete;
+  DeviceLock& operator=(const DeviceLock&) = delete;
+  const std::string& path() const { return path_; }
+  /// The lock file of a device: /run/lock/duav-<resolved path, '/' as '_'>.lock, or in /tmp
+  /// where /run/lock is not writable.
+  static std::string lock_file_for(const std::string& device_path);
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 /// A raw 8N1 serial port (termios), non-blocking, with deadline-based reads.
 class SerialPort {
  public:
-  /// Opens and configures `path` (raw mode, `baud`, exclusive). Throws SerialError.
+  /// Takes the device's DeviceLock, then opens and configures `path` (raw mode, `baud`,
+  /// exclusive: TIOCEXCL and a flock on the device itself). Throws SerialError.
   SerialPort(const std::string& path, int baud);
   ~SerialPort();
   SerialPort(const SerialPort&) = delete;
@@ -117,6 +141,7 @@ class SerialPort {
  private:
   std::string path_;
   int baud_;
+  DeviceLock lock_;
   int fd_ = -1;
 };
 
@@ -216,8 +241,10 @@ struct RigParams {
   /// Consecutive ticks without fresh telemetry that count as a lost link: safety.max_stale_ticks,
   /// which the experiment loop enforces (copied here for the counters and the docs).
   int link_timeout_ticks = 25;
-  /// More than error_storm_max_errors rejected frames within error_storm_window_ticks ticks
-  /// end the run (SerialError): the link can no longer be trusted.
+  /// More than error_storm_max_errors of the last error_storm_window_ticks ticks that lost or
+  /// had rejected frames (device frames missing from its seq, ERROR replies, telemetry flagging
+  /// RX_ERROR; not the decoder's resync of noise between frames; a tick counts once) end the run
+  /// (SerialError): the link can no longer be trusted.
   int error_storm_max_errors = 20;
   int error_storm_window_ticks = 100;
 
@@ -228,10 +255,11 @@ struct RigParams {
   int realtime_priority = 0;
   double handshake_timeout_s = 0.5;  ///< per HELLO attempt
   int handshake_attempts = 6;
-  /// Descent in safe_stop() when the run ends on an exception (the loop's own landing has not
-  /// run): PWM ramps down at this rate (landing.pwm_ramp_us_per_s), then DISARM.
-  double safe_stop_ramp_us_per_s = 100.0;
-  double safe_stop_max_duration_s = 10.0;  ///< landing.max_duration_s
+  /// The descent safe_stop() flies when the loop could not fly its own (the run ended on an
+  /// exception mid-flight): the same Descent (duav/descent.hpp) and landing: keys, with the
+  /// hover thrust of the config's plant.
+  LandingParams landing;
+  double hover_pwm_us = 1597.94;
 };
 
 /// The device's description, from its DEVICE_INFO.
@@ -257,8 +285,16 @@ class RigProcess final : public Process {
   /// returns the newest telemetry (kStale when none arrived this tick, kFailsafe when the device
   /// is in failsafe or no longer armed). Throws SerialError on hang-up or an error storm.
   Measurement step(double pwm_us) override;
-  /// Ramps the PWM down (safe_stop_ramp_us_per_s), disarms and closes the port. Idempotent.
+  /// The last resort: if the last command sent is above the ESC minimum (the loop could not fly
+  /// its descent), flies the Descent itself on the telemetry; then disarms and closes the port.
+  /// Idempotent.
   void safe_stop() noexcept override;
+  /// The vehicle is in the air at the end of a run (unless dry_run): the loop flies it down.
+  bool lands_after_run() const override { return !params_.dry_run; }
+  /// The laser's readings (Table 5: 200-1000 mm) as altitudes. A reading at the far end's
+  /// saturated code (2^bits - 1: at or beyond 1000 mm) lies above the range; the near end's code 0
+  /// is the ground where the vehicle rests at the laser's 200 mm (the configs), so it is within.
+  std::optional<SensorRange> sensor_range() const override;
   double sample_time_s() const override { return params_.sample_time_s; }
   Counters counters() const override;
   bool is_realtime() const override { return true; }
@@ -278,6 +314,7 @@ class RigProcess final : public Process {
   void wait_for_tick(std::int64_t tick);
   Measurement measure();
   void check_error_storm();
+  std::int64_t link_threats() const;
   std::uint16_t to_wire_pwm(double pwm_us) const;
 
   RigParams params_;

@@ -81,16 +81,29 @@ void RigProcess::handshake() {
     duav_message_t hello{};
     hello.type = DUAV_MSG_HELLO;
     hello.body.hello.nonce = entropy();
-    link_->send(hello);
+    const std::uint16_t hello_seq = link_->send(hello);
     std::optional<duav_device_info_t> info;
+    std::optional<duav_error_t> refused;
     const std::int64_t deadline = monotonic_ns() + std::llround(params_.handshake_timeout_s * 1e9);
     link_->receive_until(deadline, [&](const duav_message_t& m) {
       if (m.type == DUAV_MSG_DEVICE_INFO && m.body.device_info.nonce == hello.body.hello.nonce) {
         info = m.body.device_info;
         return true;
       }
+      if (m.type == DUAV_MSG_ERROR && m.body.error.ref_seq == hello_seq &&
+          m.body.error.code == DUAV_ERR_CODE_BAD_STATE) {
+        refused = m.body.error;
+        return true;
+      }
       return false;
     });
+    if (refused) {
+      // The device is armed by another session that is still feeding its watchdog: another
+      // pilot flies it (docs/protocol.md, "One pilot"). Nothing more is sent.
+      throw SerialError("device at " + dev + " is armed by another session (HELLO refused, " +
+                        (refused->detail == DUAV_DEVICE_ARMING ? "arming" : "armed") +
+                        "): another pilot is flying it; this one sends nothing more");
+    }
     if (link_->foreign_version()) {
       throw SerialError("device at " + dev + " speaks protocol version " +
                         std::to_string(*link_->foreign_version()) + "; this host speaks version " +
@@ -158,16 +171,17 @@ void RigProcess::arm() {
       continue;
     }
     if (reply->body.error.code == DUAV_ERR_CODE_BAD_STATE) {
-      // Still armed from an earlier session that died: disarm first (ESC to minimum), re-arm.
-      duav_message_t disarm{};
-      disarm.type = DUAV_MSG_DISARM;
-      const std::uint16_t dseq = link_->send(disarm);
-      link_->receive_until(monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
-                           [&](const duav_message_t& m) {
-                             return m.type == DUAV_MSG_TELEMETRY &&
-                                    m.body.telemetry.ack_seq == dseq;
-                           });
-      continue;
+      // Already arming or armed. After an earlier ARM of ours, that one got through and only
+      // its reply was lost: no other session can have armed it since (the lock, and the device
+      // refuses another session's HELLO once armed), so it is ours. On our first ARM, another
+      // session armed it after our HELLO: a host never disarms a vehicle it did not arm (it may
+      // be in the air); a session that died leaves the device in FAILSAFE, which ARM accepts.
+      if (attempt > 0) {
+        accepted = true;
+        continue;
+      }
+      throw SerialError("device at " + params_.device +
+                        " was armed by another session during the handshake; not touching it");
     }
     throw SerialError("device refused ARM (error code " + std::to_string(reply->body.error.code) +
                       "): check hardware.watchdog_timeout_s, hardware.esc_arming_time_s and the "
@@ -224,7 +238,7 @@ Measurement RigProcess::start() {
   start_ns_ = monotonic_ns();
   tick_ = 0;
   // The storm window judges the flight; what the handshake weathered is in the counters.
-  errors_seen_ = link_->counters().rejected_frames() + link_->counters().device_errors;
+  errors_seen_ = link_threats();
   last_ = measure();
   last_.status = SampleStatus::kOk;
   last_pwm_us_ = last_.applied_pwm_us;
@@ -285,10 +299,21 @@ Measurement RigProcess::measure() {
   return m;
 }
 
-void RigProcess::check_error_storm() {
+std::int64_t RigProcess::link_threats() const {
+  // What threatens the link is a frame that did not get through, not the bytes the decoder
+  // discarded while resynchronising: noise between frames (1.6 kB/s of it was seen to end
+  // flights) costs no telemetry. Counted are the device's frames lost or corrupted (a gap in its
+  // seq), the ERROR replies, and the telemetry that says the device rejected one of ours.
   const LinkCounters& c = link_->counters();
-  const std::int64_t total = c.rejected_frames() + c.device_errors;
-  const std::int64_t now = total - errors_seen_;
+  return c.lost_device_frames + c.device_errors + device_rx_error_ticks_;
+}
+
+void RigProcess::check_error_storm() {
+  const std::int64_t total = link_threats();
+  // A tick counts once however many frames it lost: a host that was held off the CPU and works
+  // off its backlog at once makes the device drop a burst of replies (its transmit queue is
+  // full), which is one event, not a storm; a link that loses frames tick after tick is.
+  const std::int64_t now = total - errors_seen_ > 0 ? 1 : 0;
   errors_seen_ = total;
   errors_per_tick_[static_cast<std::size_t>(tick_) % errors_per_tick_.size()] = now;
   std::int64_t sum = 0;
@@ -296,8 +321,8 @@ void RigProcess::check_error_storm() {
   if (sum > params_.error_storm_max_errors) {
     storm_ = true;
     std::ostringstream os;
-    os << "protocol error storm: " << sum << " rejected frames in the last "
-       << errors_per_tick_.size() << " ticks (hardware.error_storm.max_errors is "
+    os << "protocol error storm: " << sum << " of the last " << errors_per_tick_.size()
+       << " ticks lost or had rejected frames (hardware.error_storm.max_errors is "
        << params_.error_storm_max_errors << "); check the cable, the baud rate and the ground";
     throw SerialError(os.str());
   }
@@ -343,25 +368,28 @@ void RigProcess::safe_stop() noexcept {
   try {
     const auto& t = link_->latest_telemetry();
     const bool following = t && (t->body.flags & DUAV_FLAG_ARMED);
-    if (armed_ && !params_.dry_run && following) {
-      // Controlled descent from the last command, one SET_PWM per tick.
-      double pwm = last_pwm_us_;
-      const auto max_ticks = static_cast<std::int64_t>(
-          std::ceil(params_.safe_stop_max_duration_s / params_.sample_time_s));
-      // The deadlines continue from now: the exception that led here may have come mid-tick.
+    if (armed_ && !params_.dry_run && following && last_pwm_us_ > params_.pwm_min_us) {
+      // The loop did not fly its descent (it ends each descent at the ESC minimum): fly the same
+      // law here, on the telemetry, one SET_PWM per tick. The deadlines continue from now: the
+      // exception that led here may have come mid-tick.
+      Descent descent(params_.landing, DescentVehicle{params_.hover_pwm_us, params_.pwm_min_us,
+                                                      params_.pwm_max_us, params_.sample_time_s});
+      descent.start(0.0);
       start_ns_ = monotonic_ns() - tick_ * period_ns_;
-      for (std::int64_t k = 0; k < max_ticks && pwm > params_.pwm_min_us; ++k) {
-        pwm = std::max(params_.pwm_min_us,
-                       pwm - params_.safe_stop_ramp_us_per_s * params_.sample_time_s);
+      Measurement m = last_;
+      for (;;) {
+        const DescentCommand d = descent.update(m.z_mm, m.status != SampleStatus::kStale);
         duav_message_t cmd{};
         cmd.type = DUAV_MSG_SET_PWM;
-        cmd.body.set_pwm.pwm_us = to_wire_pwm(pwm);
+        cmd.body.set_pwm.pwm_us = to_wire_pwm(d.pwm_us);
         link_->send(cmd);
+        last_pwm_us_ = cmd.body.set_pwm.pwm_us;
         ++tick_;
         ++safe_stop_ticks_;
         wait_for_tick(tick_);
+        m = measure();
+        if (d.done) break;
       }
-      last_pwm_us_ = pwm;
     }
     // Repeated until confirmed: a noisy link loses some; the watchdog would act later anyway.
     for (int attempt = 0; attempt < 10; ++attempt) {
@@ -383,6 +411,16 @@ void RigProcess::safe_stop() noexcept {
     // safe_stop never throws; the device's watchdog covers whatever did not get through.
   }
   link_->close();
+}
+
+std::optional<SensorRange> RigProcess::sensor_range() const {
+  const double lsb = calibration_.z_resolution_mm();
+  const auto top_code = static_cast<std::uint16_t>((1u << params_.adc.bits) - 1u);
+  const double z_near = calibration_.z_mm(0);        // 200 mm: the range's start
+  const double z_far = calibration_.z_mm(top_code);  // saturated: at or past 1000 mm
+  // Half a code inside the saturated one, a whole code beyond the near end's.
+  if (z_far > z_near) return SensorRange{z_near - lsb, z_far - 0.5 * lsb};
+  return SensorRange{z_far + 0.5 * lsb, z_near + lsb};
 }
 
 Counters RigProcess::counters() const {

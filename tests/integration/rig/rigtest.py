@@ -117,6 +117,77 @@ def run_duav(duav_run: pathlib.Path, out: pathlib.Path, *args: str, base_sets: L
     return Run(r.returncode, r.stdout, r.stderr, out)
 
 
+# The hw_* configs' plant (eq. 1) and the suite's descent (BASE_SETS): what the trace checks
+# below hold the true state to.
+B_MM_S2_PER_US = 0.024674
+HOVER_PWM_US = 1580.0 + 0.442705 / B_MM_S2_PER_US  # tau_ESC0 + (-c / b)
+FLOOR_BELOW_HOVER_US = 500.0  # landing.floor_below_hover_us of BASE_SETS
+# Never disarmed above this true altitude: landing.touchdown_altitude_mm (5 mm, measured) plus a
+# code of the ADC (0.78 mm) plus the ADC's sample and the link's delay at a sink of 50 mm/s.
+LANDED_MM = 7.0
+
+
+def disarms(trace: List[Dict[str, float]]) -> List[Dict[str, float]]:
+    """The trace rows where the device stopped following commands: ARMED (2) to DISARMED (0) or
+    FAILSAFE (3)."""
+    return [row for prev, row in zip(trace, trace[1:])
+            if prev["device_state"] == 2 and row["device_state"] != 2]
+
+
+def assert_landed_then_disarmed(trace: List[Dict[str, float]]) -> None:
+    """The device was disarmed, every time, with the vehicle on the ground (LANDED_MM)."""
+    ends = disarms(trace)
+    assert ends, "the device was never disarmed"
+    for row in ends:
+        assert row["z_true_mm"] <= LANDED_MM, f"disarmed in the air: {row}"
+    assert trace[-1]["device_state"] == 0 and trace[-1]["device_pwm_us"] == 1000
+
+
+def descent_start(trace: List[Dict[str, float]]) -> Optional[Dict[str, float]]:
+    """The first row of the descent in the air: the device's PWM at the descent's floor
+    (hover - 500 us, 1098 us on the wire) for 50 consecutive 1-ms rows while armed and airborne.
+    A descent that starts while the vehicle climbs or hovers holds the floor for seconds; a
+    controller's command (sliding-mode chatter passes 1098 us too) does not stay there."""
+    floor = round(HOVER_PWM_US - FLOOR_BELOW_HOVER_US)
+    run = 0
+    for i, r in enumerate(trace):
+        on_floor = r["device_state"] == 2 and r["device_pwm_us"] == floor
+        run = run + 1 if on_floor else 0
+        if run == 50:
+            start = trace[i - 49]
+            return start if start["z_true_mm"] > LANDED_MM else None
+    return None
+
+
+def assert_no_climb_after(trace: List[Dict[str, float]], row: Dict[str, float]) -> float:
+    """From `row` on, the vehicle rises only as far as its upward speed then carries it against
+    the floor's deceleration, v^2 / (2 b floor) (+ 0.5 mm): the descent never climbs. Returns
+    the highest altitude after `row`."""
+    v = max(0.0, row["zdot_true_mm_s"])
+    coast = v * v / (2.0 * B_MM_S2_PER_US * FLOOR_BELOW_HOVER_US)
+    top = max(r["z_true_mm"] for r in trace if r["t_s"] >= row["t_s"])
+    assert top <= row["z_true_mm"] + coast + 0.5, (row, top, coast)
+    return top
+
+
+def hello_frame(seq: int, nonce: int, version: int = 2) -> bytes:
+    """A HELLO as docs/protocol.md frames it: 0x00 | COBS(version, type, seq, nonce, CRC) | 0x00,
+    with the CRC-16/CCITT-FALSE of binascii.crc_hqx(data, 0xFFFF)."""
+    import binascii
+    import struct
+    payload = struct.pack("<BBHI", version, 0x01, seq, nonce)
+    payload += struct.pack("<H", binascii.crc_hqx(payload, 0xFFFF))
+    out, block = bytearray(), bytearray()
+    for b in payload:  # COBS (payloads < 254 bytes)
+        if b == 0:
+            out += bytes([len(block) + 1]) + block
+            block = bytearray()
+        else:
+            block.append(b)
+    out += bytes([len(block) + 1]) + block
+    return b"\x00" + bytes(out) + b"\x00"
+
+
 def first(rows: Iterable[dict], predicate: Callable[[dict], bool]) -> Optional[dict]:
     return next((row for row in rows if predicate(row)), None)
 
