@@ -22,12 +22,14 @@ add_compile_options(-g -O1 -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,add
 add_link_options(-fsanitize=fuzzer,address,undefined)
 
 # What parse_config reaches: the config reader and loader, and the controllers and references it
-# builds and validates (whole folders, so that a new controller or reader file needs no edit here).
+# builds and validates (whole folders, so that a new controller or reader file needs no edit here),
+# and the plant model, whose hover solve checks plant.effects (hover_pwm_us).
 file(GLOB _duav_fuzz_config_sources CONFIGURE_DEPENDS
   ${DUAV_SOURCE}/src/core/config/*.cpp
   ${DUAV_SOURCE}/src/core/control/*.cpp
   ${DUAV_SOURCE}/src/core/fuzzy/*.cpp
   ${DUAV_SOURCE}/src/core/reference/*.cpp)
+list(APPEND _duav_fuzz_config_sources ${DUAV_SOURCE}/src/core/plant/plant_model.cpp)
 add_executable(fuzz_config fuzz_config.cpp ${_duav_fuzz_config_sources})
 target_include_directories(fuzz_config PRIVATE ${DUAV_SOURCE}/include)
 target_link_libraries(fuzz_config PRIVATE yaml-cpp Eigen3::Eigen)
