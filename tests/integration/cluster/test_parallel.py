@@ -12,6 +12,24 @@ import pytest
 from common import RUNS, assert_same_outputs, copy_sweep, in_process, run
 
 
+def jobs_writing_into(out) -> list:
+    """The pids of processes whose command line names `out` (a unique temporary path)."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                cmdline = f.read().split(b"\0")
+            with open(f"/proc/{entry}/stat") as f:
+                zombie = f.read().rsplit(")", 1)[1].split()[0] == "Z"
+        except OSError:
+            continue
+        if not zombie and any(str(out).encode() in arg for arg in cmdline):
+            pids.append(int(entry))
+    return pids
+
+
 def test_parallel_resumes_an_interrupted_sweep_and_merges_to_the_in_process_result(duav_run,
                                                                                     tmp_path):
     if not shutil.which("parallel"):
@@ -35,6 +53,14 @@ def test_parallel_resumes_an_interrupted_sweep_and_merges_to_the_in_process_resu
         time.sleep(0.01)
     os.killpg(first.pid, signal.SIGKILL)
     first.wait()
+    # parallel starts each job in a process group of its own, so a job of the first attempt can
+    # outlive the group's SIGKILL; it still holds its job folder's lock (docs/cluster.md). The
+    # interrupted machine takes its jobs with it: end those jobs too, found by this test's own
+    # output path in their command line, and wait until they are gone.
+    for pid in jobs_writing_into(out):
+        os.kill(pid, signal.SIGKILL)
+    while jobs_writing_into(out):
+        time.sleep(0.01)
     # parallel logs a job a moment after its summary lands: a few may be unlogged (rerun below).
     logged = joblog.read_text().splitlines()[1:]
     assert 1 <= len(logged) <= len(summaries()) < RUNS, logged

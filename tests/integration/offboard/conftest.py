@@ -42,16 +42,9 @@ firmware = _load("firmware_conftest",
                  SOURCE_DIR / "tests" / "integration" / "firmware" / "conftest.py")
 
 
-def _existing(env_name: str, default: pathlib.Path) -> pathlib.Path:
-    path = pathlib.Path(os.environ.get(env_name) or default)
-    if not path.exists():
-        pytest.fail(f"{path} does not exist: build the project first or set {env_name}")
-    return path
-
-
-@pytest.fixture(scope="session")
-def duav_run() -> pathlib.Path:
-    return _existing("DUAV_RUN", SOURCE_DIR / "build" / "apps" / "duav_run")
+# The telemetry tests' build paths and duav_run fixture.
+_existing = _telemetry._existing
+duav_run = _telemetry.duav_run
 
 
 class Device:

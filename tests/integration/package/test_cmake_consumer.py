@@ -59,7 +59,9 @@ def test_consumer_project_builds_and_runs_against_an_install_tree(duav_run, tmp_
     rmse_summary, rmse_sink = (float(v) for v in values["rmse_mm"])
     assert rmse_summary == summary["metrics"]["rmse_mm"]  # the same library, the same run
     assert abs(rmse_sink - rmse_summary) <= 1e-12 * rmse_summary
-    assert values["lcm_roundtrip"] == ["1", repr(rmse_summary)]
+    # %.17g on the C++ side: the same double, whatever its shortest spelling.
+    assert values["lcm_roundtrip"][0] == "1"
+    assert float(values["lcm_roundtrip"][1]) == rmse_summary
 
     # Held on the ground: e_k = -z_d(t_k) = -10 mm/s * k * 1 ms, k = 0 .. N - 1.
     n, dt_s = 20000, 0.001
