@@ -54,9 +54,12 @@ actuator:                  # the command chain: saturation -> rate limit -> fini
   max_rate_us_per_s: 20000 # rig: full range in 50 ms at most, no single-tick jump to full throttle; eq. (31) RMSE unchanged (5000 also costs < 0.02 mm simulated, but slows recovery after late ticks)
 
 estimator:
-  velocity: difference     # z' from the measured z, as on the rig; or true_state (simulation only)
-  filter_time_constant_s: 0.5  # the damped surface feeds lambda e2'/b = 288 us per mm/s to the ESC, and one 0.78-mm ADC code
-                           # differenced over a tick is 78-390 mm/s; filtered, it keeps Routh (lambda > 0 suffices, docs/controllers.md)
+  velocity: observer       # z and z' from the observer of eq. (1) on the applied command (docs/controllers.md,
+                           # "The damped law on a 10-bit altimeter"); difference, as the other rig configs, or true_state
+  observer_bandwidth_rad_s: 3   # both observer poles at -3 rad/s: one 0.78-mm code moves z' by at most 3 x 0.78 / e
+                           # = 0.86 mm/s, i.e. lambda z'/b = 250 us, below the 402 us above hover; chosen among 3, 6, 12
+                           # with the emulator's saturation in view (0.5 %, 1.8 %, 11.4 %)
+  filter_time_constant_s: 0    # only for velocity: difference
 
 reference:
   type: trapezoid_eq31     # eq. (31)
@@ -82,7 +85,7 @@ controller:
     mapping: inverse_dynamics      # tau_u = (tau_v - c - f_b) / b from eq. (1) and (23)
     compensate_friction: true
     surface: damped        # never the undamped printed law on a vehicle: sigma_2 = e2' + lambda e2 + k2 int e2 (docs/controllers.md)
-    tolerated_lag_s: 0.05  # the loop's own lag is the motor's (~50 ms; the 1/(s+1) sits on the reference): lambda = 2 sqrt(k2), critically damped
+    tolerated_lag_s: 0.05  # the loop's own lag is the motor's (~50 ms; the 1/(s+1) sits on the reference, the observer adds none): lambda = 2 sqrt(k2)
 
 safety:                    # limits that end a run in a controlled descent (docs/rig.md, "Failsafes")
   max_altitude_mm: 750     # below the top of the laser's span (800 mm above ground, Table 5) and the top stop

@@ -21,6 +21,52 @@
 namespace duav {
 namespace {
 
+// Eq. (1) with a held command: z(t) = z0 + v0 t + (b tau + c) t^2 / 2. Started on the true state,
+// the observer's prediction is exact for it, so every correction is zero and the estimates are
+// the closed form at every tick, whatever the bandwidth.
+TEST(VelocityObserver, FollowsEq1ExactlyFromTheTrueState) {
+  VelocityEstimatorParams p;
+  p.source = VelocityEstimatorParams::Source::kObserver;
+  p.observer_bandwidth_rad_s = 3.0;
+  VelocityEstimator est(p);
+  const double b = p.b_mm_s2_per_us, c = p.c_mm_s2, tau = 100.0, dt = 0.002;
+  const double z0 = 10.0, v0 = 5.0, a = b * tau + c;
+  est.reset(z0, v0);
+  est.on_applied(tau);
+  for (int k = 1; k <= 500; ++k) {
+    const double t = k * dt;
+    Measurement m;
+    m.z_mm = z0 + v0 * t + 0.5 * a * t * t;
+    const double v = est.update(m, dt);
+    ASSERT_NEAR(v, v0 + a * t, 1e-9) << k;
+    ASSERT_NEAR(est.altitude_mm(), m.z_mm, 1e-9) << k;
+  }
+}
+
+// One code step q on the reading of a vehicle at rest in hover: the velocity estimate peaks near
+// w q / e at t = 1/w (critically damped error, h(t) = q w^2 t exp(-w t)) and the altitude
+// estimate settles on the new reading.
+TEST(VelocityObserver, OneCodeStepMovesTheVelocityByAtMostWqOverE) {
+  VelocityEstimatorParams p;
+  p.source = VelocityEstimatorParams::Source::kObserver;
+  p.observer_bandwidth_rad_s = 3.0;
+  VelocityEstimator est(p);
+  const double hover_tau = -p.c_mm_s2 / p.b_mm_s2_per_us, q = 0.78125, dt = 0.002;
+  est.reset(50.0, 0.0);
+  est.on_applied(hover_tau);
+  double peak = 0.0, t_peak = 0.0;
+  Measurement m;
+  m.z_mm = 50.0 + q;
+  for (int k = 1; k <= 5000; ++k) {
+    const double v = est.update(m, dt);
+    if (v > peak) peak = v, t_peak = k * dt;
+  }
+  const double w = p.observer_bandwidth_rad_s;
+  EXPECT_NEAR(peak, w * q / std::exp(1.0), 0.01 * w * q);
+  EXPECT_NEAR(t_peak, 1.0 / w, 0.02);
+  EXPECT_NEAR(est.altitude_mm(), 50.0 + q, 1e-6);
+}
+
 /// A process whose altitude follows the PWM it is sent: z = (pwm - 1580) mm.
 class ScriptedProcess final : public Process {
  public:

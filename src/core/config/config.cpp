@@ -503,11 +503,18 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
   {
     ConfigSection s = top.section("estimator");
     using Src = VelocityEstimatorParams::Source;
-    cfg.estimator.source =
-        s.choice<Src>("velocity", Src::kDifference,
-                      {{"difference", Src::kDifference}, {"true_state", Src::kTrueState}});
+    cfg.estimator.source = s.choice<Src>("velocity", Src::kDifference,
+                                         {{"difference", Src::kDifference},
+                                          {"true_state", Src::kTrueState},
+                                          {"observer", Src::kObserver}});
     cfg.estimator.filter_time_constant_s =
         s.number("filter_time_constant_s", 0.0, NumberRange::non_negative());
+    cfg.estimator.observer_bandwidth_rad_s =
+        s.number("observer_bandwidth_rad_s", 0.0, NumberRange::non_negative());
+    if (cfg.estimator.source == Src::kObserver && !(cfg.estimator.observer_bandwidth_rad_s > 0.0))
+      s.fail("observer_bandwidth_rad_s", "must be > 0 with velocity: observer");
+    cfg.estimator.b_mm_s2_per_us = cfg.plant.b_mm_s2_per_us;
+    cfg.estimator.c_mm_s2 = cfg.plant.c_mm_s2;
     s.finish();
   }
   {

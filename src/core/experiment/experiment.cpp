@@ -33,10 +33,29 @@ const char* to_string(RunPhase phase) {
 
 void VelocityEstimator::reset(double z_mm, double zdot_mm_s) {
   last_z_ = z_mm;
+  zhat_ = z_mm;
   estimate_ = zdot_mm_s;
+  tau_u_ = 0.0;
 }
 
 double VelocityEstimator::update(const Measurement& m, double dt_s) {
+  if (params_.source == VelocityEstimatorParams::Source::kObserver) {
+    // Predict over the tick with eq. (1) for the held command (exact for constant
+    // acceleration), then correct with gains placing both error poles at -w: the error obeys
+    // e'' + 2 w e' + w^2 e = 0 to first order in w dt. One code step q moves z' by at most
+    // w q / e (at t = 1/w), and the prediction keeps the observer's lag out of the loop
+    // (separation principle), unlike a low-pass on z.
+    const double w = params_.observer_bandwidth_rad_s;
+    const double a = params_.b_mm_s2_per_us * tau_u_ + params_.c_mm_s2;
+    zhat_ += estimate_ * dt_s + 0.5 * a * dt_s * dt_s;
+    estimate_ += a * dt_s;
+    const double r = m.z_mm - zhat_;
+    zhat_ += 2.0 * w * dt_s * r;
+    estimate_ += w * w * dt_s * r;
+    last_z_ = m.z_mm;
+    return estimate_;
+  }
+  zhat_ = m.z_mm;
   if (params_.source == VelocityEstimatorParams::Source::kTrueState &&
       std::isfinite(m.zdot_true_mm_s)) {
     estimate_ = m.zdot_true_mm_s;
@@ -180,10 +199,11 @@ ExperimentResult Experiment::run(const RunInfo& info, const std::atomic<bool>* s
       const ReferenceSample tracked = tracked_at(tick, ref);
       const double zdot = tick == 0 ? 0.0 : estimator_.update(m, dt);
       last_zdot_mm_s = zdot;
-      ControllerInput in{t, dt, m.z_mm, zdot, tracked};
+      ControllerInput in{t, dt, tick == 0 ? m.z_mm : estimator_.altitude_mm(), zdot, tracked};
       const double tau_u = controller_.update(in);
       const CommandOutput cmd = chain_.process(tau_u, dt);
       controller_.on_applied(cmd.tau_u_applied_us);
+      estimator_.on_applied(cmd.tau_u_applied_us);
 
       // Metrics judge tracking of the true altitude where the process knows it (simulation),
       // else the measurement (rig).

@@ -37,15 +37,15 @@ def test_flight_matches_simulation(duav_run, hil, tmp_path):
     rmse_hw, rmse_sim = assert_rmse_close(hw, sim, RMSE_REL_TOL, RMSE_ABS_TOL_MM)
     print(f"RMSE: firmware in simavr {rmse_hw:.3f} mm, simulation {rmse_sim:.3f} mm")
     # hw_fsmfc.yaml flies the damped F-SMFC (docs/rig.md): simulated, the flight is saturated
-    # less than 5 % of the time. Through the firmware's 10-bit ADC (400 us of command per code,
-    # docs/controllers.md, "What it costs") it touches the limits more often, still less than
-    # the printed law does on the emulator (tests/integration/rig, test_hw_fsmfc_flies_the_damped_law).
+    # less than 5 % of the time, and so it is through the firmware's 10-bit ADC: the observer of
+    # eq. (1) keeps one code's step to 250 us of command (docs/controllers.md, "The damped law
+    # on a 10-bit altimeter").
     assert "surface: damped" in hw.summary["config"]
     m_sim, m_hw = sim.summary["metrics"], hw.summary["metrics"]
     assert m_sim["time_saturated_s"] < 0.05 * m_sim["duration_s"]
     print(f"saturated: firmware in simavr {m_hw['time_saturated_s'] / m_hw['duration_s']:.1%}, "
           f"simulation {m_sim['time_saturated_s'] / m_sim['duration_s']:.1%}")
-    assert m_hw["time_saturated_s"] < 0.5 * m_hw["duration_s"]
+    assert m_hw["time_saturated_s"] < 0.05 * m_hw["duration_s"]
     assert_clean_link(hw)  # every byte the firmware sent arrived intact
     assert hw.counters["rig_device_rx_error_ticks"] == 0  # ... and every byte the host sent
 

@@ -77,11 +77,11 @@ def saturated_share(run):
 
 def test_hw_fsmfc_flies_the_damped_law(duav_run, emulator, tmp_path):
     """configs/hw_fsmfc.yaml flies the damped F-SMFC (docs/rig.md), never the undamped printed
-    law. The shortened trapezoid simulated is saturated less than 5 % of the flight. Through the
-    emulator's 10-bit altimeter one 0.78-mm code moves Table 3's k_2 e_2 term by 400 us, all the
-    headroom above hover, so the emulated flight touches the limits far more often, but less
-    than half as often as the printed law on the same emulated rig (docs/controllers.md, "What it
-    costs")."""
+    law. The shortened trapezoid is saturated less than 5 % of the flight, simulated and through
+    the emulator's 10-bit altimeter: there one 0.78-mm code would move the k_2 e_2 term by
+    400 us, all the headroom above hover, and the observer of eq. (1) (estimator.velocity:
+    observer) keeps a code's step to 250 us of command (docs/controllers.md, "The damped law on
+    a 10-bit altimeter"). The printed law on the same emulated rig sits on the limits."""
     emu = emulator()
     damped = run_duav(duav_run, tmp_path / "damped", "--hw", emu.device, sets=SHORT_TRAPEZOID)
     emu.stop()
@@ -99,6 +99,7 @@ def test_hw_fsmfc_flies_the_damped_law(duav_run, emulator, tmp_path):
         pytest.skip("no real time on this machine")
     print(f"saturated: damped {saturated_share(damped):.1%} emulated, {saturated_share(sim):.1%} "
           f"simulated; printed {saturated_share(printed):.1%} emulated")
+    assert saturated_share(damped) < 0.05
     assert saturated_share(damped) < 0.5 * saturated_share(printed)
     # Either way the run says it sat on the limits (metrics.hpp, kSaturationWarningShare).
     assert printed.summary["warnings"] and "saturated" in printed.summary["warnings"][0]
