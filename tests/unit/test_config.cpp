@@ -92,6 +92,17 @@ TEST(Config, WrongTypeNamesKeyAndLine) {
   EXPECT_NE(std::string(e.what()).find("expected a number"), std::string::npos);
 }
 
+TEST(Config, ObserverNeedsABandwidthAndTakesThePlantsModel) {
+  const ConfigError e =
+      expect_config_error("controller:\n  type: fsmfc\nestimator:\n  velocity: observer\n");
+  EXPECT_EQ(e.key(), "estimator.observer_bandwidth_rad_s");
+  const ExperimentConfig cfg = load_config(kConfigs + "hw_fsmfc.yaml", {});
+  EXPECT_EQ(cfg.estimator.source, VelocityEstimatorParams::Source::kObserver);
+  EXPECT_EQ(cfg.estimator.observer_bandwidth_rad_s, 3.0);
+  EXPECT_EQ(cfg.estimator.b_mm_s2_per_us, cfg.plant.b_mm_s2_per_us);
+  EXPECT_EQ(cfg.estimator.c_mm_s2, cfg.plant.c_mm_s2);
+}
+
 TEST(Config, NegativeGainIsOutOfRange) {
   const ConfigError e =
       expect_config_error("controller:\n  type: smc\n  smc:\n    delta1_mm_s2: -0.7\n");
