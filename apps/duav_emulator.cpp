@@ -59,9 +59,7 @@ int run(const po::variables_map& vm) {
   std::vector<std::string> sets;
   if (vm.count("set")) sets = vm["set"].as<std::vector<std::string>>();
   const duav::ExperimentConfig config = duav::load_config(config_path, sets);
-  duav::RigParams rig;
-  rig.sample_time_s = config.run.sample_time_s;
-  if (config.hardware) rig = duav::parse_rig_section(*config.hardware, config.source_file, rig);
+  const duav::RigParams& rig = config.hardware;
 
   duav::EmulatorParams params;
   params.baud = vm.count("baud") ? vm["baud"].as<int>() : rig.baud;

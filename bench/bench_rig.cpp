@@ -165,10 +165,7 @@ int main(int argc, char** argv) {
   try {
     const duav::ExperimentConfig config = duav::load_config(config_path, {});
     if (spin_wait_us < 0.0) {
-      duav::RigParams hw;
-      hw.sample_time_s = config.run.sample_time_s;
-      if (config.hardware) hw = duav::parse_rig_section(*config.hardware, config.source_file, hw);
-      spin_wait_us = hw.spin_wait_us;
+      spin_wait_us = config.hardware.spin_wait_us;
     }
     std::cout << "bench_rig: " << config_path << ", " << seconds << " s per row, "
               << (prio > 0 ? "SCHED_FIFO priority " + std::to_string(prio) : "normal scheduling")

@@ -85,7 +85,7 @@ landing:                   # the controlled descent after every flight and abort
   touchdown_time_s: 0.5    # ... for this long; then ESC minimum and DISARM
   max_duration_s: 60       # no touchdown seen by then: DISARM anyway
 
-hardware:                  # the rig (docs/rig.md); read by duav_run --hw and duav_emulator only
+hardware:                  # the rig (docs/rig.md); validated in every mode, flown by --hw
   baud: 1000000            # 16 MHz / (8 x 2) with U2X: exact on the Mega; 115200 has 2.1 % error
   adc:
     bits: 10               # ATmega2560 ADC

@@ -73,9 +73,7 @@ HilParams params_from_config(const duav::ExperimentConfig& config) {
   p.initial = config.initial;
   p.sensors.noise_std_mm = config.noise.std_mm;
   p.seed = config.run.seed;
-  duav::RigParams rig;
-  rig.sample_time_s = config.run.sample_time_s;
-  if (config.hardware) rig = duav::parse_rig_section(*config.hardware, config.source_file, rig);
+  const duav::RigParams& rig = config.hardware;
   if (rig.adc.bits != 10 || std::abs(rig.adc.reference_v - 5.0) > 1e-9) {
     throw duav::ConfigError(config.source_file, "hardware.adc", 0,
                             "the simulated ATmega2560 has a 10-bit ADC referenced to AVcc = 5 V");

@@ -15,11 +15,8 @@
 #include "duav/plant.hpp"
 #include "duav/process.hpp"
 #include "duav/reference.hpp"
+#include "duav/rig_config.hpp"
 #include "duav/telemetry.hpp"
-
-namespace YAML {
-class Node;
-}
 
 namespace duav {
 
@@ -74,8 +71,9 @@ struct ExperimentConfig {
   ReferenceParams reference;
   ControllerParams controller;
   TelemetryParams telemetry;
-  /// The `hardware:` section, parsed by the rig (src/serial) only when flying the rig.
-  std::shared_ptr<const YAML::Node> hardware;
+  /// The `hardware:` section, validated in every mode (parse_hardware_section; the defaults
+  /// when absent); a flight completes it with the command line (parse_rig_params).
+  RigParams hardware;
 };
 
 /// Loads `path`, applies `overrides` ("dotted.key=value", YAML value syntax) and validates.

@@ -17,7 +17,7 @@
 
 #include "duav/plant.hpp"
 #include "duav/protocol.h"
-#include "duav/rig.hpp"
+#include "duav/rig_calibration.hpp"
 
 namespace duav {
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "duav/rig.hpp"
+#include "duav/rig_calibration.hpp"
 
 namespace duav {
 

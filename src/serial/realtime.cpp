@@ -8,7 +8,7 @@
 #include <string>
 
 #include "duav/error.hpp"
-#include "duav/rig.hpp"
+#include "duav/realtime.hpp"
 
 namespace duav {
 

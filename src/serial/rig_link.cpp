@@ -2,8 +2,7 @@
 #include <array>
 
 #include "duav/error.hpp"
-#include "duav/pacer.hpp"
-#include "duav/rig.hpp"
+#include "duav/rig_link.hpp"
 
 namespace duav {
 
@@ -18,17 +17,17 @@ std::int64_t LinkCounters::rejected_frames() const {
          decoder.overflow_errors;
 }
 
-RigLink::RigLink(std::unique_ptr<SerialPort> port)
-    : port_(std::move(port)), sent_ns_(kSeqSlots, 0), sent_seq_(kSeqSlots, -1) {
+RigLink::RigLink(std::unique_ptr<RigTransport> transport)
+    : transport_(std::move(transport)), sent_ns_(kSeqSlots, 0), sent_seq_(kSeqSlots, -1) {
   duav_decoder_init(&decoder_);
 }
 
 void RigLink::close() {
-  port_.reset();
+  transport_.reset();
 }
 
 std::uint16_t RigLink::send(duav_message_t msg) {
-  if (!port_) throw SerialError("serial link closed");
+  if (!transport_) throw SerialError("serial link closed");
   msg.version = DUAV_PROTOCOL_VERSION;
   msg.seq = next_seq_++;
   std::array<std::uint8_t, DUAV_MAX_FRAME_SIZE> frame{};
@@ -36,8 +35,8 @@ std::uint16_t RigLink::send(duav_message_t msg) {
   if (n == 0) throw SerialError(std::string("cannot encode ") + duav_msg_type_name(msg.type));
   const std::size_t slot = msg.seq % kSeqSlots;
   sent_seq_[slot] = msg.seq;
-  sent_ns_[slot] = monotonic_ns();
-  port_->write_all(frame.data(), n, kWriteTimeout_s);
+  sent_ns_[slot] = transport_->now_ns();
+  transport_->write_all(frame.data(), n, kWriteTimeout_s);
   ++counters_.frames_sent;
   counters_.bytes_sent += n;
   return msg.seq;
@@ -72,13 +71,13 @@ void RigLink::on_message(const duav_message_t& msg, std::int64_t rx_ns) {
 
 bool RigLink::receive_until(std::int64_t deadline_ns,
                             const std::function<bool(const duav_message_t&)>& done) {
-  if (!port_) throw SerialError("serial link closed");
+  if (!transport_) throw SerialError("serial link closed");
   std::array<std::uint8_t, 1024> buffer{};
   bool satisfied = false;
   for (;;) {
-    const std::size_t n = port_->read_until(buffer.data(), buffer.size(), deadline_ns);
+    const std::size_t n = transport_->read_until(buffer.data(), buffer.size(), deadline_ns);
     if (n == 0) break;
-    const std::int64_t rx_ns = monotonic_ns();
+    const std::int64_t rx_ns = transport_->now_ns();
     counters_.bytes_received += static_cast<std::int64_t>(n);
     for (std::size_t i = 0; i < n; ++i) {
       duav_message_t msg{};
@@ -92,7 +91,7 @@ bool RigLink::receive_until(std::int64_t deadline_ns,
     }
     counters_.decoder = decoder_.stats;
     // Consume the whole buffer before returning, so no decoded frame is held back.
-    if (satisfied || (monotonic_ns() >= deadline_ns && n < buffer.size())) break;
+    if (satisfied || (transport_->now_ns() >= deadline_ns && n < buffer.size())) break;
   }
   counters_.decoder = decoder_.stats;
   return satisfied;

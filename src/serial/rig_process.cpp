@@ -9,9 +9,11 @@
 #include <random>
 #include <sstream>
 
+#include "duav/config.hpp"
 #include "duav/error.hpp"
-#include "duav/pacer.hpp"
-#include "duav/rig.hpp"
+#include "duav/realtime.hpp"
+#include "duav/rig_process.hpp"
+#include "duav/serial_port.hpp"
 
 namespace duav {
 
@@ -46,8 +48,19 @@ std::string flags_text(std::uint8_t flags) {
 
 }  // namespace
 
-RigProcess::RigProcess(RigParams params)
+RigConnector serial_port_connector() {
+  RigConnector c;
+  c.open = [](const RigParams& p) -> std::unique_ptr<RigTransport> {
+    return std::make_unique<SerialPort>(p.device, p.baud);
+  };
+  c.wall_clock = true;
+  return c;
+}
+
+RigProcess::RigProcess(RigParams params, RigConnector connector,
+                       std::optional<std::uint32_t> nonce_seed)
     : params_(std::move(params)),
+      connector_(std::move(connector)),
       calibration_(params_.adc, params_.laser, params_.load_cell),
       period_ns_(std::llround(params_.sample_time_s * 1e9)),
       spin_ns_(std::llround(params_.spin_wait_us * 1e3)),
@@ -60,12 +73,18 @@ RigProcess::RigProcess(RigParams params)
        << params_.sample_time_s * 1e6 << ") us, the sample period";
     throw SerialError(os.str());
   }
+  std::mt19937 nonces(nonce_seed ? *nonce_seed : std::random_device{}());
+  nonce_ = [nonces]() mutable { return static_cast<std::uint32_t>(nonces()); };
   errors_per_tick_.assign(static_cast<std::size_t>(std::max(1, params_.error_storm_window_ticks)),
                           0);
 }
 
 RigProcess::~RigProcess() {
   safe_stop();
+}
+
+std::int64_t RigProcess::now_ns() const {
+  return link_->transport().now_ns();
 }
 
 std::uint16_t RigProcess::to_wire_pwm(double pwm_us) const {
@@ -75,16 +94,15 @@ std::uint16_t RigProcess::to_wire_pwm(double pwm_us) const {
 }
 
 void RigProcess::handshake() {
-  std::random_device entropy;
   const std::string& dev = params_.device;
   for (int attempt = 0; attempt < params_.handshake_attempts; ++attempt) {
     duav_message_t hello{};
     hello.type = DUAV_MSG_HELLO;
-    hello.body.hello.nonce = entropy();
+    hello.body.hello.nonce = nonce_();
     const std::uint16_t hello_seq = link_->send(hello);
     std::optional<duav_device_info_t> info;
     std::optional<duav_error_t> refused;
-    const std::int64_t deadline = monotonic_ns() + std::llround(params_.handshake_timeout_s * 1e9);
+    const std::int64_t deadline = now_ns() + std::llround(params_.handshake_timeout_s * 1e9);
     link_->receive_until(deadline, [&](const duav_message_t& m) {
       if (m.type == DUAV_MSG_DEVICE_INFO && m.body.device_info.nonce == hello.body.hello.nonce) {
         info = m.body.device_info;
@@ -100,7 +118,7 @@ void RigProcess::handshake() {
     if (refused) {
       // The device is armed by another session that is still feeding its watchdog: another
       // pilot flies it (docs/protocol.md, "One pilot"). Nothing more is sent.
-      throw SerialError("device at " + dev + " is armed by another session (HELLO refused, " +
+      throw SafetyError("device at " + dev + " is armed by another session (HELLO refused, " +
                         (refused->detail == DUAV_DEVICE_ARMING ? "arming" : "armed") +
                         "): another pilot is flying it; this one sends nothing more");
     }
@@ -121,7 +139,7 @@ void RigProcess::handshake() {
     d.pwm_hard_max_us = info->pwm_hard_max_us;
     device_info_ = d;
     if (d.adc_bits != params_.adc.bits) {
-      throw SerialError("device at " + dev + " has a " + std::to_string(d.adc_bits) +
+      throw SafetyError("device at " + dev + " has a " + std::to_string(d.adc_bits) +
                         "-bit ADC; hardware.adc.bits is " + std::to_string(params_.adc.bits));
     }
     if (params_.pwm_min_us < d.pwm_hard_min_us || params_.pwm_max_us > d.pwm_hard_max_us) {
@@ -129,7 +147,7 @@ void RigProcess::handshake() {
       os << "actuator PWM range [" << params_.pwm_min_us << ", " << params_.pwm_max_us
          << "] us exceeds the device's limits [" << d.pwm_hard_min_us << ", " << d.pwm_hard_max_us
          << "] us";
-      throw SerialError(os.str());
+      throw SafetyError(os.str());
     }
     return;
   }
@@ -156,7 +174,7 @@ void RigProcess::arm() {
   for (int attempt = 0; attempt < attempts && !accepted; ++attempt) {
     const std::uint16_t seq = link_->send(arm);
     std::optional<duav_message_t> reply;
-    link_->receive_until(monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
+    link_->receive_until(now_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
                          [&](const duav_message_t& m) {
                            if ((m.type == DUAV_MSG_TELEMETRY && m.body.telemetry.ack_seq == seq) ||
                                (m.type == DUAV_MSG_ERROR && m.body.error.ref_seq == seq)) {
@@ -180,10 +198,10 @@ void RigProcess::arm() {
         accepted = true;
         continue;
       }
-      throw SerialError("device at " + params_.device +
+      throw SafetyError("device at " + params_.device +
                         " was armed by another session during the handshake; not touching it");
     }
-    throw SerialError("device refused ARM (error code " + std::to_string(reply->body.error.code) +
+    throw SafetyError("device refused ARM (error code " + std::to_string(reply->body.error.code) +
                       "): check hardware.watchdog_timeout_s, hardware.esc_arming_time_s and the "
                       "actuator PWM range against docs/protocol.md");
   }
@@ -191,20 +209,19 @@ void RigProcess::arm() {
   armed_ = true;
 
   // ESC arming: the device holds the minimum pulse; the heartbeats feed its watchdog meanwhile.
-  const std::int64_t give_up =
-      monotonic_ns() + std::llround((params_.esc_arming_time_s + 1.0) * 1e9);
+  const std::int64_t give_up = now_ns() + std::llround((params_.esc_arming_time_s + 1.0) * 1e9);
   for (;;) {
     duav_message_t hb{};
     hb.type = DUAV_MSG_HEARTBEAT;
     link_->send(hb);
-    link_->receive_until(monotonic_ns() + period_ns_);
+    link_->receive_until(now_ns() + period_ns_);
     const auto& t = link_->latest_telemetry();
     if (t && (t->body.flags & DUAV_FLAG_FAILSAFE)) {
-      throw SerialError("device went to failsafe while arming (flags " + flags_text(t->body.flags) +
+      throw SafetyError("device went to failsafe while arming (flags " + flags_text(t->body.flags) +
                         ")");
     }
     if (t && (t->body.flags & DUAV_FLAG_ARMED)) return;
-    if (monotonic_ns() > give_up) {
+    if (now_ns() > give_up) {
       throw SerialError("device did not report ARMED within hardware.esc_arming_time_s + 1 s");
     }
   }
@@ -223,19 +240,19 @@ Measurement RigProcess::start() {
                   "set hardware.realtime_priority: 0)");
     }
   }
-  link_ = std::make_unique<RigLink>(std::make_unique<SerialPort>(params_.device, params_.baud));
+  link_ = std::make_unique<RigLink>(connector_.open(params_));
   handshake();
   if (params_.dry_run) {
     duav_message_t hb{};
     hb.type = DUAV_MSG_HEARTBEAT;
     link_->send(hb);
-    link_->receive_until(monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
+    link_->receive_until(now_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
                          [](const duav_message_t& m) { return m.type == DUAV_MSG_TELEMETRY; });
   } else {
     arm();
   }
   if (!link_->latest_telemetry()) throw SerialError("no telemetry from " + params_.device);
-  start_ns_ = monotonic_ns();
+  start_ns_ = now_ns();
   tick_ = 0;
   // The storm window judges the flight; what the handshake weathered is in the counters.
   errors_seen_ = link_threats();
@@ -255,7 +272,7 @@ void RigProcess::wait_for_tick(std::int64_t tick) {
   // spin_ns_ early and polling the clock (the vDSO: no system call, no sleep) absorbs that; the
   // price is spin_ns_ / period of one core, e.g. 300 us at 500 Hz = 15 %. Input arriving meanwhile
   // is read right after.
-  const std::int64_t late = wait_until_ns(deadline, spin_ns_) - deadline;
+  const std::int64_t late = link_->transport().wait_until(deadline, spin_ns_) - deadline;
   lateness_ns_.push_back(late);
   if (late > period_ns_ / 2) ++missed_ticks_;
   link_->receive_until(0);  // what arrived during the precise sleep
@@ -375,7 +392,7 @@ void RigProcess::safe_stop() noexcept {
       Descent descent(params_.landing, DescentVehicle{params_.hover_pwm_us, params_.pwm_min_us,
                                                       params_.pwm_max_us, params_.sample_time_s});
       descent.start(0.0);
-      start_ns_ = monotonic_ns() - tick_ * period_ns_;
+      start_ns_ = now_ns() - tick_ * period_ns_;
       Measurement m = last_;
       for (;;) {
         const DescentCommand d = descent.update(m.z_mm, m.status != SampleStatus::kStale);
@@ -397,8 +414,7 @@ void RigProcess::safe_stop() noexcept {
       disarm.type = DUAV_MSG_DISARM;
       const std::uint16_t seq = link_->send(disarm);
       const bool ok = link_->receive_until(
-          monotonic_ns() + std::llround(kCommandReplyTimeout_s * 1e9),
-          [&](const duav_message_t& m) {
+          now_ns() + std::llround(kCommandReplyTimeout_s * 1e9), [&](const duav_message_t& m) {
             return m.type == DUAV_MSG_TELEMETRY && m.body.telemetry.ack_seq == seq &&
                    !(m.body.telemetry.flags & (DUAV_FLAG_ARMED | DUAV_FLAG_ARMING));
           });
@@ -463,6 +479,15 @@ Counters RigProcess::counters() const {
   c.emplace_back("rig_safe_stop_ticks", safe_stop_ticks_);
   c.emplace_back("rig_disarmed", (stopped_ && !armed_) ? 1 : 0);
   return c;
+}
+
+}  // namespace duav
+
+namespace duav {
+
+std::unique_ptr<RigProcess> make_rig_process(const ExperimentConfig& config,
+                                             const RigCommandLine& cli) {
+  return std::make_unique<RigProcess>(parse_rig_params(config, cli));
 }
 
 }  // namespace duav

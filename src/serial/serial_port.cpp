@@ -15,7 +15,7 @@
 
 #include "duav/error.hpp"
 #include "duav/pacer.hpp"
-#include "duav/rig.hpp"
+#include "duav/serial_port.hpp"
 
 namespace duav {
 
@@ -152,6 +152,14 @@ SerialPort::~SerialPort() {
 
 void SerialPort::flush_input() {
   ::tcflush(fd_, TCIFLUSH);
+}
+
+std::int64_t SerialPort::now_ns() const {
+  return monotonic_ns();
+}
+
+std::int64_t SerialPort::wait_until(std::int64_t deadline_ns, std::int64_t spin_ns) {
+  return wait_until_ns(deadline_ns, spin_ns);
 }
 
 void SerialPort::write_all(const std::uint8_t* data, std::size_t size, double timeout_s) {

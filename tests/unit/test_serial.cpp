@@ -1,6 +1,7 @@
-// Host side of the rig (include/duav/rig.hpp): calibration against hand-computed values, the
-// hardware: config section, the termios port on a real pseudo-terminal, and RigProcess against
-// the emulated Arduino running in a thread (real time, at most a second per test).
+// Host side of the rig: calibration against hand-computed values, the hardware: config section,
+// the termios port on a real pseudo-terminal, RigProcess and the experiment loop against the
+// emulated Arduino in virtual time (VirtualRigLink: exact counts, milliseconds a test), and one
+// flight through a real pseudo-terminal in real time.
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -18,6 +19,7 @@
 #include <ctime>
 #include <fstream>
 #include <memory>
+#include <numeric>
 #include <thread>
 
 #include "duav/config.hpp"
@@ -26,8 +28,11 @@
 #include "duav/pacer.hpp"
 #include "duav/protocol.h"
 #include "duav/reference.hpp"
-#include "duav/rig.hpp"
+#include "duav/rig_config.hpp"
 #include "duav/rig_emulator.hpp"
+#include "duav/rig_process.hpp"
+#include "duav/rig_virtual_link.hpp"
+#include "duav/serial_port.hpp"
 
 namespace duav {
 namespace {
@@ -222,7 +227,8 @@ TEST(RigConfig, SpinWaitLiesBelowTheSamplePeriod) {
       ADD_FAILURE() << "accepted " << sets[0];
     } catch (const ConfigError& e) {
       EXPECT_EQ(e.key(), "hardware.spin_wait_us") << e.what();
-      EXPECT_EQ(e.file(), "t.yaml");
+      // Named as every --set override is, now that the section is read with the config.
+      EXPECT_EQ(e.file(), "t.yaml (--set hardware.spin_wait_us)");
     }
   };
   expect_rejected({"hardware.spin_wait_us=2000"});
@@ -239,10 +245,9 @@ TEST(RigConfig, SpinWaitLiesBelowTheSamplePeriod) {
       "hardware:\n"
       "  watchdog_timeout_s: 0.1\n"
       "  spin_wait_us: 2500\n");
-  // Through parse_config itself: the section it keeps carries the file's line marks.
-  const ExperimentConfig cfg = parse_config(too_long, "t.yaml", {});
+  // parse_config itself refuses it, in every mode, naming the file's line.
   try {
-    parse_rig_params(cfg, cli);
+    parse_config(too_long, "t.yaml", {});
     ADD_FAILURE() << "accepted a spin of more than a period";
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.key(), "hardware.spin_wait_us");
@@ -267,6 +272,36 @@ TEST(RigConfig, AnErrorInTheHardwareSectionNamesItsLine) {
     EXPECT_EQ(e.line(), 9) << e.what();
     EXPECT_NE(std::string(e.what()).find("t.yaml:9"), std::string::npos) << e.what();
   }
+}
+
+TEST(RigConfig, ASimulationValidatesTheHardwareSection) {
+  // parse_config reads hardware: in every mode, into ExperimentConfig::hardware: a simulation
+  // (no --hw) with a bad key fails as a flight would, naming file, line and key.
+  const std::string yaml = rig_experiment(
+      "hardware:\n"
+      "  watchdog_timeout_s: 0.1\n"
+      "  laser:\n"
+      "    mm_per_vv: 80\n");
+  try {
+    parse_config(yaml, "sim.yaml", {});
+    ADD_FAILURE() << "a simulation accepted an unknown hardware key";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), "sim.yaml");
+    EXPECT_EQ(e.key(), "hardware.laser.mm_per_vv") << e.what();
+    EXPECT_EQ(e.line(), 9) << e.what();
+  }
+  EXPECT_THROW(parse_config(rig_experiment("hardware:\n  watchdog_timeout_s: 5\n"), "s.yaml", {}),
+               ConfigError);  // beyond the device's 2-s limit
+  // A valid section is parsed once, completed by the rest of the config.
+  const ExperimentConfig cfg =
+      parse_config(rig_experiment("hardware:\n  baud: 115200\n"), "ok.yaml", {});
+  EXPECT_EQ(cfg.hardware.baud, 115200);
+  EXPECT_DOUBLE_EQ(cfg.hardware.sample_time_s, cfg.run.sample_time_s);
+  EXPECT_DOUBLE_EQ(cfg.hardware.pwm_max_us, cfg.actuator.pwm_max_us);
+  EXPECT_DOUBLE_EQ(cfg.hardware.hover_pwm_us,
+                   cfg.actuator.tau_esc0_us + cfg.plant.hover_tau_u_us());
+  // No section: the defaults, completed the same way.
+  EXPECT_EQ(parse_config(rig_experiment(""), "none.yaml", {}).hardware.baud, RigParams{}.baud);
 }
 
 TEST(RigConfig, RefusesToFlyWithoutLimits) {
@@ -409,7 +444,745 @@ TEST(SerialPort, HangUpIsALostLink) {
 }
 
 // --------------------------------------------------------------------------------------------
-// RigProcess against the emulated Arduino, in real time
+// RigProcess against the emulated Arduino in virtual time (duav/rig_virtual_link.hpp): the
+// device runs only while the host waits, with no threads and no sleeps, so every count below is
+// exact and each test takes milliseconds. The wire at 1 Mbaud takes 10 us a byte (8N1).
+
+RigParams rig_params(const std::string& device) {
+  RigParams p;
+  p.device = device;
+  p.sample_time_s = 0.01;  // 100 Hz
+  p.esc_arming_time_s = 0.2;
+  p.watchdog_timeout_s = 0.1;  // the default: 10 ticks
+  p.handshake_timeout_s = 0.2;
+  p.handshake_attempts = 3;
+  p.error_storm_window_ticks = 50;
+  p.error_storm_max_errors = 10;
+  p.landing.touchdown_time_s = 0.2;  // 20 ticks on the ground end a descent
+  return p;
+}
+
+std::int64_t counter(const Counters& c, const std::string& name) {
+  for (const auto& [k, v] : c) {
+    if (k == name) return v;
+  }
+  ADD_FAILURE() << "no counter " << name;
+  return -1;
+}
+
+constexpr std::int64_t kByteNs = 10'000;  // EmulatedRig::byte_time_s(1000000)
+constexpr std::int64_t kPeriodNs = 10'000'000;
+
+/// The bytes of one frame of `type` on the wire (COBS, delimiters).
+std::int64_t frame_bytes(std::uint8_t type) {
+  duav_message_t m{};
+  m.type = type;
+  m.version = DUAV_PROTOCOL_VERSION;
+  std::uint8_t frame[DUAV_MAX_FRAME_SIZE];
+  return duav_encode_frame(&m, frame, sizeof frame);
+}
+
+/// An EmulatedRig (eq. (1), no lag) and the RigProcess that flies it through a VirtualRigLink.
+class VirtualFlight {
+ public:
+  explicit VirtualFlight(EmulatorParams ep, RigParams p = rig_params("emulated rig")) {
+    IntegratorParams integrator;
+    integrator.method = IntegratorMethod::kRk4;
+    PlantParams plant;
+    plant.lag.placement = LagPlacement::kNone;
+    emu_ = std::make_unique<EmulatedRig>(ep, table5(), plant,
+                                         make_plant(plant, Disturbance(), integrator), PlantState{},
+                                         /*start_ns=*/0);
+    emu_->set_tracing(true);
+    RigConnector connector;
+    connector.wall_clock = false;
+    connector.open = [this](const RigParams&) -> std::unique_ptr<RigTransport> {
+      auto link = std::make_unique<VirtualRigLink>(*emu_);
+      link_ = link.get();
+      return link;
+    };
+    rig_ = std::make_unique<RigProcess>(p, connector, /*nonce_seed=*/7u);
+  }
+  RigProcess& rig() { return *rig_; }
+  EmulatedRig& emu() { return *emu_; }
+  /// Between start() and safe_stop().
+  VirtualRigLink& link() { return *link_; }
+  std::int64_t now_ns() const { return link_->now_ns(); }
+
+ private:
+  std::unique_ptr<EmulatedRig> emu_;  // before rig_: the process's safe_stop still talks to it
+  VirtualRigLink* link_ = nullptr;
+  std::unique_ptr<RigProcess> rig_;
+};
+
+EmulatorParams quick_esc() {
+  EmulatorParams ep;
+  ep.esc_arming_s = 0.1;  // below hardware.esc_arming_time_s: the ESC is ready when armed
+  return ep;
+}
+
+TEST(RigProcess, HandshakeArmsAndFliesEveryTickFresh) {
+  VirtualFlight f(quick_esc());
+  RigProcess& rig = f.rig();
+  const Measurement m0 = rig.start();
+  // ESC arming: held at minimum for esc_arming_time_s (0.2 s) before start() returns.
+  EXPECT_GE(f.now_ns(), 200'000'000);
+  ASSERT_TRUE(rig.device_info());
+  EXPECT_EQ(rig.device_info()->adc_bits, 10);
+  EXPECT_EQ(rig.device_info()->sample_period_us, 1000);
+  EXPECT_EQ(m0.status, SampleStatus::kOk);
+  EXPECT_DOUBLE_EQ(m0.applied_pwm_us, 1000.0);
+  EXPECT_DOUBLE_EQ(m0.z_mm, table5().z_mm(0));  // on the ground: code 0, its centre 0.39 mm
+  EXPECT_TRUE(std::isnan(m0.z_true_mm));
+  EXPECT_FALSE(rig.is_realtime());  // a virtual clock: the loop times by ticks
+  const Counters c0 = rig.counters();
+
+  const std::int64_t s_ns = f.now_ns();
+  for (int k = 1; k <= 60; ++k) {
+    const Measurement m = rig.step(1900.0);
+    EXPECT_DOUBLE_EQ(m.t_s, k * 0.01);
+    // The reply to this tick's SET_PWM arrives 0.4 ms after it was sent: fresh every tick, and
+    // the device applies the pulse at once.
+    EXPECT_EQ(m.status, SampleStatus::kOk) << k;
+    EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1900.0) << k;
+    EXPECT_EQ(f.now_ns(), s_ns + k * kPeriodNs);  // woken exactly at each deadline
+  }
+  const Counters c = rig.counters();
+  auto delta = [&](const char* name) { return counter(c, name) - counter(c0, name); };
+  // One SET_PWM and one TELEMETRY a tick, nothing lost, nothing late.
+  EXPECT_EQ(delta("link_frames_sent"), 60);
+  EXPECT_EQ(delta("link_frames_received"), 60);
+  EXPECT_EQ(delta("link_telemetry_received"), 60);
+  EXPECT_EQ(delta("link_acked_commands"), 60);
+  EXPECT_EQ(delta("link_bytes_sent"), 60 * frame_bytes(DUAV_MSG_SET_PWM));
+  EXPECT_EQ(delta("link_bytes_received"), 60 * frame_bytes(DUAV_MSG_TELEMETRY));
+  // Every command of the session answered by telemetry, but HELLO (answered by DEVICE_INFO).
+  EXPECT_EQ(counter(c, "link_acked_commands"), counter(c, "link_frames_sent") - 1);
+  for (const char* zero : {"link_rejected_frames", "link_lost_device_frames", "rig_stale_ticks",
+                           "rig_failsafe_ticks", "rig_missed_ticks", "rig_tick_late_max_us"}) {
+    EXPECT_EQ(counter(c, zero), 0) << zero;
+  }
+  // Command to telemetry: the SET_PWM's bytes in, then the TELEMETRY's bytes out, 10 us each.
+  EXPECT_EQ(counter(c, "link_latency_p50_us"),
+            (frame_bytes(DUAV_MSG_SET_PWM) + frame_bytes(DUAV_MSG_TELEMETRY)) * kByteNs / 1000);
+  rig.safe_stop();
+  // At full climb eq. (1) gives ~7.2 mm/s^2: about 1.3 mm after 0.6 s.
+  EXPECT_GT(f.emu().last_sample().z_true_mm, 0.5);
+  EXPECT_EQ(f.emu().device().state, DUAV_DEVICE_DISARMED);
+  EXPECT_EQ(counter(rig.counters(), "rig_disarmed"), 1);
+}
+
+TEST(RigProcess, SafeStopFliesTheDescentThenDisarms) {
+  VirtualFlight f(EmulatorParams{});
+  RigProcess& rig = f.rig();
+  rig.start();
+  for (int k = 0; k < 10; ++k) rig.step(1500.0);  // below hover: still on the ground
+  rig.safe_stop();
+  const Counters c = rig.counters();
+  // The loop did not land (last command above the minimum): safe_stop flies the Descent. On the
+  // ground (z = 0.39 mm, below touchdown_altitude_mm) from its first reading, and every reading
+  // fresh, it is landed after touchdown_time_s = 0.2 s: exactly 20 ticks.
+  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
+  EXPECT_EQ(counter(c, "rig_disarmed"), 1);
+  EXPECT_EQ(counter(c, "link_acked_commands"), counter(c, "link_frames_sent") - 1);
+  // The device saw 1500 us, then the floor (hover 1597.94 - 300 = 1298 us, below the 1500 us it
+  // had: no climb), then the minimum with the DISARM.
+  std::vector<int> pwm;
+  for (const auto& x : f.emu().trace()) {
+    if (pwm.empty() ? x.device_pwm_us == 1500 : x.device_pwm_us != pwm.back()) {
+      pwm.push_back(x.device_pwm_us);
+    }
+  }
+  EXPECT_EQ(pwm, (std::vector<int>{1500, 1298, 1000}));
+  EXPECT_EQ(f.emu().device().state, DUAV_DEVICE_DISARMED);
+}
+
+TEST(RigProcess, DryRunNeverArms) {
+  RigParams p = rig_params("emulated rig");
+  p.dry_run = true;
+  VirtualFlight dry(EmulatorParams{}, p);
+  RigProcess& rig = dry.rig();
+  EXPECT_EQ(rig.start().status, SampleStatus::kOk);
+  for (int k = 0; k < 20; ++k) {
+    const Measurement m = rig.step(1800.0);
+    EXPECT_EQ(m.status, SampleStatus::kOk) << k;  // a HEARTBEAT's telemetry every tick
+    EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1000.0);
+  }
+  // The handshake's HEARTBEAT's telemetry, then one a tick.
+  EXPECT_EQ(counter(rig.counters(), "link_telemetry_received"), 1 + 20);
+  rig.safe_stop();
+  EXPECT_EQ(counter(rig.counters(), "rig_safe_stop_ticks"), 0);
+  for (const auto& s : dry.emu().trace()) {
+    EXPECT_EQ(s.device_state, DUAV_DEVICE_DISARMED);
+    EXPECT_EQ(s.device_pwm_us, 1000);
+  }
+}
+
+TEST(RigProcess, HostPauseTripsTheDeviceWatchdogAtItsTimeout) {
+  VirtualFlight f(EmulatorParams{});
+  RigProcess& rig = f.rig();
+  rig.start();
+  rig.step(1600.0);
+  // The host is held off for 0.3 s (3 x the 0.1-s watchdog) while the device runs on.
+  const std::int64_t paused_at = f.now_ns();
+  f.link().wait_until(paused_at + 300'000'000, 0);
+  // The first tick after the pause reads the device's FAILSAFE: detection in one tick.
+  const Measurement m = rig.step(1600.0);
+  EXPECT_EQ(m.status, SampleStatus::kFailsafe);
+  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1000.0);
+  EXPECT_EQ(counter(rig.counters(), "rig_watchdog_trips"), 1);
+  EXPECT_EQ(counter(rig.counters(), "rig_missed_ticks"), 1);  // that tick was 0.29 s late
+  EXPECT_EQ(f.emu().stats().watchdog_trips, 1);
+  // The trip: the first 1-ms ADC sample more than watchdog_timeout_s after the last frame,
+  // i.e. the timeout plus at most 1 ms (docs/rig.md, fault table).
+  const auto& trace = f.emu().trace();
+  const auto trip = std::find_if(trace.begin(), trace.end(), [](const EmulatorSample& x) {
+    return x.flags & DUAV_FLAG_WATCHDOG;
+  });
+  ASSERT_NE(trip, trace.end());
+  const auto last_rx_us = std::llround(trip->last_rx_s * 1e6);
+  EXPECT_EQ(std::llround(trip->t_s * 1e3), (last_rx_us + 100'000) / 1000 + 1);
+  // ... and the last frame was the SET_PWM of tick 1, sent at the pause's start.
+  EXPECT_EQ(last_rx_us * 1000, paused_at - kPeriodNs + frame_bytes(DUAV_MSG_SET_PWM) * kByteNs);
+  rig.safe_stop();
+}
+
+TEST(RigProcess, DisconnectIsALostLinkAtItsTick) {
+  EmulatorParams ep;
+  ep.faults.disconnect_after_s = 0.4;  // after the handshake and the 0.2 s arming
+  VirtualFlight f(ep);
+  RigProcess& rig = f.rig();
+  rig.start();
+  const std::int64_t s_ns = f.now_ns();
+  // The fault fires at the first 1-ms sample 0.4 s after the first valid frame: the HELLO sent
+  // at t = 0 and complete on the wire after its bytes. The tick whose wait spans that sample
+  // finds the port hung up.
+  const std::int64_t first_frame_ns = frame_bytes(DUAV_MSG_HELLO) * kByteNs;
+  const std::int64_t fired_ns = (first_frame_ns + 400'000'000 + 999'999) / 1'000'000 * 1'000'000;
+  const std::int64_t expected_tick = (fired_ns - s_ns + kPeriodNs - 1) / kPeriodNs;
+  int k = 0;
+  try {
+    for (k = 1; k <= 100; ++k) rig.step(1000.0);
+    FAIL() << "no error after the disconnect";
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("serial link lost"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(k, expected_tick);
+  rig.safe_stop();  // nothing to talk to: no descent, no DISARM
+  EXPECT_EQ(counter(rig.counters(), "rig_link_lost"), 1);
+  EXPECT_EQ(counter(rig.counters(), "rig_disarmed"), 0);
+}
+
+TEST(RigProcess, DroppedFramesAreCountedOneForOne) {
+  EmulatorParams ep = quick_esc();
+  ep.faults.drop_fraction = 0.05;
+  ep.seed = 3;
+  RigParams p = rig_params("emulated rig");
+  p.handshake_attempts = 6;
+  VirtualFlight f(ep, p);
+  RigProcess& rig = f.rig();
+  rig.start();
+  // From here on every device frame is revealed: start() ended on a received one, and the
+  // confirmed DISARM of safe_stop() is received last.
+  const Counters c0 = rig.counters();
+  const EmulatorStats s0 = f.emu().stats();
+  int lost_ticks = 0;
+  int stale = 0;
+  for (int k = 0; k < 300; ++k) {
+    const EmulatorStats before = f.emu().stats();
+    const Measurement m = rig.step(1000.0);
+    const EmulatorStats& after = f.emu().stats();
+    // Each tick exchanges one SET_PWM and one TELEMETRY: losing either leaves the tick stale.
+    const bool lost = after.dropped_from_host != before.dropped_from_host ||
+                      after.dropped_to_host != before.dropped_to_host;
+    lost_ticks += lost;
+    stale += m.status == SampleStatus::kStale;
+    EXPECT_EQ(m.status == SampleStatus::kStale, lost) << k;
+  }
+  const Counters c1 = rig.counters();
+  EXPECT_GT(lost_ticks, 0);
+  EXPECT_EQ(counter(c1, "rig_stale_ticks") - counter(c0, "rig_stale_ticks"), stale);
+  EXPECT_EQ(counter(c1, "link_acked_commands") - counter(c0, "link_acked_commands"),
+            300 - lost_ticks);
+  rig.safe_stop();  // its DISARM confirmed: no device frame lost after the last one received
+  // Every device frame the wire lost is a gap in the device's seq, and nothing else is.
+  const EmulatorStats& s1 = f.emu().stats();
+  EXPECT_EQ(
+      counter(rig.counters(), "link_lost_device_frames") - counter(c0, "link_lost_device_frames"),
+      s1.dropped_to_host - s0.dropped_to_host + s1.tx_overruns - s0.tx_overruns);
+  EXPECT_EQ(counter(rig.counters(), "rig_error_storm"), 0);
+}
+
+TEST(RigProcess, DelayedFramesShowInTheLatency) {
+  EmulatorParams ep = quick_esc();
+  ep.faults.delay_fraction = 0.05;
+  ep.faults.delay_s = 0.02;
+  VirtualFlight f(ep);
+  RigProcess& rig = f.rig();
+  rig.start();
+  for (int k = 0; k < 200; ++k) rig.step(1000.0);
+  ASSERT_GT(f.emu().stats().delayed, 0);
+  const Counters c = rig.counters();
+  // The longest wait is a delayed reply: the wire both ways plus the 20 ms it was held.
+  EXPECT_EQ(
+      counter(c, "link_latency_max_us"),
+      (frame_bytes(DUAV_MSG_SET_PWM) + frame_bytes(DUAV_MSG_TELEMETRY)) * kByteNs / 1000 + 20'000);
+  EXPECT_EQ(counter(c, "link_latency_p50_us"),
+            (frame_bytes(DUAV_MSG_SET_PWM) + frame_bytes(DUAV_MSG_TELEMETRY)) * kByteNs / 1000);
+  EXPECT_GT(counter(c, "rig_stale_ticks"), 0);
+  EXPECT_EQ(counter(c, "link_lost_device_frames"), 0);  // late, not lost
+  rig.safe_stop();
+}
+
+TEST(RigProcess, NoiseBetweenFramesIsNoErrorStorm) {
+  // 1.6 kB/s of random bytes toward the host (issue 14): the decoder rejects them as it
+  // resynchronises, but they arrive between frames, so no telemetry is lost and the storm limit
+  // (10 in 50 ticks here) holds.
+  EmulatorParams ep = quick_esc();
+  ep.faults.garbage_bytes_per_s = 1600.0;
+  VirtualFlight f(ep);
+  RigProcess& rig = f.rig();
+  rig.start();
+  const Counters c0 = rig.counters();
+  for (int k = 0; k < 150; ++k) {
+    EXPECT_EQ(rig.step(1500.0).status, SampleStatus::kOk) << k;
+  }
+  const Counters c = rig.counters();
+  EXPECT_EQ(counter(c, "link_telemetry_received") - counter(c0, "link_telemetry_received"), 150);
+  EXPECT_GT(counter(c, "link_rejected_frames"), 10);  // the noise was there and was rejected
+  EXPECT_EQ(counter(c, "link_lost_device_frames"), 0);
+  EXPECT_EQ(counter(c, "rig_error_storm"), 0);
+  rig.safe_stop();
+  EXPECT_EQ(counter(rig.counters(), "rig_disarmed"), 1);
+}
+
+TEST(RigProcess, LightCorruptionIsToleratedAndCounted) {
+  EmulatorParams ep = quick_esc();
+  ep.faults.corrupt_fraction = 0.02;  // a bit flipped in one frame of 50, each direction
+  RigParams p = rig_params("emulated rig");
+  p.handshake_attempts = 6;
+  VirtualFlight f(ep, p);
+  RigProcess& rig = f.rig();
+  rig.start();
+  for (int k = 0; k < 300; ++k) EXPECT_NO_THROW(rig.step(1500.0)) << k;
+  rig.safe_stop();
+  const Counters c = rig.counters();
+  const EmulatorStats& st = f.emu().stats();
+  ASSERT_GT(st.corrupted_to_host, 0);
+  ASSERT_GT(st.corrupted_from_host, 0);
+  // CRC-16 detects every single-bit error: each frame corrupted toward the host is rejected,
+  // once, or twice where the flip made a delimiter and split it.
+  EXPECT_GE(counter(c, "link_rejected_frames"), st.corrupted_to_host);
+  EXPECT_LE(counter(c, "link_rejected_frames"), 2 * st.corrupted_to_host);
+  // The device reports what it rejected in its next telemetry (RX_ERROR), which may itself be
+  // lost.
+  EXPECT_GT(counter(c, "rig_device_rx_error_ticks"), 0);
+  EXPECT_LE(counter(c, "rig_device_rx_error_ticks"), st.rejected_from_host);
+  EXPECT_EQ(counter(c, "rig_error_storm"), 0);
+  EXPECT_EQ(counter(c, "rig_disarmed"), 1);
+}
+
+TEST(RigProcess, CorruptionStormEndsTheRunAtTheRulesTick) {
+  EmulatorParams ep;
+  ep.faults.corrupt_fraction = 0.3;
+  RigParams p = rig_params("emulated rig");
+  p.handshake_attempts = 20;  // the handshake itself must get through the noise
+  p.esc_arming_time_s = 0.0;
+  VirtualFlight f(ep, p);
+  RigProcess& rig = f.rig();
+  rig.start();
+  // The rule of docs/rig.md, kept here from the counters: a tick counts when the device's
+  // frames lost, its ERROR replies or its RX_ERROR telemetry grew; more than 10 such ticks of
+  // the last 50 end the run.
+  auto threats = [&](const Counters& c) {
+    return counter(c, "link_lost_device_frames") + counter(c, "link_device_errors") +
+           counter(c, "rig_device_rx_error_ticks");
+  };
+  std::int64_t seen = threats(rig.counters());
+  std::vector<int> window;
+  int k = 0;
+  bool stormed = false;
+  for (k = 1; k <= 300 && !stormed; ++k) {
+    try {
+      rig.step(1500.0);
+    } catch (const SerialError& e) {
+      EXPECT_NE(std::string(e.what()).find("error storm"), std::string::npos) << e.what();
+      stormed = true;
+    }
+    const std::int64_t now = threats(rig.counters());
+    window.push_back(now > seen ? 1 : 0);
+    seen = now;
+    const int last50 =
+        std::accumulate(window.end() - std::min<long>(50, window.size()), window.end(), 0);
+    EXPECT_EQ(stormed, last50 > 10) << "tick " << k << ": " << last50 << " of the last 50";
+  }
+  ASSERT_TRUE(stormed);
+  EXPECT_EQ(counter(rig.counters(), "rig_error_storm"), 1);
+  EXPECT_GT(
+      counter(rig.counters(), "link_crc_errors") + counter(rig.counters(), "link_cobs_errors"), 10);
+  // The storm ends the run, and safe_stop still brings the vehicle down and disarms.
+  rig.safe_stop();
+  EXPECT_GT(counter(rig.counters(), "rig_safe_stop_ticks"), 0);
+  EXPECT_EQ(counter(rig.counters(), "rig_disarmed"), 1);
+  EXPECT_EQ(f.emu().device().state, DUAV_DEVICE_DISARMED);
+}
+
+TEST(RigProcess, ADeviceArmedByAnotherSessionRefusesTheHandshake) {
+  // A pilot that got past the lock (another lock folder, another program) still cannot take the
+  // vehicle: the device refuses its HELLO while the first pilot flies (docs/protocol.md). The
+  // second session's HELLO goes onto the same wire as the first pilot's frames.
+  VirtualFlight f(quick_esc());
+  RigProcess& first = f.rig();
+  first.start();
+  for (int k = 0; k < 5; ++k) first.step(1700.0);
+  duav_message_t hello{};
+  hello.type = DUAV_MSG_HELLO;
+  hello.version = DUAV_PROTOCOL_VERSION;
+  hello.seq = 4242;
+  std::uint8_t frame[DUAV_MAX_FRAME_SIZE];
+  const std::uint8_t n = duav_encode_frame(&hello, frame, sizeof frame);
+  f.emu().receive_from_host(frame, n, f.now_ns());
+  // The first pilot's link reads every reply, the ERROR included; its flight goes on.
+  for (int k = 0; k < 20; ++k) {
+    const Measurement m = first.step(1700.0);
+    EXPECT_EQ(m.status, SampleStatus::kOk);
+    EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1700.0);
+  }
+  EXPECT_EQ(counter(first.counters(), "link_device_errors"), 1);
+  first.safe_stop();
+  EXPECT_EQ(f.emu().device().state, DUAV_DEVICE_DISARMED);
+}
+
+/// A device that is only a script, behind the transport seam: it answers every frame the host
+/// writes with `reply` (nothing if empty), at once, on a virtual clock.
+class ScriptedDevice final : public RigTransport {
+ public:
+  explicit ScriptedDevice(std::vector<std::uint8_t> reply) : reply_(std::move(reply)) {}
+  void write_all(const std::uint8_t*, std::size_t, double) override {
+    pending_.insert(pending_.end(), reply_.begin(), reply_.end());
+  }
+  std::size_t read_until(std::uint8_t* buffer, std::size_t capacity,
+                         std::int64_t deadline_ns) override {
+    const std::size_t n = std::min(capacity, pending_.size());
+    if (n == 0) {
+      now_ = std::max(now_, deadline_ns);
+      return 0;
+    }
+    std::copy(pending_.begin(), pending_.begin() + static_cast<long>(n), buffer);
+    pending_.erase(pending_.begin(), pending_.begin() + static_cast<long>(n));
+    return n;
+  }
+  std::int64_t now_ns() const override { return now_; }
+  std::int64_t wait_until(std::int64_t deadline_ns, std::int64_t) override {
+    now_ = std::max(now_, deadline_ns);
+    return now_;
+  }
+  const std::string& name() const override { return name_; }
+
+ private:
+  std::vector<std::uint8_t> reply_;
+  std::vector<std::uint8_t> pending_;
+  std::int64_t now_ = 0;
+  std::string name_ = "scripted device";
+};
+
+/// The connector of a ScriptedDevice.
+RigConnector scripted(std::vector<std::uint8_t> reply) {
+  RigConnector c;
+  c.wall_clock = false;
+  c.open = [reply](const RigParams&) -> std::unique_ptr<RigTransport> {
+    return std::make_unique<ScriptedDevice>(reply);
+  };
+  return c;
+}
+
+TEST(RigProcess, NoDeviceNoHandshake) {
+  RigParams p = rig_params("silent device");
+  p.handshake_timeout_s = 0.05;
+  p.handshake_attempts = 2;
+  RigProcess rig(p, scripted({}));  // nobody answers
+  try {
+    rig.start();
+    FAIL();
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find("no reply to HELLO from silent device after 2 x 0.05 s"),
+              std::string::npos)
+        << e.what();
+  }
+  // Two HELLOs, nothing else.
+  EXPECT_EQ(counter(rig.counters(), "link_frames_sent"), 2);
+  EXPECT_EQ(counter(rig.counters(), "link_frames_received"), 0);
+}
+
+TEST(RigProcess, OtherProtocolVersionIsNamed) {
+  // A device of the next protocol version: answers every frame with such a DEVICE_INFO.
+  std::uint8_t payload[DUAV_MAX_PAYLOAD_SIZE];
+  std::uint8_t length = 0;
+  duav_message_t info{};
+  info.type = DUAV_MSG_DEVICE_INFO;
+  duav_encode_payload(&info, payload, sizeof payload, &length);
+  payload[0] = DUAV_PROTOCOL_VERSION + 1;
+  const std::uint16_t crc = duav_crc16(payload, static_cast<std::uint8_t>(length - 2));
+  payload[length - 2] = static_cast<std::uint8_t>(crc & 0xFF);
+  payload[length - 1] = static_cast<std::uint8_t>(crc >> 8);
+  std::uint8_t frame[DUAV_MAX_FRAME_SIZE] = {0};
+  const int n = duav_cobs_encode(payload, length, frame + 1, DUAV_MAX_FRAME_SIZE - 2);
+  frame[n + 1] = 0;
+  RigProcess rig(rig_params("next-version device"),
+                 scripted(std::vector<std::uint8_t>(frame, frame + n + 2)));
+  try {
+    rig.start();
+    ADD_FAILURE();
+  } catch (const SerialError& e) {
+    EXPECT_NE(
+        std::string(e.what()).find("protocol version " + std::to_string(DUAV_PROTOCOL_VERSION + 1)),
+        std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(counter(rig.counters(), "link_frames_sent"), 1);  // refused at the first reply
+  EXPECT_EQ(counter(rig.counters(), "link_version_errors"), 1);
+}
+
+TEST(RigProcess, ADeviceThatMayNotBeFlownIsASafetyError) {
+  // The link works, but the device may not or will not be flown: SafetyError, not SerialError
+  // (both exit 1, docs/cli.md). A watchdog beyond the device's 2-s limit: it refuses the ARM.
+  RigParams p = rig_params("emulated rig");
+  p.watchdog_timeout_s = 3.0;
+  VirtualFlight refused(EmulatorParams{}, p);
+  try {
+    refused.rig().start();
+    ADD_FAILURE() << "armed with a watchdog the device refuses";
+  } catch (const SafetyError& e) {
+    EXPECT_NE(std::string(e.what()).find("device refused ARM"), std::string::npos) << e.what();
+  }
+  // A 12-bit calibration for the device's 10-bit ADC: every altitude would be wrong.
+  p = rig_params("emulated rig");
+  p.adc.bits = 12;
+  VirtualFlight wrong_adc(EmulatorParams{}, p);
+  try {
+    wrong_adc.rig().start();
+    ADD_FAILURE() << "flew a 10-bit device on a 12-bit calibration";
+  } catch (const SafetyError& e) {
+    EXPECT_NE(std::string(e.what()).find("has a 10-bit ADC"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(wrong_adc.emu().device().state, DUAV_DEVICE_DISARMED);  // never armed
+}
+
+TEST(RigProcess, RefusesASpinWaitOfAPeriodOrMore) {
+  RigParams p = rig_params("/dev/null");  // refused before any port is opened
+  p.spin_wait_us = 10000.0;               // the whole 10-ms period: it would never sleep
+  EXPECT_THROW(RigProcess{p}, SerialError);
+  p.spin_wait_us = -1.0;
+  EXPECT_THROW(RigProcess{p}, SerialError);
+  p.spin_wait_us = 9999.0;
+  EXPECT_NO_THROW(RigProcess{p});
+}
+
+TEST(RigProcess, SensorRangeIsTheLasersSpanByHand) {
+  // Table 5 through the 10-bit ADC (0.78125 mm a code): code 0 reads 0.39 mm (the ground, within
+  // the range), code 1023 799.61 mm (saturated at the far end: outside).
+  const RigProcess rig(rig_params("/dev/null"));
+  const std::optional<SensorRange> r = rig.sensor_range();
+  ASSERT_TRUE(r);
+  EXPECT_DOUBLE_EQ(r->min_mm, 0.390625 - 0.78125);
+  EXPECT_DOUBLE_EQ(r->max_mm, 799.609375 - 0.390625);
+}
+
+// The experiment loop on the rig, in virtual time: what each fault of docs/rig.md's table does
+// to a flight, and that the vehicle comes down before the sinks see the end.
+
+/// Asks for a fixed tau_u: tau_ESC = 1580 + tau_u (eq. 30).
+class FixedController final : public Controller {
+ public:
+  explicit FixedController(double tau_u) : tau_u_(tau_u) {}
+  const char* name() const override { return "fixed"; }
+  void reset() override {}
+  double update(const ControllerInput&) override { return tau_u_; }
+  const ControllerTelemetry& telemetry() const override { return telemetry_; }
+
+ private:
+  double tau_u_;
+  ControllerTelemetry telemetry_;
+};
+
+/// Keeps every tick and the end of the run; optionally throws from its n-th tick (a sink whose
+/// disk filled up).
+class RecordingSink final : public TelemetrySink {
+ public:
+  explicit RecordingSink(int throw_at_tick = -1) : throw_at_tick_(throw_at_tick) {}
+  void on_run_start(const RunInfo&) override {}
+  void on_tick(const TickRecord& r) override {
+    if (static_cast<int>(records.size()) + 1 == throw_at_tick_) {
+      throw Error("timeseries.csv: disk full");
+    }
+    records.push_back(r);
+  }
+  void on_phase(const PhaseEvent&) override {}
+  void on_run_end(const RunSummary& s) override {
+    summary = s;
+    ++ends;
+  }
+  std::vector<TickRecord> running() const {
+    std::vector<TickRecord> out;
+    for (const auto& r : records) {
+      if (r.phase == RunPhase::kRunning) out.push_back(r);
+    }
+    return out;
+  }
+  std::vector<TickRecord> records;
+  int ends = 0;
+  RunSummary summary;
+
+ private:
+  int throw_at_tick_;
+};
+
+ExperimentOptions rig_run_options() {
+  ExperimentOptions o;
+  o.duration_s = 5.0;
+  o.safety.max_stale_ticks = 20;
+  o.landing.touchdown_time_s = 0.2;
+  o.landing.max_duration_s = 2.0;
+  return o;
+}
+
+/// Flies `f` for rig_run_options() at a fixed 1500 us (on the ground: below hover).
+std::string fly(VirtualFlight& f, RecordingSink& sink, ExperimentOptions o = rig_run_options()) {
+  FixedController controller(-80.0);  // 1500 us
+  const WaypointReference ref({{0.0, 0.0}, {o.duration_s, 0.0}});
+  Experiment exp(f.rig(), controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 o);
+  exp.add_sink(&sink);
+  try {
+    exp.run(RunInfo{});
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(RigExperiment, AnExceptionInTheLoopDescendsAndDisarmsBeforeTheOutputsClose) {
+  VirtualFlight f(EmulatorParams{});
+  RecordingSink sink(30);  // ticks 0-28 sent 1500 us; the 30th record fails
+  EXPECT_EQ(fly(f, sink), "timeseries.csv: disk full");
+  ASSERT_EQ(sink.ends, 1);
+  EXPECT_EQ(sink.summary.outcome, "error: timeseries.csv: disk full");
+  const Counters& c = sink.summary.counters;
+  // Read after safe_stop, which flew the Descent: on the ground at 1500 us, landed after the 20
+  // fresh ticks of landing.touchdown_time_s, then DISARM.
+  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 20);
+  EXPECT_EQ(counter(c, "rig_disarmed"), 1);
+  EXPECT_EQ(counter(c, "rig_link_lost"), 0);
+  EXPECT_EQ(counter(c, "rig_stale_ticks"), 0);
+  EXPECT_EQ(counter(c, "link_acked_commands"), counter(c, "link_frames_sent") - 1);
+  EXPECT_EQ(f.emu().device().state, DUAV_DEVICE_DISARMED);
+  EXPECT_EQ(f.emu().trace().back().device_pwm_us, 1000);
+}
+
+TEST(RigExperiment, ALostLinkIsRecordedAndRethrown) {
+  EmulatorParams ep;
+  ep.faults.disconnect_after_s = 0.6;  // after the handshake and the 0.2 s arming
+  VirtualFlight f(ep);
+  RecordingSink sink;
+  const std::string message = fly(f, sink);
+  EXPECT_NE(message.find("serial link lost"), std::string::npos) << message;
+  // What the vehicle does next is the device's watchdog: the message says so.
+  EXPECT_NE(message.find("the device's watchdog sets the ESC to minimum 0.1 s after"),
+            std::string::npos)
+      << message;
+  ASSERT_EQ(sink.ends, 1);
+  EXPECT_EQ(sink.summary.outcome, "error: " + message);
+  const Counters& c = sink.summary.counters;
+  EXPECT_EQ(counter(c, "rig_link_lost"), 1);
+  EXPECT_EQ(counter(c, "rig_disarmed"), 0);  // nothing could reach the device
+  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 0);
+  // Every tick up to the failure had its telemetry.
+  EXPECT_EQ(counter(c, "rig_stale_ticks"), 0);
+  // The device, still powered, trips its watchdog watchdog_timeout_s after the last frame it
+  // got, at its next 1-ms sample: failsafe, ESC at minimum.
+  const auto end_ns = std::llround(f.emu().trace().back().t_s * 1e9);
+  f.emu().advance(end_ns + 200'000'000);
+  const auto& trace = f.emu().trace();
+  const auto trip = std::find_if(trace.begin(), trace.end(), [](const EmulatorSample& x) {
+    return x.device_state == DUAV_DEVICE_FAILSAFE;
+  });
+  ASSERT_NE(trip, trace.end());
+  const auto last_rx_us = std::llround(trip->last_rx_s * 1e6);
+  EXPECT_EQ(std::llround(trip->t_s * 1e3), (last_rx_us + 100'000) / 1000 + 1);
+  EXPECT_EQ(trip->device_pwm_us, 1000);
+}
+
+TEST(RigExperiment, NoTelemetryForMaxStaleTicksIsALostLinkFlownDownFromTheFloor) {
+  // The firmware stops for 0.5 s, 0.5 s after the handshake (0.3 s into the flight, after the
+  // 0.2-s arming): no reply to any command that reaches it meanwhile.
+  EmulatorParams ep;
+  ep.faults.stall_at_s = 0.5;
+  ep.faults.stall_duration_s = 0.5;
+  VirtualFlight f(ep);
+  RecordingSink sink;
+  fly(f, sink);
+  EXPECT_NE(sink.summary.outcome.find("lost link: no telemetry for 21 ticks"), std::string::npos)
+      << sink.summary.outcome;
+  const std::vector<TickRecord> running = sink.running();
+  ASSERT_GT(running.size(), 21u);
+  // The run ends on the (max_stale_ticks + 1)-th stale tick in a row, which the descent records
+  // as its first tick (an aborting tick's command is never sent): the last 20 running ticks and
+  // that one are stale, the one before them fresh.
+  for (std::size_t i = running.size() - 20; i < running.size(); ++i) {
+    EXPECT_EQ(running[i].meas.status, SampleStatus::kStale) << running[i].tick;
+  }
+  EXPECT_EQ(running[running.size() - 21].meas.status, SampleStatus::kOk);
+  const TickRecord& aborting = sink.records[running.size()];
+  EXPECT_EQ(aborting.tick, running.back().tick + 1);
+  EXPECT_EQ(aborting.meas.status, SampleStatus::kStale);
+  // ... and the last fresh one came before the stall began (0.5 s after the HELLO's last byte,
+  // 0.5 s + 0.16 ms on the virtual clock; the flight started after the handshake and arming).
+  EXPECT_LT(running[running.size() - 21].meas.t_s, 0.5);
+  // The descent starts at the floor (hover 1597.94 - 300 us), not at the last command: the
+  // commands may not arrive, and the device's watchdog covers the rest.
+  EXPECT_NE(aborting.phase, RunPhase::kRunning);
+  EXPECT_NEAR(aborting.command.pwm_us, 1597.94 - 300.0, 0.01);
+  // When the firmware resumed, its watchdog (0.1 s) had expired: failsafe, ESC at minimum.
+  EXPECT_EQ(f.emu().stats().watchdog_trips, 1);
+  EXPECT_EQ(f.emu().trace().back().device_pwm_us, 1000);
+}
+
+TEST(RigExperiment, AReadingOutsideTheRangeOrAJumpIsCaughtAtOnce) {
+  // 0.5 s after the handshake the laser reads far: past its range's end (saturated at 1000 mm)
+  // or 100 mm farther than the vehicle on the ground, a jump no motion makes in a tick (500
+  // mm/s x 0.01 s + 2 mm). Either is caught at the first such reading.
+  for (const auto& [offset_mm, fault] : std::vector<std::pair<double, std::string>>{
+           {2000.0, "outside the sensor's range"}, {100.0, "a jump from 0.390625 to 100"}}) {
+    EmulatorParams ep;
+    ep.faults.laser_offset_at_s = 0.5;
+    ep.faults.laser_offset_mm = offset_mm;
+    VirtualFlight f(ep);
+    RecordingSink sink;
+    fly(f, sink);
+    EXPECT_NE(sink.summary.outcome.find(fault), std::string::npos) << sink.summary.outcome;
+    const std::vector<TickRecord> running = sink.running();
+    ASSERT_GT(running.size(), 2u);
+    // Every running tick read the truth (the ground: code 0); the next one read the offset,
+    // ended the run, and is the descent's first record (its command was never sent).
+    for (const TickRecord& r : running) {
+      EXPECT_DOUBLE_EQ(r.meas.z_mm, 0.390625) << offset_mm << " " << r.tick;
+    }
+    const TickRecord& aborting = sink.records.at(running.size());
+    EXPECT_EQ(aborting.tick, running.back().tick + 1);
+    EXPECT_GT(aborting.meas.z_mm, 90.0) << offset_mm;
+    // A blind descent (at the floor, to landing.max_duration_s: 2 s here), then DISARM.
+    EXPECT_EQ(counter(sink.summary.counters, "landing_touchdown"), 0) << offset_mm;
+    EXPECT_EQ(counter(sink.summary.counters, "landing_ticks"), 200) << offset_mm;
+    EXPECT_EQ(f.emu().device().state, DUAV_DEVICE_DISARMED) << offset_mm;
+  }
+}
+
+// --------------------------------------------------------------------------------------------
+// The serial path in real time: RigProcess through a real pseudo-terminal to the emulated
+// Arduino running in a thread (PtyEmulator, as duav_emulator runs it). What only real time can
+// show stays here: the spin wait's CPU time, a silent port, a device of another protocol
+// version. The rig integration tests (tests/integration/rig) fly duav_run against
+// duav_emulator the same way.
 
 /// These tests keep real time. Where the machine allows it (CAP_SYS_NICE or an rtprio limit),
 /// the test thread and the emulator thread it starts run at a low SCHED_FIFO priority, so that a
@@ -450,69 +1223,12 @@ class EmulatorThread {
   std::thread thread_;
 };
 
-RigParams rig_params(const std::string& device) {
-  RigParams p;
-  p.device = device;
-  p.sample_time_s = 0.01;  // 100 Hz: robust on a loaded test machine
-  p.esc_arming_time_s = 0.2;
-  // Generous: a test machine shared with compilers can hold a thread off the CPU for 100 ms.
+/// rig_params() with a watchdog a machine busy compiling cannot trip: such a machine can hold a
+/// thread off the CPU for 100 ms.
+RigParams realtime_rig_params(const std::string& device) {
+  RigParams p = rig_params(device);
   p.watchdog_timeout_s = 0.5;
-  p.handshake_timeout_s = 0.2;
-  p.handshake_attempts = 3;
-  p.error_storm_window_ticks = 50;
-  p.error_storm_max_errors = 10;
-  p.landing.touchdown_time_s = 0.2;  // 20 ticks on the ground end a descent
   return p;
-}
-
-std::int64_t counter(const Counters& c, const std::string& name) {
-  for (const auto& [k, v] : c) {
-    if (k == name) return v;
-  }
-  ADD_FAILURE() << "no counter " << name;
-  return -1;
-}
-
-TEST(RigProcess, HandshakeArmsAndFlies) {
-  EmulatorParams ep;
-  ep.esc_arming_s = 0.1;
-  EmulatorThread emu(ep);
-  RigProcess rig(rig_params(emu.device()));
-  const std::int64_t t0 = monotonic_ns();
-  const Measurement m0 = rig.start();
-  // ESC arming: held at minimum for esc_arming_time_s before start() returns.
-  EXPECT_GE(static_cast<double>(monotonic_ns() - t0) * 1e-9, 0.2);
-  ASSERT_TRUE(rig.device_info());
-  EXPECT_EQ(rig.device_info()->adc_bits, 10);
-  EXPECT_EQ(rig.device_info()->sample_period_us, 1000);
-  EXPECT_EQ(m0.status, SampleStatus::kOk);
-  EXPECT_DOUBLE_EQ(m0.applied_pwm_us, 1000.0);
-  EXPECT_DOUBLE_EQ(m0.z_mm, table5().z_mm(0));  // on the ground: code 0, its centre 0.39 mm
-  EXPECT_TRUE(std::isnan(m0.z_true_mm));
-
-  int ok = 0;
-  Measurement m;
-  for (int k = 1; k <= 60; ++k) {
-    m = rig.step(1900.0);
-    EXPECT_DOUBLE_EQ(m.t_s, k * 0.01);
-    ok += m.status == SampleStatus::kOk;
-  }
-  // At full climb, eq. (1) gives ~7.2 mm/s^2: about 1.3 mm after 0.6 s; the telemetry shows
-  // the commanded pulse. How many ticks find fresh telemetry depends on the scheduler (an idle
-  // machine: all 60; seen under ctest -j2 on 2 loaded cores: 28), so this unit test asks only
-  // that telemetry flowed and every command was acknowledged; the rig integration tests, run
-  // alone at real-time priority, bound the stale ticks (tests/integration/rig/rigtest.py).
-  const Counters c = rig.counters();
-  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1900.0);
-  EXPECT_GE(ok, 1);
-  for (const auto& [k, v] : c) RecordProperty(k, std::to_string(v));
-  EXPECT_EQ(counter(c, "link_rejected_frames"), 0);
-  EXPECT_GE(counter(c, "link_acked_commands"), 60);
-  EXPECT_GT(counter(c, "link_latency_p50_us"), 0);
-  rig.safe_stop();
-  emu.stop();
-  EXPECT_GT(emu.rig().last_sample().z_true_mm, 0.5);
-  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
 }
 
 double thread_cpu_s() {
@@ -521,11 +1237,11 @@ double thread_cpu_s() {
   return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
 }
 
-TEST(RigProcess, SpinWaitFliesAndSpinsOnTheCpu) {
+TEST(RigProcessOverAPty, FliesAndSpinsOnTheCpu) {
   EmulatorParams ep;
   ep.esc_arming_s = 0.1;
   EmulatorThread emu(ep);
-  RigParams p = rig_params(emu.device());
+  RigParams p = realtime_rig_params(emu.device());
   p.spin_wait_us = 5000.0;  // half of the 10-ms period: large, so that its CPU time stands out
   RigProcess rig(p);
   rig.start();
@@ -552,343 +1268,6 @@ TEST(RigProcess, SpinWaitFliesAndSpinsOnTheCpu) {
   EXPECT_EQ(counter(rig.counters(), "rig_disarmed"), 1);
   emu.stop();
   EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
-}
-
-TEST(RigProcess, RefusesASpinWaitOfAPeriodOrMore) {
-  RigParams p = rig_params("/dev/null");  // refused before any port is opened
-  p.spin_wait_us = 10000.0;               // the whole 10-ms period: it would never sleep
-  EXPECT_THROW(RigProcess{p}, SerialError);
-  p.spin_wait_us = -1.0;
-  EXPECT_THROW(RigProcess{p}, SerialError);
-  p.spin_wait_us = 9999.0;
-  EXPECT_NO_THROW(RigProcess{p});
-}
-
-TEST(RigProcess, SafeStopFliesTheDescentThenDisarms) {
-  EmulatorThread emu(EmulatorParams{});
-  RigProcess rig(rig_params(emu.device()));
-  rig.start();
-  for (int k = 0; k < 10; ++k) rig.step(1500.0);  // below hover: still on the ground
-  rig.safe_stop();
-  const Counters c = rig.counters();
-  // The loop did not land (last command above the minimum): safe_stop flies the Descent. On the
-  // ground (z = 0.39 mm) from its first reading, it is landed after touchdown_time_s = 20 fresh
-  // readings, the 20th tick the ESC minimum; stale ticks (a loaded machine) add to that.
-  EXPECT_GE(counter(c, "rig_safe_stop_ticks"), 20);
-  EXPECT_EQ(counter(c, "rig_disarmed"), 1);
-  emu.stop();
-  // The device saw the floor (hover - 300 us = 1298 us, below the 1500 us it had: no climb),
-  // then the minimum, then the DISARM.
-  std::vector<int> pwm;
-  for (const auto& x : emu.rig().trace()) {
-    if (!pwm.empty() || x.device_pwm_us == 1500) pwm.push_back(x.device_pwm_us);
-  }
-  ASSERT_FALSE(pwm.empty());
-  for (std::size_t i = 1; i < pwm.size(); ++i) EXPECT_LE(pwm[i], pwm[i - 1]);
-  EXPECT_NE(std::find(pwm.begin(), pwm.end(), 1298), pwm.end());
-  EXPECT_EQ(pwm.back(), 1000);
-  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
-}
-
-TEST(RigProcess, SensorRangeIsTheLasersSpanByHand) {
-  // Table 5 through the 10-bit ADC (0.78125 mm a code): code 0 reads 0.39 mm (the ground, within
-  // the range), code 1023 799.61 mm (saturated at the far end: outside).
-  const RigProcess rig(rig_params("/dev/null"));
-  const std::optional<SensorRange> r = rig.sensor_range();
-  ASSERT_TRUE(r);
-  EXPECT_DOUBLE_EQ(r->min_mm, 0.390625 - 0.78125);
-  EXPECT_DOUBLE_EQ(r->max_mm, 799.609375 - 0.390625);
-}
-
-TEST(RigProcess, NoiseBetweenFramesIsNoErrorStorm) {
-  // 1.6 kB/s of random bytes toward the host (issue 14): the decoder rejects them as it
-  // resynchronises, but no telemetry is lost, so the storm limit (10 in 50 ticks here) holds.
-  EmulatorParams ep;
-  ep.esc_arming_s = 0.1;
-  ep.faults.garbage_bytes_per_s = 1600.0;
-  EmulatorThread emu(ep);
-  RigProcess rig(rig_params(emu.device()));
-  rig.start();
-  for (int k = 0; k < 150; ++k) EXPECT_NO_THROW(rig.step(1500.0)) << k;
-  const Counters c = rig.counters();
-  EXPECT_GT(counter(c, "link_rejected_frames"), 10);  // the noise was there and was rejected
-  EXPECT_EQ(counter(c, "rig_error_storm"), 0);
-  rig.safe_stop();
-  emu.stop();
-}
-
-TEST(RigProcess, DryRunNeverArms) {
-  EmulatorThread emu(EmulatorParams{});
-  RigParams p = rig_params(emu.device());
-  p.dry_run = true;
-  RigProcess rig(p);
-  EXPECT_EQ(rig.start().status, SampleStatus::kOk);
-  for (int k = 0; k < 20; ++k) {
-    const Measurement m = rig.step(1800.0);
-    EXPECT_NE(m.status, SampleStatus::kFailsafe);
-    EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1000.0);
-  }
-  rig.safe_stop();
-  emu.stop();
-  for (const auto& s : emu.rig().trace()) {
-    EXPECT_EQ(s.device_state, DUAV_DEVICE_DISARMED);
-    EXPECT_EQ(s.device_pwm_us, 1000);
-  }
-}
-
-TEST(RigProcess, HostPauseTripsTheDeviceWatchdog) {
-  EmulatorThread emu(EmulatorParams{});
-  RigProcess rig(rig_params(emu.device()));
-  rig.start();
-  rig.step(1600.0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));  // > 0.5 s watchdog
-  Measurement m;
-  for (int k = 0; k < 3; ++k) m = rig.step(1600.0);
-  EXPECT_EQ(m.status, SampleStatus::kFailsafe);
-  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1000.0);
-  EXPECT_EQ(counter(rig.counters(), "rig_watchdog_trips"), 1);
-  rig.safe_stop();
-  emu.stop();
-  EXPECT_EQ(emu.rig().stats().watchdog_trips, 1);
-}
-
-TEST(RigProcess, DisconnectThrowsLinkLost) {
-  EmulatorParams ep;
-  ep.faults.disconnect_after_s = 0.4;  // after the handshake, before 0.2 s arming + 0.5 s flight
-  EmulatorThread emu(ep);
-  RigProcess rig(rig_params(emu.device()));
-  rig.start();
-  try {
-    for (int k = 0; k < 100; ++k) rig.step(1000.0);
-    FAIL() << "no error after the disconnect";
-  } catch (const SerialError& e) {
-    EXPECT_NE(std::string(e.what()).find("link lost"), std::string::npos) << e.what();
-  }
-  const std::int64_t t0 = monotonic_ns();
-  rig.safe_stop();  // nothing to talk to: returns at once
-  EXPECT_LT(static_cast<double>(monotonic_ns() - t0) * 1e-9, 0.1);
-  EXPECT_EQ(counter(rig.counters(), "rig_link_lost"), 1);
-}
-
-TEST(RigProcess, CorruptionStormEndsTheRun) {
-  EmulatorParams ep;
-  ep.faults.corrupt_fraction = 0.3;
-  EmulatorThread emu(ep);
-  RigParams p = rig_params(emu.device());
-  p.handshake_attempts = 20;  // the handshake itself must get through the noise
-  p.esc_arming_time_s = 0.0;
-  RigProcess rig(p);
-  rig.start();
-  try {
-    for (int k = 0; k < 300; ++k) rig.step(1000.0);
-    FAIL() << "no error storm";
-  } catch (const SerialError& e) {
-    EXPECT_NE(std::string(e.what()).find("error storm"), std::string::npos) << e.what();
-  }
-  const Counters c = rig.counters();
-  EXPECT_EQ(counter(c, "rig_error_storm"), 1);
-  EXPECT_GT(counter(c, "link_crc_errors") + counter(c, "link_cobs_errors"), 10);
-}
-
-// The experiment loop on the rig when something throws: the vehicle comes down first, then the
-// sinks see the failure with the counters of that descent (docs/rig.md, "Failsafes").
-
-/// Asks for a fixed tau_u: tau_ESC = 1580 + tau_u (eq. 30).
-class FixedController final : public Controller {
- public:
-  explicit FixedController(double tau_u) : tau_u_(tau_u) {}
-  const char* name() const override { return "fixed"; }
-  void reset() override {}
-  double update(const ControllerInput&) override { return tau_u_; }
-  const ControllerTelemetry& telemetry() const override { return telemetry_; }
-
- private:
-  double tau_u_;
-  ControllerTelemetry telemetry_;
-};
-
-/// Keeps the end of the run; optionally throws from its n-th tick (a sink whose disk filled up).
-class EndSink final : public TelemetrySink {
- public:
-  explicit EndSink(int throw_at_tick = -1) : throw_at_tick_(throw_at_tick) {}
-  void on_run_start(const RunInfo&) override {}
-  void on_tick(const TickRecord&) override {
-    if (++ticks == throw_at_tick_) throw Error("timeseries.csv: disk full");
-  }
-  void on_phase(const PhaseEvent&) override {}
-  void on_run_end(const RunSummary& s) override {
-    summary = s;
-    ++ends;
-  }
-  int ticks = 0;
-  int ends = 0;
-  RunSummary summary;
-
- private:
-  int throw_at_tick_;
-};
-
-ExperimentOptions rig_run_options() {
-  ExperimentOptions o;
-  o.duration_s = 5.0;
-  o.safety.max_stale_ticks = 50;
-  return o;
-}
-
-TEST(RigExperiment, AnExceptionInTheLoopDescendsAndDisarmsBeforeTheOutputsClose) {
-  EmulatorThread emu(EmulatorParams{});
-  RigProcess rig(rig_params(emu.device()));
-  FixedController controller(-80.0);  // 1500 us
-  const WaypointReference ref({{0.0, 0.0}, {5.0, 0.0}});
-  Experiment exp(rig, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
-                 rig_run_options());
-  EndSink sink(30);  // ticks 0-28 sent 1500 us; the 30th record fails
-  exp.add_sink(&sink);
-  try {
-    exp.run(RunInfo{});
-    FAIL() << "the sink's exception did not leave the loop";
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "timeseries.csv: disk full");
-  }
-  ASSERT_EQ(sink.ends, 1);
-  EXPECT_EQ(sink.summary.outcome, "error: timeseries.csv: disk full");
-  const Counters& c = sink.summary.counters;
-  // Read after safe_stop, which flew the Descent: on the ground at 1500 us, landed after the
-  // 20 fresh ticks of landing.touchdown_time_s (more if a loaded machine made some stale),
-  // then DISARM.
-  EXPECT_GE(counter(c, "rig_safe_stop_ticks"), 20);
-  EXPECT_EQ(counter(c, "rig_disarmed"), 1);
-  EXPECT_EQ(counter(c, "rig_link_lost"), 0);
-  EXPECT_GE(counter(c, "link_acked_commands"), 29);
-  emu.stop();
-  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
-  EXPECT_EQ(emu.rig().trace().back().device_pwm_us, 1000);
-}
-
-TEST(RigExperiment, ALostLinkIsRecordedAndRethrown) {
-  EmulatorParams ep;
-  ep.faults.disconnect_after_s = 0.6;  // after the handshake and the 0.2 s arming
-  EmulatorThread emu(ep);
-  RigProcess rig(rig_params(emu.device()));
-  FixedController controller(-80.0);
-  const WaypointReference ref({{0.0, 0.0}, {5.0, 0.0}});
-  Experiment exp(rig, controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
-                 rig_run_options());
-  EndSink sink;
-  exp.add_sink(&sink);
-  std::string message;
-  try {
-    exp.run(RunInfo{});
-    FAIL() << "no error after the disconnect";
-  } catch (const SerialError& e) {
-    message = e.what();
-  }
-  EXPECT_NE(message.find("serial link lost"), std::string::npos) << message;
-  // What the vehicle does next is the device's watchdog: the message says so.
-  EXPECT_NE(message.find("watchdog"), std::string::npos) << message;
-  ASSERT_EQ(sink.ends, 1);
-  EXPECT_EQ(sink.summary.outcome, "error: " + message);
-  EXPECT_GT(sink.summary.ticks, 0);
-  EXPECT_LT(sink.summary.ticks, 500);
-  const Counters& c = sink.summary.counters;
-  EXPECT_EQ(counter(c, "rig_link_lost"), 1);
-  EXPECT_EQ(counter(c, "rig_disarmed"), 0);  // nothing could reach the device
-  EXPECT_EQ(counter(c, "rig_safe_stop_ticks"), 0);
-  EXPECT_GT(counter(c, "link_telemetry_received"), 0);
-}
-
-TEST(RigProcess, NoDeviceNoHandshake) {
-  try_realtime();
-  RawPty silent;  // nobody answers
-  RigParams p = rig_params(silent.slave);
-  p.handshake_timeout_s = 0.05;
-  p.handshake_attempts = 2;
-  RigProcess rig(p);
-  try {
-    rig.start();
-    FAIL();
-  } catch (const SerialError& e) {
-    EXPECT_NE(std::string(e.what()).find("no reply to HELLO"), std::string::npos) << e.what();
-  }
-}
-
-TEST(RigProcess, ADeviceArmedByAnotherSessionRefusesTheHandshake) {
-  // A pilot that got past the lock (another lock folder, another program) still cannot take the
-  // vehicle: the device refuses its HELLO while the first pilot flies (docs/protocol.md).
-  EmulatorParams ep;
-  ep.esc_arming_s = 0.1;
-  EmulatorThread emu(ep);
-  RigProcess first(rig_params(emu.device()));
-  first.start();
-  for (int k = 0; k < 5; ++k) first.step(1700.0);
-  // The second session speaks through its own link on the same pty (the lock is per open file
-  // description, so this bypasses it only in the test's own process: see the lock test above).
-  std::string error;
-  std::thread second([&] {
-    int fd = ::open(emu.device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
-    if (fd < 0) {
-      error = "skip";
-      return;
-    }
-    duav_message_t hello{};
-    hello.type = DUAV_MSG_HELLO;
-    hello.version = DUAV_PROTOCOL_VERSION;
-    hello.seq = 4242;
-    std::uint8_t frame[DUAV_MAX_FRAME_SIZE];
-    const std::uint8_t n = duav_encode_frame(&hello, frame, sizeof frame);
-    (void)!::write(fd, frame, n);
-    ::close(fd);
-    error = "sent";
-  });
-  second.join();
-  if (error == "skip") GTEST_SKIP() << "TIOCEXCL keeps a second opener out without root";
-  // Every tick's reply is read by the first pilot's link, the ERROR included.
-  Measurement m;
-  for (int k = 0; k < 20; ++k) m = first.step(1700.0);
-  EXPECT_EQ(m.status, SampleStatus::kOk);
-  EXPECT_DOUBLE_EQ(m.applied_pwm_us, 1700.0);
-  EXPECT_GE(counter(first.counters(), "link_device_errors"), 1);
-  first.safe_stop();
-  emu.stop();
-  EXPECT_EQ(emu.rig().device().state, DUAV_DEVICE_DISARMED);
-}
-
-TEST(RigProcess, OtherProtocolVersionIsNamed) {
-  try_realtime();
-  RawPty pty;
-  std::atomic<bool> stop{false};
-  // A device of the next protocol version: answers every frame with such a DEVICE_INFO.
-  std::thread device([&] {
-    std::uint8_t payload[DUAV_MAX_PAYLOAD_SIZE];
-    std::uint8_t length = 0;
-    duav_message_t info{};
-    info.type = DUAV_MSG_DEVICE_INFO;
-    duav_encode_payload(&info, payload, sizeof payload, &length);
-    payload[0] = DUAV_PROTOCOL_VERSION + 1;
-    const std::uint16_t crc = duav_crc16(payload, static_cast<std::uint8_t>(length - 2));
-    payload[length - 2] = static_cast<std::uint8_t>(crc & 0xFF);
-    payload[length - 1] = static_cast<std::uint8_t>(crc >> 8);
-    std::uint8_t frame[DUAV_MAX_FRAME_SIZE] = {0};
-    const int n = duav_cobs_encode(payload, length, frame + 1, DUAV_MAX_FRAME_SIZE - 2);
-    frame[n + 1] = 0;
-    std::uint8_t in[64];
-    while (!stop) {
-      if (read(pty.master, in, sizeof in) > 0) (void)!write(pty.master, frame, n + 2);
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-  });
-  RigProcess rig(rig_params(pty.slave));
-  try {
-    rig.start();
-    ADD_FAILURE();
-  } catch (const SerialError& e) {
-    EXPECT_NE(
-        std::string(e.what()).find("protocol version " + std::to_string(DUAV_PROTOCOL_VERSION + 1)),
-        std::string::npos)
-        << e.what();
-  }
-  stop = true;
-  device.join();
 }
 
 }  // namespace

@@ -687,13 +687,8 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
     s.finish();
   }
   {
-    YAML::Node hw = top.raw("hardware");
-    if (hw.IsDefined() && !hw.IsNull()) {
-      if (!hw.IsMap()) top.fail("hardware", "expected a mapping of keys to values");
-      // The node itself, not a clone: YAML::Clone drops the marks, and every error in the
-      // hardware section would then name line 1.
-      cfg.hardware = std::make_shared<const YAML::Node>(hw);
-    }
+    ConfigSection s = top.section("hardware");
+    cfg.hardware = parse_hardware_section(s, cfg);
   }
   top.finish();
   return cfg;

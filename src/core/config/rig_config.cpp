@@ -1,15 +1,15 @@
 // The `hardware:` section of an experiment config (configs/hw_*.yaml, docs/rig.md), read with
 // the same checked reader as every other section, so that every error names file, key and line.
+// Part of every config (ExperimentConfig::hardware), so it lives in core: a simulation
+// validates it too. The command line and the checks only a flight needs are parse_rig_params
+// (src/serial/rig_params.cpp).
 #include <yaml-cpp/yaml.h>
 
-#include <algorithm>
-#include <cmath>
 #include <sstream>
 
 #include "duav/config.hpp"
 #include "duav/config_reader.hpp"
-#include "duav/error.hpp"
-#include "duav/rig.hpp"
+#include "duav/rig_config.hpp"
 
 namespace duav {
 
@@ -23,11 +23,20 @@ AdcChannelParams parse_channel(ConfigSection& s, AdcChannelParams p) {
 
 }  // namespace
 
-RigParams parse_rig_section(const YAML::Node& hardware, const std::string& source, RigParams p) {
-  auto origin = std::make_shared<ConfigOrigin>();
-  origin->file = source;
-  ConfigSection hw(hardware, origin, "hardware");
+namespace {
 
+/// `p` completed by the rest of `config`: what the hardware: section does not say itself.
+RigParams completed_by(RigParams p, const ExperimentConfig& config) {
+  p.sample_time_s = config.run.sample_time_s;
+  p.pwm_min_us = config.actuator.pwm_min_us;
+  p.pwm_max_us = config.actuator.pwm_max_us;
+  p.landing = config.landing;
+  p.hover_pwm_us = config.actuator.tau_esc0_us + config.plant.hover_tau_u_us();
+  p.link_timeout_ticks = config.safety.max_stale_ticks;
+  return p;
+}
+
+RigParams parse_rig_section(ConfigSection& hw, RigParams p) {
   p.baud = static_cast<int>(hw.integer("baud", p.baud, 1200, 4000000));
   {
     ConfigSection s = hw.section("adc");
@@ -93,66 +102,22 @@ RigParams parse_rig_section(const YAML::Node& hardware, const std::string& sourc
   return p;
 }
 
-RigParams parse_rig_params(const ExperimentConfig& config, const RigCommandLine& cli) {
-  RigParams p;
-  p.device = cli.device;
-  p.dry_run = cli.dry_run;
-  p.sample_time_s = config.run.sample_time_s;
-  p.pwm_min_us = config.actuator.pwm_min_us;
-  p.pwm_max_us = config.actuator.pwm_max_us;
-  p.landing = config.landing;
-  p.hover_pwm_us = config.actuator.tau_esc0_us + config.plant.hover_tau_u_us();
-  p.link_timeout_ticks = config.safety.max_stale_ticks;
-  if (config.hardware) p = parse_rig_section(*config.hardware, config.source_file, p);
-  if (cli.baud) p.baud = *cli.baud;
-  {
-    const auto bauds = SerialPort::supported_bauds();
-    if (std::find(bauds.begin(), bauds.end(), p.baud) == bauds.end()) {
-      std::string list;
-      for (int b : bauds) list += (list.empty() ? "" : ", ") + std::to_string(b);
-      throw ConfigError(
-          cli.baud ? "--baud" : config.source_file, cli.baud ? "" : "hardware.baud", 0,
-          "unsupported baud rate " + std::to_string(p.baud) + " (supported: " + list + ")");
-    }
-  }
+}  // namespace
 
-  const std::string& file = config.source_file;
-  if (p.device.empty()) throw ConfigError("--hw", "", 0, "needs a device path");
-  // Flying without these limits would leave a lost link or a runaway vehicle to the device's
-  // watchdog alone (docs/rig.md, "Failsafes").
-  if (config.safety.max_stale_ticks <= 0) {
-    throw ConfigError(file, "safety.max_stale_ticks", 0,
-                      "must be > 0 on the rig: it is the lost-link timeout in ticks");
-  }
-  if (!p.dry_run && !(config.safety.max_altitude_mm > 0.0)) {
-    throw ConfigError(file, "safety.max_altitude_mm", 0, "must be > 0 on the rig");
-  }
-  const double stale_s = config.safety.max_stale_ticks * p.sample_time_s;
-  if (p.watchdog_timeout_s < 5.0 * p.sample_time_s) {
-    std::ostringstream os;
-    os << "is below 5 sample periods (" << 5.0 * p.sample_time_s
-       << " s): ordinary scheduling jitter would trip the device's watchdog";
-    throw ConfigError(file, "hardware.watchdog_timeout_s", 0, os.str());
-  }
-  if (stale_s > 10.0) {
-    throw ConfigError(file, "safety.max_stale_ticks", 0,
-                      "is more than 10 s of ticks: a lost link would go unnoticed too long");
-  }
-  if (p.pwm_min_us < DUAV_PWM_HARD_MIN_US || p.pwm_max_us > DUAV_PWM_HARD_MAX_US) {
-    throw ConfigError(file, "actuator.pwm_min_us", 0,
-                      "the rig's PWM range must lie within [1000, 2000] us (docs/protocol.md)");
-  }
-  const auto period_us = std::lround(p.sample_time_s * 1e6);
-  if (period_us < 1000) {
-    throw ConfigError(file, "run.sample_time_s", 0,
-                      "the rig runs at 1 kHz at most: the device samples its ADC every 1 ms");
-  }
-  return p;
+RigParams parse_hardware_section(ConfigSection& hw, const ExperimentConfig& config) {
+  return parse_rig_section(hw, completed_by(RigParams{}, config));
 }
 
-std::unique_ptr<RigProcess> make_rig_process(const ExperimentConfig& config,
-                                             const RigCommandLine& cli) {
-  return std::make_unique<RigProcess>(parse_rig_params(config, cli));
+RigParams hardware_params(const ExperimentConfig& config) {
+  return completed_by(config.hardware, config);
+}
+
+RigParams parse_rig_section(const YAML::Node& hardware, const std::string& source,
+                            RigParams defaults) {
+  auto origin = std::make_shared<ConfigOrigin>();
+  origin->file = source;
+  ConfigSection hw(hardware, origin, "hardware");
+  return parse_rig_section(hw, defaults);
 }
 
 }  // namespace duav
