@@ -1177,6 +1177,77 @@ TEST(RigExperiment, AReadingOutsideTheRangeOrAJumpIsCaughtAtOnce) {
   }
 }
 
+TEST(RigExperiment, AFrozenReadingUnderThrustIsCaughtAtTheTickEquationOneGives) {
+  // Full climb (1900 us) from the start; the laser freezes 2 s after the handshake, ~12 mm up.
+  // The frozen check (docs/rig.md): a stretch of readings within 2 mm of where it began, under a
+  // mean command whose eq. (1) acceleration less 1 mm/s^2 unmodelled is
+  // a = 0.024674 x (1900 - 1597.94) - 1 = 6.453 mm/s^2, ends the run once a T^2 / 8 > 4 mm:
+  // T > sqrt(32 / 6.453) = 2.227 s, i.e. at the stretch's 223rd tick after it began.
+  EmulatorParams ep = quick_esc();
+  ep.faults.stuck_sensor_at_s = 2.0;
+  VirtualFlight f(ep);
+  ExperimentOptions o = rig_run_options();
+  o.landing.max_duration_s = 15.0;    // blind: at the floor until the timeout, then DISARM
+  FixedController controller(320.0);  // 1900 us
+  const WaypointReference ref({{0.0, 0.0}, {o.duration_s, 0.0}});
+  Experiment exp(f.rig(), controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 o);
+  RecordingSink sink;
+  exp.add_sink(&sink);
+  exp.run(RunInfo{});
+  EXPECT_NE(sink.summary.outcome.find("frozen within 2 mm"), std::string::npos)
+      << sink.summary.outcome;
+  const std::vector<TickRecord> running = sink.running();
+  const TickRecord& aborting = sink.records.at(running.size());
+  // Where the last stretch began, by the rule: a reading more than 2 mm from the stretch's
+  // first one (or on the ground) begins a new one.
+  std::size_t anchor = 0;
+  for (std::size_t i = 1; i < running.size(); ++i) {
+    if (running[i].meas.z_mm <= 5.0 ||
+        std::fabs(running[i].meas.z_mm - running[anchor].meas.z_mm) > 2.0) {
+      anchor = i;
+    }
+  }
+  EXPECT_GT(running[anchor].meas.z_mm, 5.0);  // off the ground
+  EXPECT_EQ(aborting.tick - running[anchor].tick, 223);
+  EXPECT_DOUBLE_EQ(aborting.meas.z_mm, running.back().meas.z_mm);  // still frozen
+  // The blind descent flies the floor to the timeout (1500 ticks), and the vehicle is on the
+  // ground when the device disarms.
+  EXPECT_EQ(counter(sink.summary.counters, "landing_touchdown"), 0);
+  EXPECT_EQ(counter(sink.summary.counters, "landing_ticks"), 1500);
+  EXPECT_EQ(f.emu().device().state, DUAV_DEVICE_DISARMED);
+  EXPECT_LE(f.emu().last_sample().z_true_mm, 0.5);
+}
+
+TEST(RigExperiment, AnEscThatIgnoresItsCommandsTripsTheTrackingLimitAtOnce) {
+  // The ESC keeps its output (1900 us) from 1 s after the handshake on; the reference stays at
+  // the ground, so the climb trips safety.max_tracking_error_mm (15 mm) at the first reading
+  // above it. The descent's commands reach the device but not the motor: no software can land
+  // such a vehicle; the host disarms at the descent's timeout and says so.
+  EmulatorParams ep = quick_esc();
+  ep.faults.esc_ignore_at_s = 1.0;
+  VirtualFlight f(ep);
+  ExperimentOptions o = rig_run_options();
+  o.safety.max_tracking_error_mm = 15.0;
+  FixedController controller(320.0);  // 1900 us
+  const WaypointReference ref({{0.0, 0.0}, {o.duration_s, 0.0}});
+  Experiment exp(f.rig(), controller, ref, CommandChain(ActuatorLimits{}), VelocityEstimator({}),
+                 o);
+  RecordingSink sink;
+  exp.add_sink(&sink);
+  exp.run(RunInfo{});
+  EXPECT_NE(sink.summary.outcome.find("tracking error"), std::string::npos) << sink.summary.outcome;
+  const std::vector<TickRecord> running = sink.running();
+  for (const TickRecord& r : running) EXPECT_LE(r.meas.z_mm, 15.0) << r.tick;
+  EXPECT_GT(sink.records.at(running.size()).meas.z_mm, 15.0);
+  // The ESC held 1900 us from the fault to the end, whatever the device's pulse said.
+  const auto& trace = f.emu().trace();
+  EXPECT_EQ(trace.back().device_pwm_us, 1000);
+  EXPECT_EQ(trace.back().device_state, DUAV_DEVICE_DISARMED);
+  EXPECT_DOUBLE_EQ(trace.back().esc_pwm_us, 1900.0);
+  EXPECT_EQ(counter(sink.summary.counters, "landing_ticks"), 200);  // the 2-s timeout
+}
+
 // --------------------------------------------------------------------------------------------
 // The serial path in real time: RigProcess through a real pseudo-terminal to the emulated
 // Arduino running in a thread (PtyEmulator, as duav_emulator runs it). What only real time can
