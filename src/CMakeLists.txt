@@ -6,10 +6,13 @@ add_library(duav::core ALIAS duav_core)
 target_include_directories(duav_core PUBLIC
   "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include;${PROJECT_BINARY_DIR}/generated>"
   "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
+# yaml-cpp is private: only the config readers parse YAML, and no public header includes it
+# (config_reader.hpp declares YAML::Node and nothing more). A target that includes yaml-cpp
+# itself links it itself.
 target_link_libraries(duav_core
   PUBLIC Eigen3::Eigen Threads::Threads
-  PUBLIC yaml-cpp
-  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared nlohmann_json::nlohmann_json)
+  PRIVATE yaml-cpp SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+          nlohmann_json::nlohmann_json)
 set_target_properties(duav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Further parts (telemetry, protocol, serial) bring their own CMakeLists.txt.

@@ -8,6 +8,9 @@ foreach(source ${DUAV_UNIT_TESTS})
     DUAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DUAV_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endforeach()
+# The tests that build or read YAML trees themselves (duav::core keeps yaml-cpp private).
+target_link_libraries(test_serial PRIVATE yaml-cpp)
+target_link_libraries(test_sweep PRIVATE yaml-cpp)
 
 # Integration tests (real processes: duav_run, lcm-logger, the emulator) add themselves through
 # tests/*.cmake.

@@ -1,12 +1,17 @@
 #pragma once
 // A checked view of one YAML mapping: typed getters with ranges, every key read is marked, and
 // finish() rejects the keys nobody read. Each error names file, dotted key and line.
-
-#include <yaml-cpp/yaml.h>
+//
+// The readers of the config formats (src/core/config/config.cpp, the experiment, sweep and
+// hardware spec readers) use it; nothing downstream of a parsed config does. yaml-cpp stays out
+// of this header: the node is held behind a pointer, and YAML::Node is only declared, for the
+// three entry points a reader needs the tree for (load_yaml, the constructor and raw()). A
+// translation unit that calls those includes yaml-cpp itself; one that only reads typed values
+// needs nothing of yaml-cpp.
 
 #include <cstddef>
+#include <cstdint>
 #include <limits>
-#include <map>
 #include <memory>
 #include <set>
 #include <string>
@@ -14,6 +19,10 @@
 #include <vector>
 
 #include "duav/error.hpp"
+
+namespace YAML {
+class Node;
+}
 
 namespace duav {
 
@@ -46,7 +55,14 @@ YAML::Node load_yaml(const std::string& text, const std::string& source);
 
 class ConfigSection {
  public:
-  ConfigSection(YAML::Node node, std::shared_ptr<const ConfigOrigin> origin, std::string path);
+  /// A view of `node` (a mapping, or null/undefined for an absent section) at dotted `path`.
+  ConfigSection(const YAML::Node& node, std::shared_ptr<const ConfigOrigin> origin,
+                std::string path);
+  ConfigSection(const ConfigSection& other);
+  ConfigSection(ConfigSection&& other) noexcept;
+  ConfigSection& operator=(const ConfigSection& other);
+  ConfigSection& operator=(ConfigSection&& other) noexcept;
+  ~ConfigSection();
 
   bool has(const std::string& key) const;
   double number(const std::string& key, double fallback, NumberRange range = NumberRange::any());
@@ -78,9 +94,10 @@ class ConfigSection {
   int line_of(const std::string& key) const;
 
  private:
+  struct Impl;  ///< holds the YAML::Node (config_reader.cpp)
   YAML::Node child(const std::string& key);
   std::string describe_choices(const std::vector<std::string>& names) const;
-  YAML::Node node_;
+  std::unique_ptr<Impl> node_;
   std::shared_ptr<const ConfigOrigin> origin_;
   std::string path_;
   std::set<std::string> read_;

@@ -1,5 +1,7 @@
 #include "duav/config_reader.hpp"
 
+#include <yaml-cpp/yaml.h>
+
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -61,14 +63,34 @@ YAML::Node load_yaml(const std::string& text, const std::string& source) {
   return root;
 }
 
-ConfigSection::ConfigSection(YAML::Node node, std::shared_ptr<const ConfigOrigin> origin,
+struct ConfigSection::Impl {
+  YAML::Node node;
+};
+
+ConfigSection::ConfigSection(const YAML::Node& node, std::shared_ptr<const ConfigOrigin> origin,
                              std::string path)
-    : node_(std::move(node)), origin_(std::move(origin)), path_(std::move(path)) {
-  if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
-    const int line = node_.Mark().line >= 0 ? node_.Mark().line + 1 : 0;
+    : node_(std::make_unique<Impl>(Impl{node})),
+      origin_(std::move(origin)),
+      path_(std::move(path)) {
+  if (node.IsDefined() && !node.IsNull() && !node.IsMap()) {
+    const int line = node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
     throw ConfigError(origin_->file, path_, line, "expected a mapping of keys to values");
   }
 }
+
+// A copy views the same node (a YAML::Node is a handle) with its own record of the keys read.
+ConfigSection::ConfigSection(const ConfigSection& other)
+    : node_(std::make_unique<Impl>(*other.node_)),
+      origin_(other.origin_),
+      path_(other.path_),
+      read_(other.read_) {}
+ConfigSection::ConfigSection(ConfigSection&& other) noexcept = default;
+ConfigSection& ConfigSection::operator=(const ConfigSection& other) {
+  if (this != &other) *this = ConfigSection(other);
+  return *this;
+}
+ConfigSection& ConfigSection::operator=(ConfigSection&& other) noexcept = default;
+ConfigSection::~ConfigSection() = default;
 
 std::string ConfigSection::dotted(const std::string& key) const {
   return path_.empty() ? key : path_ + "." + key;
@@ -76,12 +98,13 @@ std::string ConfigSection::dotted(const std::string& key) const {
 
 int ConfigSection::line_of(const std::string& key) const {
   if (origin_->overridden_keys.count(dotted(key))) return 0;
-  if (node_.IsMap()) {
-    for (const auto& kv : node_) {
+  const YAML::Node& node = node_->node;
+  if (node.IsMap()) {
+    for (const auto& kv : node) {
       if (kv.first.Scalar() == key) return kv.first.Mark().line + 1;
     }
   }
-  return node_.Mark().line >= 0 ? node_.Mark().line + 1 : 0;
+  return node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
 }
 
 void ConfigSection::fail(const std::string& key, const std::string& message) const {
@@ -92,12 +115,14 @@ void ConfigSection::fail(const std::string& key, const std::string& message) con
 }
 
 bool ConfigSection::has(const std::string& key) const {
-  return node_.IsMap() && node_[key].IsDefined() && !node_[key].IsNull();
+  // Through a const node: a lookup on a mutable one would insert the key it looks for.
+  const YAML::Node& node = node_->node;
+  return node.IsMap() && node[key].IsDefined() && !node[key].IsNull();
 }
 
 YAML::Node ConfigSection::child(const std::string& key) {
   read_.insert(key);
-  return node_.IsMap() ? node_[key] : YAML::Node(YAML::NodeType::Undefined);
+  return node_->node.IsMap() ? node_->node[key] : YAML::Node(YAML::NodeType::Undefined);
 }
 
 YAML::Node ConfigSection::raw(const std::string& key) {
@@ -232,8 +257,9 @@ std::vector<ConfigSection> ConfigSection::sections(const std::string& key) {
 }
 
 void ConfigSection::finish() const {
-  if (!node_.IsMap()) return;
-  for (const auto& kv : node_) {
+  const YAML::Node& node = node_->node;
+  if (!node.IsMap()) return;
+  for (const auto& kv : node) {
     const std::string key = kv.first.Scalar();
     if (!read_.count(key)) {
       const std::string full = dotted(key);
