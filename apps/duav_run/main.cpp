@@ -246,6 +246,10 @@ int main(int argc, char** argv) {
   } catch (const duav::SolverError& e) {
     std::cerr << "duav_run: solver failure: " << e.what() << "\n";
     rc = kExitFailure;
+  } catch (const duav::InvalidArgument& e) {
+    // A violated precondition: the config reader lets no bad value through (error.hpp).
+    std::cerr << "duav_run: internal error: " << e.what() << "\n";
+    rc = kExitFailure;
   } catch (const duav::Error& e) {
     std::cerr << "duav_run: " << e.what() << "\n";
     rc = kExitFailure;

@@ -31,7 +31,7 @@ struct SugenoResult {
 
 class SugenoSystem {
  public:
-  /// Throws std::invalid_argument on inconsistent parameters (the config loader checks first and
+  /// Throws duav::InvalidArgument on inconsistent parameters (the config loader checks first and
   /// reports the file and key).
   explicit SugenoSystem(SugenoParams params);
   SugenoResult evaluate(double x) const;

@@ -13,7 +13,7 @@ namespace duav {
 
 /// Exact discretisation x(t1) = expm(A (t1 - t0)) x(t0) of eq. (1) with the plant's lag, on the
 /// state augmented by the disturbance oscillators (sin, cos per sine term), the held command and
-/// the constant/step level. Throws std::invalid_argument when friction_force_N > 0, and
+/// the constant/step level. Throws duav::InvalidArgument when friction_force_N > 0, and
 /// duav::Error when the altitude leaves [ground_z_mm, top_stop_z_mm] at the end of an
 /// advance_to (the linear model does not hold there). state().mode is always kFree.
 std::unique_ptr<Plant> make_exact_linear_plant(const PlantParams& params,

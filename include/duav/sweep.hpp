@@ -133,7 +133,7 @@ std::string plan_sha256(const SweepPlan& plan, const std::optional<double>& dura
 /// chosen runs keep their order and are numbered 0, 1, ... (their job ids), and plan.sample says
 /// how they were chosen. The same plan and max_runs always give the same sample, so --emit-jobs
 /// and --merge agree. A max_runs of at least the plan's size returns it unchanged. Throws
-/// std::invalid_argument when max_runs is smaller than the arm count (no sample covers them).
+/// duav::InvalidArgument when max_runs is smaller than the arm count (no sample covers them).
 SweepPlan sample_sweep(const SweepPlan& plan, std::size_t max_runs);
 
 /// "key=value" with the value printed so that it parses back to the same double.
@@ -210,9 +210,9 @@ struct Statistics {
 };
 
 /// Percentile q in [0, 100] of sorted values by linear interpolation between closest ranks
-/// (position q/100 * (n - 1); numpy's default). Throws std::invalid_argument when empty.
+/// (position q/100 * (n - 1); numpy's default). Throws duav::InvalidArgument when empty.
 double percentile(const std::vector<double>& sorted, double q);
-/// NaN-free input required; throws std::invalid_argument when empty.
+/// NaN-free input required; throws duav::InvalidArgument when empty.
 Statistics describe(std::vector<double> values);
 
 /// The metrics a sweep reports, in column order: name and accessor.

@@ -3,9 +3,9 @@
 
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 
 #include "duav/command_chain.hpp"
+#include "duav/error.hpp"
 
 namespace duav {
 namespace {
@@ -118,12 +118,12 @@ TEST(CommandChain, ResetClampsIntoTheLimitsAndValidates) {
   CommandChain chain(paper_limits(1000.0));
   chain.reset(2500.0);
   EXPECT_EQ(chain.last_pwm_us(), 2000.0);
-  EXPECT_THROW(chain.reset(std::nan("")), std::invalid_argument);
+  EXPECT_THROW(chain.reset(std::nan("")), InvalidArgument);
   ActuatorLimits bad = paper_limits();
   bad.pwm_min_us = 2000.0;
-  EXPECT_THROW(CommandChain{bad}, std::invalid_argument);
+  EXPECT_THROW(CommandChain{bad}, InvalidArgument);
   bad = paper_limits(-1.0);
-  EXPECT_THROW(CommandChain{bad}, std::invalid_argument);
+  EXPECT_THROW(CommandChain{bad}, InvalidArgument);
 }
 
 TEST(CommandChain, UnclippedCommandIsReportedExactlyForAntiWindup) {

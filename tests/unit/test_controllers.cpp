@@ -4,9 +4,9 @@
 
 #include <cmath>
 #include <memory>
-#include <stdexcept>
 
 #include "duav/controller.hpp"
+#include "duav/error.hpp"
 
 namespace duav {
 namespace {
@@ -37,8 +37,8 @@ TEST(ZieglerNichols, Table1GivesTable3) {
   EXPECT_EQ(std::round(g.kp * 1000) / 1000, 2.809);
   EXPECT_EQ(std::round(g.ki * 1000) / 1000, 0.118);
   EXPECT_EQ(std::round(g.kd * 1000) / 1000, 4.858);
-  EXPECT_THROW(ziegler_nichols_table1(0.0, 13.8), std::invalid_argument);
-  EXPECT_THROW(ziegler_nichols_table1(1.5, -1.0), std::invalid_argument);
+  EXPECT_THROW(ziegler_nichols_table1(0.0, 13.8), InvalidArgument);
+  EXPECT_THROW(ziegler_nichols_table1(1.5, -1.0), InvalidArgument);
 }
 
 TEST(Pid, CommandAtAHandComputedState) {
@@ -129,14 +129,14 @@ TEST(Pid, BackCalculationBleedsTheIntegrator) {
 TEST(Pid, RejectsNegativeGains) {
   PidParams p;
   p.kp_us_per_mm = -1.0;
-  EXPECT_THROW(make_pid(p), std::invalid_argument);
+  EXPECT_THROW(make_pid(p), InvalidArgument);
   p = PidParams{};
   p.derivative_filter_time_constant_s = -0.1;
-  EXPECT_THROW(make_pid(p), std::invalid_argument);
+  EXPECT_THROW(make_pid(p), InvalidArgument);
   p = PidParams{};
   p.anti_windup = AntiWindup::kBackCalculation;
   p.back_calculation_time_s = 0.0;
-  EXPECT_THROW(make_pid(p), std::invalid_argument);
+  EXPECT_THROW(make_pid(p), InvalidArgument);
 }
 
 // SMC, eq. (4)-(10), Table 3: k1 = 0.126, delta1 = 0.705.
@@ -199,13 +199,13 @@ TEST(Smc, SignOfZeroIsZeroEq10) {
 TEST(Smc, RejectsNonPositiveGains) {
   SmcParams p;
   p.k1_per_s = 0.0;
-  EXPECT_THROW(make_smc(p), std::invalid_argument);
+  EXPECT_THROW(make_smc(p), InvalidArgument);
   p = SmcParams{};
   p.delta1_mm_s2 = -0.1;
-  EXPECT_THROW(make_smc(p), std::invalid_argument);
+  EXPECT_THROW(make_smc(p), InvalidArgument);
   p = SmcParams{};
   p.model.b_mm_s2_per_us = 0.0;
-  EXPECT_THROW(make_smc(p), std::invalid_argument);
+  EXPECT_THROW(make_smc(p), InvalidArgument);
 }
 
 // F-SMFC, eq. (14)-(28) with Table 3 (paper_fsmfc_params). State: z = 94, z' = 8, z_d = 100,
@@ -301,16 +301,16 @@ TEST(Fsmfc, ScheduledGainsAreClampedToEq25And26) {
 TEST(Fsmfc, RejectsBadParameters) {
   FsmfcParams p = paper_fsmfc_params();
   p.xi2_mm_s = 0.0;
-  EXPECT_THROW(make_fsmfc(p), std::invalid_argument);
+  EXPECT_THROW(make_fsmfc(p), InvalidArgument);
   p = paper_fsmfc_params();
   p.k2_min = 14.0;  // above k2_max
-  EXPECT_THROW(make_fsmfc(p), std::invalid_argument);
+  EXPECT_THROW(make_fsmfc(p), InvalidArgument);
   p = paper_fsmfc_params();
   p.delta2_min = 0.0;
-  EXPECT_THROW(make_fsmfc(p), std::invalid_argument);
+  EXPECT_THROW(make_fsmfc(p), InvalidArgument);
   p = paper_fsmfc_params();
   p.k_schedule.outputs.pop_back();
-  EXPECT_THROW(make_fsmfc(p), std::invalid_argument);
+  EXPECT_THROW(make_fsmfc(p), InvalidArgument);
 }
 
 TEST(PaperFsmfcParams, AreTable3) {

@@ -4,9 +4,9 @@
 
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 
 #include "duav/controller.hpp"
+#include "duav/error.hpp"
 #include "duav/fuzzy.hpp"
 
 namespace duav {
@@ -197,36 +197,36 @@ TEST(SugenoSystem, RejectsInconsistentParameters) {
 
   SugenoParams p = good;
   p.outputs.pop_back();
-  EXPECT_THROW(SugenoSystem{p}, std::invalid_argument);  // 3 functions, 2 outputs
+  EXPECT_THROW(SugenoSystem{p}, InvalidArgument);  // 3 functions, 2 outputs
 
   p = good;
   p.inputs.clear();
   p.outputs.clear();
-  EXPECT_THROW(SugenoSystem{p}, std::invalid_argument);  // no rules
+  EXPECT_THROW(SugenoSystem{p}, InvalidArgument);  // no rules
 
   p = good;
   p.inputs[1] = {5.0, 25.0, 20.0};  // peak after the right foot
-  EXPECT_THROW(SugenoSystem{p}, std::invalid_argument);
+  EXPECT_THROW(SugenoSystem{p}, InvalidArgument);
 
   p = good;
   std::swap(p.inputs[0], p.inputs[1]);  // not ascending
-  EXPECT_THROW(SugenoSystem{p}, std::invalid_argument);
+  EXPECT_THROW(SugenoSystem{p}, InvalidArgument);
 
   p = good;
   p.inputs[2] = {14.0, 20.0, 19.0};
-  EXPECT_THROW(SugenoSystem{p}, std::invalid_argument);
+  EXPECT_THROW(SugenoSystem{p}, InvalidArgument);
 
   p = good;
   p.inputs[0] = {3.0, 3.0, 3.0};  // zero width
-  EXPECT_THROW(SugenoSystem{p}, std::invalid_argument);
+  EXPECT_THROW(SugenoSystem{p}, InvalidArgument);
 
   p = good;
   p.inputs[1].right = std::nan("");
-  EXPECT_THROW(SugenoSystem{p}, std::invalid_argument);
+  EXPECT_THROW(SugenoSystem{p}, InvalidArgument);
 
   p = good;
   p.outputs[1] = std::numeric_limits<double>::infinity();
-  EXPECT_THROW(SugenoSystem{p}, std::invalid_argument);
+  EXPECT_THROW(SugenoSystem{p}, InvalidArgument);
 }
 
 }  // namespace

@@ -2,10 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "duav/error.hpp"
 #include "duav/metrics.hpp"
 #include "duav/reference.hpp"
 
@@ -137,8 +137,8 @@ TEST(RunMetrics, Eq31AtOneMillisecondCountsEverySampleOnce) {
 }
 
 TEST(RunMetrics, RejectsOverlappingSegments) {
-  EXPECT_THROW(RunMetrics({{0.0, 2.0, "a"}, {1.0, 3.0, "b"}}), std::invalid_argument);
-  EXPECT_THROW(RunMetrics({{2.0, 1.0, "a"}}), std::invalid_argument);
+  EXPECT_THROW(RunMetrics({{0.0, 2.0, "a"}, {1.0, 3.0, "b"}}), InvalidArgument);
+  EXPECT_THROW(RunMetrics({{2.0, 1.0, "a"}}), InvalidArgument);
   EXPECT_NO_THROW(RunMetrics({}));
 }
 

@@ -9,7 +9,6 @@
 #include <functional>
 #include <limits>
 #include <memory>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -675,7 +674,7 @@ TEST(ExactLinearPlant, ReproducesTheParabolaToRounding) {
 }
 
 TEST(ExactLinearPlant, RefusesFrictionAndTheStops) {
-  EXPECT_THROW(make_exact_linear_plant(PlantParams{}, Disturbance()), std::invalid_argument);
+  EXPECT_THROW(make_exact_linear_plant(PlantParams{}, Disturbance()), InvalidArgument);
   PlantParams p;
   p.friction_force_N = 0.0;
   auto exact = make_exact_linear_plant(p, Disturbance());
@@ -696,16 +695,15 @@ TEST(PlantErrors, BadTolerancesRaiseSolverErrorWithTheCvodeFlag) {
 }
 
 TEST(PlantErrors, Rk4NeedsAtLeastOneSubstep) {
-  EXPECT_THROW(make_plant(PlantParams{}, Disturbance(), rk4(0)), std::invalid_argument);
+  EXPECT_THROW(make_plant(PlantParams{}, Disturbance(), rk4(0)), InvalidArgument);
 }
 
 TEST_P(BothIntegrators, RejectsTimeGoingBackwardsAndNonFiniteCommands) {
   auto plant = make(PlantParams{});
   plant->reset(PlantState{});
   plant->advance_to(1.0, kTau0);
-  EXPECT_THROW(plant->advance_to(0.5, kTau0), std::invalid_argument);
-  EXPECT_THROW(plant->advance_to(2.0, std::numeric_limits<double>::quiet_NaN()),
-               std::invalid_argument);
+  EXPECT_THROW(plant->advance_to(0.5, kTau0), InvalidArgument);
+  EXPECT_THROW(plant->advance_to(2.0, std::numeric_limits<double>::quiet_NaN()), InvalidArgument);
   EXPECT_DOUBLE_EQ(plant->state().t_s, 1.0);
 }
 

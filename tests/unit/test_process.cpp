@@ -5,10 +5,10 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "duav/error.hpp"
 #include "duav/plant.hpp"
 #include "duav/process.hpp"
 
@@ -180,14 +180,13 @@ TEST(SimulatedProcess, Rk4PlantBehindTheSameInterface) {
 
 TEST(SimulatedProcess, RejectsBadConstruction) {
   PlantParams p;
-  EXPECT_THROW(SimulatedProcess(nullptr, PlantState{}, 1e-3, NoiseParams{}, 1),
-               std::invalid_argument);
+  EXPECT_THROW(SimulatedProcess(nullptr, PlantState{}, 1e-3, NoiseParams{}, 1), InvalidArgument);
   EXPECT_THROW(SimulatedProcess(make_plant(p, Disturbance(), IntegratorParams{}), PlantState{}, 0.0,
                                 NoiseParams{}, 1),
-               std::invalid_argument);
+               InvalidArgument);
   EXPECT_THROW(SimulatedProcess(make_plant(p, Disturbance(), IntegratorParams{}), PlantState{},
                                 1e-3, NoiseParams{-1.0}, 1),
-               std::invalid_argument);
+               InvalidArgument);
 }
 
 }  // namespace

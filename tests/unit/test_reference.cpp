@@ -3,10 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <stdexcept>
 #include <thread>
 #include <vector>
 
+#include "duav/error.hpp"
 #include "duav/reference.hpp"
 
 namespace duav {
@@ -166,10 +166,10 @@ TEST(WaypointReference, SingleWaypointIsAHold) {
 }
 
 TEST(WaypointReference, RejectsBadWaypoints) {
-  EXPECT_THROW(WaypointReference({}), std::invalid_argument);
-  EXPECT_THROW(WaypointReference({{0, 0}, {0, 1}}), std::invalid_argument);
-  EXPECT_THROW(WaypointReference({{0, 0}, {2, 1}, {1, 1}}), std::invalid_argument);
-  EXPECT_THROW(WaypointReference({{0, 0}, {1, std::nan("")}}), std::invalid_argument);
+  EXPECT_THROW(WaypointReference({}), InvalidArgument);
+  EXPECT_THROW(WaypointReference({{0, 0}, {0, 1}}), InvalidArgument);
+  EXPECT_THROW(WaypointReference({{0, 0}, {2, 1}, {1, 1}}), InvalidArgument);
+  EXPECT_THROW(WaypointReference({{0, 0}, {1, std::nan("")}}), InvalidArgument);
 }
 
 TEST(StepReference, ValuesAndSegments) {
@@ -188,8 +188,8 @@ TEST(StepReference, ValuesAndSegments) {
   EXPECT_EQ(seg[1].start_s, 5.0);
   EXPECT_EQ(seg[1].end_s, 20.0);
   EXPECT_EQ(StepReference(0, 1, 0, 1).segments().size(), 1u);  // a step at t = 0 has no hold
-  EXPECT_THROW(StepReference(0, 1, 5, 5), std::invalid_argument);
-  EXPECT_THROW(StepReference(0, 1, -1, 5), std::invalid_argument);
+  EXPECT_THROW(StepReference(0, 1, 5, 5), InvalidArgument);
+  EXPECT_THROW(StepReference(0, 1, -1, 5), InvalidArgument);
 }
 
 TEST(SineReference, AnalyticDerivatives) {
@@ -216,8 +216,8 @@ TEST(SineReference, AnalyticDerivatives) {
   EXPECT_EQ(after.zddot_mm_s2, 0.0);
   ASSERT_EQ(ref.segments().size(), 1u);
   EXPECT_EQ(ref.segments()[0].kind, "sine");
-  EXPECT_THROW(SineReference(0, 1, -1, 0, 10), std::invalid_argument);
-  EXPECT_THROW(SineReference(0, 1, 1, 0, 0), std::invalid_argument);
+  EXPECT_THROW(SineReference(0, 1, -1, 0, 10), InvalidArgument);
+  EXPECT_THROW(SineReference(0, 1, 1, 0, 0), InvalidArgument);
 }
 
 }  // namespace

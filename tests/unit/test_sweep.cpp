@@ -57,9 +57,9 @@ TEST(SweepStatistics, SingleValueAndErrors) {
   EXPECT_DOUBLE_EQ(s.std, 0.0);
   EXPECT_DOUBLE_EQ(s.p5, 4.25);
   EXPECT_DOUBLE_EQ(s.p95, 4.25);
-  EXPECT_THROW(describe({}), std::invalid_argument);
-  EXPECT_THROW(describe({1.0, std::nan("")}), std::invalid_argument);
-  EXPECT_THROW(percentile({1.0}, 101.0), std::invalid_argument);
+  EXPECT_THROW(describe({}), InvalidArgument);
+  EXPECT_THROW(describe({1.0, std::nan("")}), InvalidArgument);
+  EXPECT_THROW(percentile({1.0}, 101.0), InvalidArgument);
 }
 
 TEST(SweepStatistics, StdIsStableForLargeOffsets) {
@@ -147,7 +147,7 @@ parameters:
             std::string::npos);
   EXPECT_EQ(sample_sweep(plan, 3).runs.size(), 3u);
   EXPECT_NE(sample_sweep(plan, 3).sample.find("run 0 of each arm's 10"), std::string::npos);
-  EXPECT_THROW(sample_sweep(plan, 2), std::invalid_argument);
+  EXPECT_THROW(sample_sweep(plan, 2), InvalidArgument);
   // As many runs as the plan has, or more: the plan itself.
   EXPECT_EQ(sample_sweep(plan, 30).runs.size(), 30u);
   EXPECT_TRUE(sample_sweep(plan, 31).sample.empty());

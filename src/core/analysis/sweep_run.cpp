@@ -255,8 +255,8 @@ std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& op
 // ---- statistics ------------------------------------------------------------------------------
 
 double percentile(const std::vector<double>& sorted, double q) {
-  if (sorted.empty()) throw std::invalid_argument("percentile of no values");
-  if (!(q >= 0.0 && q <= 100.0)) throw std::invalid_argument("percentile outside [0, 100]");
+  if (sorted.empty()) throw InvalidArgument("percentile of no values");
+  if (!(q >= 0.0 && q <= 100.0)) throw InvalidArgument("percentile outside [0, 100]");
   const double pos = q / 100.0 * static_cast<double>(sorted.size() - 1);
   const auto lo = static_cast<std::size_t>(std::floor(pos));
   if (lo + 1 >= sorted.size()) return sorted.back();
@@ -265,9 +265,9 @@ double percentile(const std::vector<double>& sorted, double q) {
 }
 
 Statistics describe(std::vector<double> values) {
-  if (values.empty()) throw std::invalid_argument("statistics of no values");
+  if (values.empty()) throw InvalidArgument("statistics of no values");
   for (double v : values) {
-    if (std::isnan(v)) throw std::invalid_argument("statistics of a NaN value");
+    if (std::isnan(v)) throw InvalidArgument("statistics of a NaN value");
   }
   Statistics s;
   s.n = values.size();

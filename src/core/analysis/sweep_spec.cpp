@@ -11,7 +11,6 @@
 #include <random>
 #include <set>
 #include <sstream>
-#include <stdexcept>
 
 #include "duav/config.hpp"
 #include "duav/config_reader.hpp"
@@ -446,8 +445,8 @@ SweepPlan sample_sweep(const SweepPlan& plan, std::size_t max_runs) {
   if (max_runs >= plan.runs.size()) return plan;
   const std::size_t arms = plan.arms.size();
   if (max_runs < arms) {
-    throw std::invalid_argument("a sample of " + std::to_string(max_runs) +
-                                " runs cannot cover the " + std::to_string(arms) + " arms");
+    throw InvalidArgument("a sample of " + std::to_string(max_runs) + " runs cannot cover the " +
+                          std::to_string(arms) + " arms");
   }
   std::vector<std::vector<std::size_t>> of_arm(arms);
   for (const SweepRun& r : plan.runs) of_arm[r.arm].push_back(r.index);

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <stdexcept>
 
 #include "duav/error.hpp"
 
@@ -260,7 +259,7 @@ PidGains ziegler_nichols_classic(const FopdtModel& m, ZnController kind) {
 
 std::unique_ptr<Controller> make_step_test_controller(const StepTestParams& p) {
   if (!(p.step_time_s > 0.0 && p.step_time_s < p.duration_s)) {
-    throw std::invalid_argument("step test: need 0 < step_time_s < duration_s");
+    throw InvalidArgument("step test: need 0 < step_time_s < duration_s");
   }
   // The identification experiment's law with one step as its only excitation.
   IdentificationExperimentParams e;

@@ -1,25 +1,25 @@
 // The fixed command path: tau_u -> PWM -> saturation -> rate limit -> finite check.
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
 #include "duav/command_chain.hpp"
+#include "duav/error.hpp"
 
 namespace duav {
 
 CommandChain::CommandChain(ActuatorLimits limits) : limits_(limits) {
   if (!(std::isfinite(limits_.tau_esc0_us) && std::isfinite(limits_.pwm_min_us) &&
         std::isfinite(limits_.pwm_max_us) && limits_.pwm_min_us < limits_.pwm_max_us)) {
-    throw std::invalid_argument("CommandChain: need finite pwm_min < pwm_max");
+    throw InvalidArgument("CommandChain: need finite pwm_min < pwm_max");
   }
   if (!(std::isfinite(limits_.max_rate_us_per_s) && limits_.max_rate_us_per_s >= 0.0)) {
-    throw std::invalid_argument("CommandChain: max_rate must be finite and >= 0 (0 = off)");
+    throw InvalidArgument("CommandChain: max_rate must be finite and >= 0 (0 = off)");
   }
   reset(limits_.tau_esc0_us);  // eq. (30): tau_ESC(0) = tau_ESC0
 }
 
 void CommandChain::reset(double pwm_us) {
-  if (!std::isfinite(pwm_us)) throw std::invalid_argument("CommandChain::reset: PWM not finite");
+  if (!std::isfinite(pwm_us)) throw InvalidArgument("CommandChain::reset: PWM not finite");
   // Saturation is the hard limit: the previous command the rate limit starts from lies inside it,
   // so a rate-limited command can never leave [pwm_min, pwm_max].
   last_pwm_us_ = std::clamp(pwm_us, limits_.pwm_min_us, limits_.pwm_max_us);

@@ -2,10 +2,10 @@
 // Helpers shared by the controllers of section 3 (private to src/core/control).
 
 #include <cmath>
-#include <stdexcept>
 #include <string>
 
 #include "duav/controller.hpp"
+#include "duav/error.hpp"
 
 namespace duav::control_detail {
 
@@ -21,7 +21,7 @@ inline double nominal_friction_mm_s2(const ControllerModel& model, bool compensa
 }
 
 inline void require(bool ok, const char* who, const std::string& what) {
-  if (!ok) throw std::invalid_argument(std::string(who) + ": " + what);
+  if (!ok) throw InvalidArgument(std::string(who) + ": " + what);
 }
 
 inline void validate_model(const ControllerModel& m, const char* who) {

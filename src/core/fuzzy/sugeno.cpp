@@ -1,10 +1,10 @@
 // Zero-order Sugeno system of eq. (27)-(28). See include/duav/fuzzy.hpp.
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 #include <string>
 #include <utility>
 
+#include "duav/error.hpp"
 #include "duav/fuzzy.hpp"
 
 namespace duav {
@@ -20,7 +20,7 @@ double TriangularMf::degree(double x) const {
 namespace {
 
 void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument("SugenoSystem: " + what);
+  if (!ok) throw InvalidArgument("SugenoSystem: " + what);
 }
 
 }  // namespace

@@ -1,10 +1,10 @@
 // Streaming tracking metrics. See include/duav/metrics.hpp.
 #include <cmath>
 #include <cstdio>
-#include <stdexcept>
 #include <string>
 #include <utility>
 
+#include "duav/error.hpp"
 #include "duav/metrics.hpp"
 
 namespace duav {
@@ -45,12 +45,12 @@ RunMetrics::RunMetrics(std::vector<Segment> segments)
   for (std::size_t i = 0; i < segments_.size(); ++i) {
     const Segment& s = segments_[i];
     if (!(std::isfinite(s.start_s) && std::isfinite(s.end_s) && s.start_s <= s.end_s)) {
-      throw std::invalid_argument("RunMetrics: segment " + std::to_string(i + 1) +
-                                  " needs finite start <= end");
+      throw InvalidArgument("RunMetrics: segment " + std::to_string(i + 1) +
+                            " needs finite start <= end");
     }
     if (i > 0 && s.start_s < segments_[i - 1].end_s) {
-      throw std::invalid_argument("RunMetrics: segment " + std::to_string(i + 1) +
-                                  " overlaps or precedes the previous one");
+      throw InvalidArgument("RunMetrics: segment " + std::to_string(i + 1) +
+                            " overlaps or precedes the previous one");
     }
   }
 }

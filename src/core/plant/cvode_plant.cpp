@@ -24,7 +24,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 #include <string>
 
 #include "duav/error.hpp"
@@ -114,11 +113,11 @@ class CvodePlant final : public Plant {
 
   void advance_to(double t_end_s, double commanded_pwm_us) override {
     if (!std::isfinite(t_end_s) || !std::isfinite(commanded_pwm_us)) {
-      throw std::invalid_argument("Plant::advance_to: time and PWM must be finite");
+      throw InvalidArgument("Plant::advance_to: time and PWM must be finite");
     }
     if (t_end_s < t_) {
-      throw std::invalid_argument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
-                                  " s is before the plant time " + std::to_string(t_) + " s");
+      throw InvalidArgument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
+                            " s is before the plant time " + std::to_string(t_) + " s");
     }
     if (t_end_s == t_) return;
     double t = t_;

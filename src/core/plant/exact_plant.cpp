@@ -10,7 +10,6 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include <cmath>
-#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -81,7 +80,7 @@ class ExactLinearPlant final : public Plant {
 
   void advance_to(double t_end_s, double commanded_pwm_us) override {
     if (!std::isfinite(t_end_s) || !std::isfinite(commanded_pwm_us) || t_end_s < t_) {
-      throw std::invalid_argument("Plant::advance_to: time must be finite and not decrease");
+      throw InvalidArgument("Plant::advance_to: time must be finite and not decrease");
     }
     if (t_end_s == t_) return;
     double t = t_;
@@ -157,15 +156,15 @@ class ExactLinearPlant final : public Plant {
 std::unique_ptr<Plant> make_exact_linear_plant(const PlantParams& params,
                                                const Disturbance& disturbance) {
   if (params.friction_force_N != 0.0) {
-    throw std::invalid_argument(
+    throw InvalidArgument(
         "make_exact_linear_plant: the exact discretisation has no friction (friction_force_N = " +
         std::to_string(params.friction_force_N) + " N)");
   }
   if (!(params.lag.time_constant_s > 0.0)) {
-    throw std::invalid_argument("make_exact_linear_plant: the lag time constant must be positive");
+    throw InvalidArgument("make_exact_linear_plant: the lag time constant must be positive");
   }
   if (params.effects.any()) {
-    throw std::invalid_argument(
+    throw InvalidArgument(
         "make_exact_linear_plant: the exact discretisation is eq. (1) alone, without rig effects");
   }
   return std::make_unique<ExactLinearPlant>(params, disturbance);

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <limits>
-#include <stdexcept>
 #include <string>
 
 #include "duav/error.hpp"
@@ -250,17 +249,17 @@ PlantModel::PlantModel(const PlantParams& p, const Disturbance& disturbance)
   if (m_.lag == PlantLag::kSensor) layout_.sensor = n++;
   layout_.size = n;
   if (!(e.motor_lag_time_constant_s >= 0.0)) {
-    throw std::invalid_argument("plant model: the motor lag time constant must be >= 0");
+    throw InvalidArgument("plant model: the motor lag time constant must be >= 0");
   }
   if (!(k1_ >= 0.0) || !(k2_ >= 0.0)) {
-    throw std::invalid_argument("plant model: drag coefficients must be >= 0");
+    throw InvalidArgument("plant model: drag coefficients must be >= 0");
   }
   switch (thrust_kind_) {
     case ThrustMap::Kind::kLinear:
       break;
     case ThrustMap::Kind::kPolynomial:
       if (e.thrust.coefficients.size() < 2) {
-        throw std::invalid_argument("plant model: a thrust polynomial needs at least a_0 and a_1");
+        throw InvalidArgument("plant model: a thrust polynomial needs at least a_0 and a_1");
       }
       poly_ = e.thrust.coefficients;
       break;
@@ -268,11 +267,11 @@ PlantModel::PlantModel(const PlantParams& p, const Disturbance& disturbance)
       const auto& tp = e.thrust.table_pwm_us;
       const auto& tk = e.thrust.table_thrust_kgf;
       if (tp.size() < 2 || tp.size() != tk.size()) {
-        throw std::invalid_argument("plant model: a thrust table needs >= 2 (PWM, kgf) pairs");
+        throw InvalidArgument("plant model: a thrust table needs >= 2 (PWM, kgf) pairs");
       }
       for (std::size_t i = 0; i < tp.size(); ++i) {
         if (i > 0 && !(tp[i] > tp[i - 1] && tk[i] > tk[i - 1])) {
-          throw std::invalid_argument("plant model: the thrust table must increase strictly");
+          throw InvalidArgument("plant model: the thrust table must increase strictly");
         }
         table_p_.push_back(tp[i]);
         // z'' = T/m - g with T = m_T g: g (m_T / m - 1).
@@ -282,7 +281,7 @@ PlantModel::PlantModel(const PlantParams& p, const Disturbance& disturbance)
     }
   }
   if (ground_effect_ && !(p.ground_z_mm + ge_offset_ > ge_quarter_radius_)) {
-    throw std::invalid_argument(
+    throw InvalidArgument(
         "plant model: the ground effect needs the rotor above R/4 at the ground stop");
   }
 }

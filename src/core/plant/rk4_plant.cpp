@@ -11,7 +11,6 @@
 
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 #include <string>
 
 #include "duav/error.hpp"
@@ -50,11 +49,11 @@ class Rk4Plant final : public Plant {
 
   void advance_to(double t_end_s, double commanded_pwm_us) override {
     if (!std::isfinite(t_end_s) || !std::isfinite(commanded_pwm_us)) {
-      throw std::invalid_argument("Plant::advance_to: time and PWM must be finite");
+      throw InvalidArgument("Plant::advance_to: time and PWM must be finite");
     }
     if (t_end_s < t_) {
-      throw std::invalid_argument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
-                                  " s is before the plant time " + std::to_string(t_) + " s");
+      throw InvalidArgument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
+                            " s is before the plant time " + std::to_string(t_) + " s");
     }
     if (t_end_s == t_) return;
     u_ = commanded_pwm_us;

@@ -1,7 +1,7 @@
 #include <cmath>
-#include <stdexcept>
 #include <utility>
 
+#include "duav/error.hpp"
 #include "duav/process.hpp"
 
 namespace duav {
@@ -14,12 +14,12 @@ SimulatedProcess::SimulatedProcess(std::unique_ptr<Plant> plant, PlantState init
       noise_(noise),
       seed_(seed),
       rng_(seed) {
-  if (!plant_) throw std::invalid_argument("SimulatedProcess: no plant");
+  if (!plant_) throw InvalidArgument("SimulatedProcess: no plant");
   if (!(sample_time_s_ > 0.0) || !std::isfinite(sample_time_s_)) {
-    throw std::invalid_argument("SimulatedProcess: the sample time must be positive");
+    throw InvalidArgument("SimulatedProcess: the sample time must be positive");
   }
   if (!(noise_.std_mm >= 0.0) || !std::isfinite(noise_.std_mm)) {
-    throw std::invalid_argument("SimulatedProcess: the noise std must be >= 0");
+    throw InvalidArgument("SimulatedProcess: the noise std must be >= 0");
   }
 }
 

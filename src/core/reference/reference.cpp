@@ -1,10 +1,10 @@
 // Altitude references with analytic derivatives. See include/duav/reference.hpp.
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 #include <string>
 #include <utility>
 
+#include "duav/error.hpp"
 #include "duav/reference.hpp"
 
 namespace duav {
@@ -12,7 +12,7 @@ namespace duav {
 namespace {
 
 void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument(what);
+  if (!ok) throw InvalidArgument(what);
 }
 
 }  // namespace
