@@ -9,6 +9,7 @@
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
+#include "duav/identification.hpp"
 
 namespace duav {
 namespace {
@@ -152,6 +153,38 @@ TEST(Config, WaypointTimesMustIncrease) {
       "controller: {type: pid}\nreference:\n  type: waypoints\n  points: [[0, 0], [5, 10], [5, "
       "20]]\n");
   EXPECT_EQ(e.key(), "reference.points");
+}
+
+// YAML reads .inf and .nan as numbers. In the lists read element by element they once reached
+// the constructors (WaypointReference, SugenoSystem), whose precondition errors duav_run reported
+// as internal errors, exit 1, instead of naming the key.
+TEST(Config, NonFiniteNumbersInListsNameTheKey) {
+  for (const char* point : {"[1, .nan]", "[.inf, 10]", "[1, -.inf]"}) {
+    const ConfigError e = expect_config_error(
+        std::string("controller: {type: pid}\nreference:\n  type: waypoints\n  end_s: 5\n"
+                    "  points: [[0, 0], ") +
+        point + "]\nrun: {duration_s: 5}\n");
+    EXPECT_EQ(e.key(), "reference.points") << point;
+    EXPECT_EQ(e.line(), 5) << point;
+    EXPECT_NE(std::string(e.what()).find("entry 1 must hold two finite numbers"), std::string::npos)
+        << e.what();
+  }
+  const ConfigError mf = expect_config_error(
+      "controller:\n  type: fsmfc\n  fsmfc:\n    k2_membership: [[-.inf, 0, .inf]]\n"
+      "    k2_outputs: [13]\n");
+  EXPECT_EQ(mf.key(), "controller.fsmfc.k2_membership");
+  EXPECT_EQ(mf.line(), 4);
+  EXPECT_NE(std::string(mf.what()).find("breakpoints must be finite"), std::string::npos)
+      << mf.what();
+  try {
+    parse_identification_spec("experiment:\n  excitation:\n    steps: [[0, .nan]]\n", "id.yaml",
+                              ".");
+    ADD_FAILURE() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), "id.yaml");
+    EXPECT_EQ(e.key(), "experiment.excitation.steps");
+    EXPECT_EQ(e.line(), 3);
+  }
 }
 
 TEST(Config, StepMustHappenBeforeTheReferenceEnds) {

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -132,6 +133,9 @@ IdentificationSpec parse_identification_spec(const std::string& text, const std:
           st.offset_us = steps[i][1].as<double>();
         } catch (const YAML::Exception&) {
           ex.fail("steps", "entry " + std::to_string(i) + " must hold two numbers");
+        }
+        if (!std::isfinite(st.t_s) || !std::isfinite(st.offset_us)) {
+          ex.fail("steps", "entry " + std::to_string(i) + " must hold two finite numbers");
         }
         if (!x.excitation.steps.empty() && !(st.t_s > x.excitation.steps.back().t_s)) {
           ex.fail("steps", "times must increase strictly (entry " + std::to_string(i) + ")");

@@ -141,6 +141,8 @@ SugenoParams parse_schedule(ConfigSection& s, const std::string& mf_key, const s
         } catch (const YAML::Exception&) {
           s.fail(mf_key, "breakpoints must be numbers");
         }
+        // YAML reads .inf and .nan as numbers; the fuzzy system needs finite feet (eq. 20-21).
+        if (!std::isfinite(v.back())) s.fail(mf_key, "breakpoints must be finite");
       }
       p.inputs.push_back(parse_mf(s, mf_key, v, i));
     }
@@ -428,6 +430,9 @@ ReferenceParams parse_reference(ConfigSection s, double duration_s) {
           w.z_mm = pts[i][1].as<double>();
         } catch (const YAML::Exception&) {
           s.fail("points", "entry " + std::to_string(i) + " must hold two numbers");
+        }
+        if (!std::isfinite(w.t_s) || !std::isfinite(w.z_mm)) {
+          s.fail("points", "entry " + std::to_string(i) + " must hold two finite numbers");
         }
         if (!r.points.empty() && !(w.t_s > r.points.back().t_s)) {
           s.fail("points", "times must increase strictly (entry " + std::to_string(i) + ")");
