@@ -15,19 +15,14 @@ target_link_libraries(duav_core
           nlohmann_json::nlohmann_json)
 set_target_properties(duav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# Further parts (telemetry, protocol, serial) bring their own CMakeLists.txt.
-foreach(part protocol telemetry serial runner)
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt")
-    add_subdirectory(${part})
-  endif()
-endforeach()
+# The other parts, each with its own CMakeLists.txt.
+add_subdirectory(protocol)
+add_subdirectory(telemetry)
+add_subdirectory(serial)
+add_subdirectory(runner)
 
 # Everything an application or test may link.
 add_library(duav_all INTERFACE)
 add_library(duav::all ALIAS duav_all)
-target_link_libraries(duav_all INTERFACE duav_core)
-foreach(lib duav_protocol duav_telemetry duav_serial duav_runner)
-  if(TARGET ${lib})
-    target_link_libraries(duav_all INTERFACE ${lib})
-  endif()
-endforeach()
+target_link_libraries(duav_all INTERFACE duav_core duav_protocol duav_telemetry duav_serial
+  duav_runner)

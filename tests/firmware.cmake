@@ -1,12 +1,7 @@
 # The firmware (issue 6, docs/firmware.md): host-side unit tests of its logic, the real ELF in
 # simavr, its build checks, and hardware-in-the-loop flights of duav_run --hw against duav_hil.
-if(TARGET test_firmware_logic)
-  target_link_libraries(test_firmware_logic PRIVATE duav_firmware_logic)
-endif()
+target_link_libraries(test_firmware_logic PRIVATE duav_firmware_logic)
 foreach(t test_firmware_sim test_firmware_hil)
-  if(NOT TARGET ${t})
-    continue()
-  endif()
   if(TARGET duav_hil_core)
     target_link_libraries(${t} PRIVATE duav_hil_core)
     get_filename_component(fw_dir "${DUAV_FIRMWARE_ELF}" DIRECTORY)
