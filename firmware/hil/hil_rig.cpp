@@ -81,7 +81,7 @@ void HilRig::step() {
 
   const double sensed_z_mm = x.sensed_z_mm + params_.sensors.noise_std_mm * gauss_(rng_);
   const double load_kgf =
-      esc_.armed() ? load_cell_thrust_kgf(params_.plant, x.applied_pwm_us) : 0.0;
+      esc_.armed() ? load_cell_thrust_kgf(params_.plant, x.applied_pwm_us, x.z_mm) : 0.0;
   last_.t_s = t_s;
   last_.z_mm = x.z_mm;
   last_.zdot_mm_s = x.zdot_mm_s;

@@ -21,11 +21,13 @@
 
 namespace duav {
 
-/// What the load cell carries while the motor runs, in kgf: the weight the thrust supports,
-/// m (1 + A(p) / g), with A the plant model's thrust map (eq. (1)'s b tau_u + c, tau_u =
-/// tau_ESC - tau_ESC0 (eq. 30), or plant.effects.thrust_map). Both simulated rigs (EmulatedRig,
-/// duav_hil) load the cell with it.
-double load_cell_thrust_kgf(const PlantParams& plant, double applied_pwm_us);
+/// What the load cell carries while the motor runs, in kgf: the plant model's thrust at the
+/// PWM the thrust follows (the motor lag's output when plant.effects.motor_lag is on) and the
+/// altitude z, m G(z) (1 + A(p) / g) (thrust_kgf, duav/plant.hpp), with A the thrust map
+/// (eq. (1)'s b tau_u + c, tau_u = tau_ESC - tau_ESC0 (eq. 30), or plant.effects.thrust_map)
+/// and G the ground effect (1 when off). Both simulated rigs (EmulatedRig, duav_hil) load the
+/// cell with it.
+double load_cell_thrust_kgf(const PlantParams& plant, double applied_pwm_us, double z_mm);
 
 /// The ESC between the device's pulse and the motor, in both simulated rigs: it arms only after
 /// seeing an idle pulse (at most idle_max_us) continuously for arming_s, as ESCs do at power-up;

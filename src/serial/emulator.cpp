@@ -13,6 +13,7 @@
 
 #include "duav/error.hpp"
 #include "duav/pacer.hpp"
+#include "duav/plant_thrust.hpp"
 #include "duav/rig_emulator.hpp"
 
 namespace duav {
@@ -26,9 +27,9 @@ constexpr std::size_t kMaxJudgedFrame = 64;
 constexpr std::int64_t kStarved_ns = 20'000'000;
 }  // namespace
 
-double load_cell_thrust_kgf(const PlantParams& plant, double applied_pwm_us) {
-  // The plant model's own thrust map (eq. (1) or the configured rig effect): T = m (g + A(p)).
-  return plant.mass_kg * (1.0 + thrust_accel_mm_s2(plant, applied_pwm_us) / kStandardGravity_mm_s2);
+double load_cell_thrust_kgf(const PlantParams& plant, double applied_pwm_us, double z_mm) {
+  // The plant model's own thrust (eq. (1) or the configured rig effects): T = m G(z) (g + A(p)).
+  return thrust_kgf(plant, applied_pwm_us, z_mm);
 }
 
 double EscModel::on_pulse(double t_s, double pulse_us) {
@@ -231,7 +232,7 @@ void EmulatedRig::sample(std::int64_t t_ns) {
     }
     // Nothing on the load cell while the motor is off.
     const double load_kgf =
-        esc_.armed() ? load_cell_thrust_kgf(plant_params_, x.applied_pwm_us) : 0.0;
+        esc_.armed() ? load_cell_thrust_kgf(plant_params_, x.applied_pwm_us, x.z_mm) : 0.0;
     adc_.time_us = device_us(t_ns);
     adc_.laser_adc = laser;
     adc_.load_adc = calibration_.load_code(load_kgf);

@@ -244,9 +244,10 @@ TEST(EmulatorEsc, ArmsAfterContinuousIdlePulsesAndForgetsOnSignalLoss) {
 TEST(EmulatorSensors, LoadCellCarriesTheThrustOfEquationOne) {
   const PlantParams plant;  // m = 2.39 kg, b, c of section 4
   // Hover: b tau_u + c = 0 at tau_u = -c/b, so the thrust carries the weight, 2.39 kgf.
-  EXPECT_NEAR(load_cell_thrust_kgf(plant, plant.tau_esc0_us + plant.hover_tau_u_us()), 2.39, 1e-12);
+  EXPECT_NEAR(load_cell_thrust_kgf(plant, plant.tau_esc0_us + plant.hover_tau_u_us(), 0.0), 2.39,
+              1e-12);
   // At tau_ESC0 = 1580 us: m (1 + c / g) = 2.39 (1 - 0.442705 / 9806.65).
-  EXPECT_NEAR(load_cell_thrust_kgf(plant, 1580.0), 2.39 * (1.0 - 0.442705 / 9806.65), 1e-12);
+  EXPECT_NEAR(load_cell_thrust_kgf(plant, 1580.0, 0.0), 2.39 * (1.0 - 0.442705 / 9806.65), 1e-12);
 }
 
 TEST(EmulatorPlant, ClimbFollowsEquationOne) {

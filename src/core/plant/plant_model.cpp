@@ -6,6 +6,7 @@
 #include <string>
 
 #include "duav/error.hpp"
+#include "duav/plant_thrust.hpp"
 
 namespace duav {
 
@@ -344,6 +345,12 @@ PlantState PlantModel::unpack(double t, const double* x, double u_us, PlantMode 
 
 double thrust_accel_mm_s2(const PlantParams& params, double pwm_us) {
   return detail::PlantModel(params, Disturbance()).thrust_accel(pwm_us);
+}
+
+double thrust_kgf(const PlantParams& params, double pwm_us, double z_mm) {
+  const detail::PlantModel model(params, Disturbance());
+  return params.mass_kg * model.ground_factor(z_mm) *
+         (1.0 + model.thrust_accel(pwm_us) / kStandardGravity_mm_s2);
 }
 
 double hover_pwm_us(const PlantParams& params, double lo_us, double hi_us) {
