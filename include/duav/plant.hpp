@@ -171,7 +171,8 @@ class Plant {
 };
 
 /// The thrust map A(p) of the plant model (eq. (1)'s b (p - tau_ESC0) + c or the configured
-/// polynomial or table), mm/s^2: what the emulator's load cell and the checks of a config use.
+/// polynomial or table), mm/s^2: what the checks of a config use (the load cell's whole thrust,
+/// with the ground effect, is thrust_kgf in duav/plant_thrust.hpp).
 double thrust_accel_mm_s2(const PlantParams& params, double pwm_us);
 /// The PWM in [lo_us, hi_us] at which A(p) = 0 and rises through it (hover without friction,
 /// drag, ground effect or disturbance), or NaN when there is none.

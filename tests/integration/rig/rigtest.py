@@ -27,6 +27,46 @@ SHORT_TRAPEZOID = [
 # Faults and pauses need a few seconds of flight only.
 BRIEF = ["reference.type=waypoints", "reference.points=[[0, 0], [6, 60], [12, 60]]",
          "run.duration_s=12"]
+# Every rig effect of docs/model.md on the hw_* plant (the thrust map through eq. (1)'s b and c
+# with a curvature, a 100-ms motor lag, drag, a ground effect within the ESC's authority: +2.9
+# mm/s^2 at z = 0), and a short hop to fly them: what the simulated rigs are shown to fly like the
+# simulation (test_rig_effects.py, tests/integration/firmware/test_hil_effects.py).
+EFFECTS = [
+    "plant.effects.thrust_map={model: quadratic, curvature_mm_s2_per_us2: 2.0e-5}",
+    "plant.effects.motor_lag={time_constant_s: 0.1}",
+    "plant.effects.drag={linear_per_s: 0.05, quadratic_per_mm: 1.0e-4}",
+    "plant.effects.ground_effect={rotor_height_at_z0_mm: 3000}",
+]
+HOP = ["reference.type=waypoints", "reference.points=[[0, 0], [4, 40], [8, 40]]",
+       "run.duration_s=8", "disturbance=[]"]
+# From here on HOP holds 40 mm: the mean command there is near the PWM the plant hovers at, which
+# the effects move (the ground effect's extra thrust and the curvature: 1381 us against eq. (1)'s
+# 1558 us simulated, both still settling). HOP flies without eq. (29)'s disturbance: the device
+# starts before the run, so its 0.5 sin(t) would have another phase, which moves this mean by
+# 64 us over the phases (simulated). What is left between a rig and the simulation is the
+# loop's timing on a loaded machine while the hold still settles, static friction (8.5 us of b
+# either side of hover, with the integral winding while the vehicle sticks), the ADC's 0.78 mm
+# and the link's delay: measured 1355-1386 us in simavr and 1374 us on the emulator against
+# 1381 us simulated.
+HOP_HOLD_FROM_S = 5.0
+HOP_HOLD_PWM_TOL_US = 50.0
+HOP_EQ1_HOLD_AWAY_US = 100.0  # eq. (1) alone holds this far from the effects at least
+
+
+def mean_command_us(run: Run, from_s: float) -> float:
+    """The mean commanded PWM (tau_ESC) of a run's CSV rows in flight from from_s on."""
+    rows = [r for r in run.rows() if r["phase"] == "running" and float(r["t_s"]) >= from_s]
+    assert len(rows) >= 10
+    return sum(float(r["tau_esc_us"]) for r in rows) / len(rows)
+
+
+def assert_flies_the_effects(hw: Run, sim: Run, eq1: Run) -> tuple[float, float, float]:
+    """A HOP flown with EFFECTS holds at the command the simulation with EFFECTS holds at, and
+    eq. (1) alone holds elsewhere. Returns the three mean commands."""
+    hold = [mean_command_us(r, HOP_HOLD_FROM_S) for r in (hw, sim, eq1)]
+    assert abs(hold[0] - hold[1]) <= HOP_HOLD_PWM_TOL_US, hold
+    assert abs(hold[2] - hold[1]) > HOP_EQ1_HOLD_AWAY_US, hold
+    return hold[0], hold[1], hold[2]
 
 
 def program(env_name: str, fallback: str) -> pathlib.Path:
