@@ -1,8 +1,9 @@
 // The emulated Arduino flies the rig effects of the config's plant (docs/model.md, "Rig
 // effects"), in virtual time: EmulatedRig built as duav_emulator builds it (make_plant of the
 // config's plant:, disturbance: and integrator:), its true state against the simulation of the
-// same config under the ESC output it recorded, and its load cell against the closed form
-// T = m G(z) (1 + A(p_m) / g) with p_m the motor lag's exact step response.
+// same config under the ESC output it recorded, its load cell against the closed form
+// T = m G(z) (1 + A(p_m) / g) with p_m the motor lag's exact step response, and drag's terminal
+// velocity.
 
 #include <gtest/gtest.h>
 
@@ -199,6 +200,32 @@ TEST(EmulatorEffects, LoadCellReadsTheTableThroughTheMotorLagAndTheGroundEffect)
   EXPECT_GT(lag_gap, 1.0);
   EXPECT_GT(ge_kgf, 0.05);
   EXPECT_DOUBLE_EQ(top, 1000.0);
+}
+
+TEST(EmulatorEffects, DragGivesTheTerminalVelocity) {
+  // Falling from 900 mm under a constant command whose net thrust a_0 = b (1300 - 1580) + c is
+  // negative, against D(v) = k_1 v + k_2 v |v| (no friction): the emulated vehicle reaches
+  // v = -w, w = (-k_1 + sqrt(k_1^2 - 4 k_2 a_0)) / (2 k_2), in the air (20 s: 17 of the time
+  // constants 1 / (k_1 + 2 k_2 w) = 1.2 s).
+  const char* yaml =
+      "controller: {type: pid}\n"
+      "plant:\n"
+      "  friction_force_N: 0\n"
+      "  initial: {z_mm: 900}\n"
+      "  effects:\n"
+      "    drag: {linear_per_s: 0.5, quadratic_per_mm: 0.01}\n"
+      "disturbance: []\n";
+  const ExperimentConfig config = parse_config(yaml, "drag.yaml", {});
+  Host host(config);
+  host.hold(1000, 0.01);  // the ESC arms on an idle pulse first
+  host.hold(1300, 20.0);
+  const PlantParams& p = config.plant;
+  const double a0 = p.b_mm_s2_per_us * (1300.0 - 1580.0) + p.c_mm_s2, k1 = 0.5, k2 = 0.01;
+  const double w = (-k1 + std::sqrt(k1 * k1 - 4.0 * k2 * a0)) / (2.0 * k2);
+  const EmulatorSample& s = host.trace().back();
+  EXPECT_NEAR(s.zdot_true_mm_s, -w, 1e-6 * w);
+  EXPECT_GT(w, 10.0);
+  EXPECT_GT(s.z_true_mm, 500.0);  // still falling, far from the ground
 }
 
 }  // namespace
