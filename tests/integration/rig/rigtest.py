@@ -46,8 +46,8 @@ HOP = ["reference.type=waypoints", "reference.points=[[0, 0], [4, 40], [8, 40]]"
 # 64 us over the phases (simulated). What is left between a rig and the simulation is the
 # loop's timing on a loaded machine while the hold still settles, static friction (8.5 us of b
 # either side of hover, with the integral winding while the vehicle sticks), the ADC's 0.78 mm
-# and the link's delay: measured 1355-1386 us in simavr and 1374 us on the emulator against
-# 1381 us simulated.
+# and the link's delay: measured 1355-1386 us in simavr and 1374-1378 us on the emulator
+# against 1381 us simulated.
 HOP_HOLD_FROM_S = 5.0
 HOP_HOLD_PWM_TOL_US = 50.0
 HOP_EQ1_HOLD_AWAY_US = 100.0  # eq. (1) alone holds this far from the effects at least

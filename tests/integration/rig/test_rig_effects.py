@@ -41,7 +41,8 @@ def test_bad_effects_section_exits_2_naming_key_and_line(duav_run, emulator_exe,
     anchor = "plant:                     # eq. (1)-(3)\n"
     assert anchor in text
     bad = tmp_path / "bad.yaml"
-    bad.write_text(text.replace(anchor, anchor + "  effects:\n    motor_lga: {time_constant_s: 0.05}\n"))
+    bad.write_text(text.replace(anchor, anchor + "  effects:\n"
+                                "    motor_lga: {time_constant_s: 0.05}\n"))
     line = text[:text.index(anchor)].count("\n") + 3
     where = f"{bad}:{line}: key 'plant.effects.motor_lga'"
     messages = []
