@@ -18,6 +18,12 @@ foreach(entry "integration|not signal and not identification and not tune_zn"
   set_tests_properties(rig.${name} PROPERTIES ENVIRONMENT "${_rig_env}"
     LABELS "integration;rig" TIMEOUT 300)
 endforeach()
+# The emulator flies the config's rig effects (docs/model.md, "Rig effects").
+add_test(NAME rig.effects
+  COMMAND ${DUAV_VENV}/bin/python -m pytest -q -p no:cacheprovider
+    ${CMAKE_CURRENT_SOURCE_DIR}/integration/rig/test_rig_effects.py)
+set_tests_properties(rig.effects PROPERTIES ENVIRONMENT "${_rig_env}"
+  LABELS "integration;rig" TIMEOUT 300)
 # A rig run's record survives the next run into its folder (issue 14; README, outputs).
 add_test(NAME rig.outputs
   COMMAND ${DUAV_VENV}/bin/python -m pytest -q -p no:cacheprovider
