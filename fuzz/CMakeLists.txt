@@ -1,8 +1,8 @@
 # The libFuzzer targets, a project of their own because they need clang (-fsanitize=fuzzer) while
 # the product builds with the system compiler. Configured and built by tests/fuzz.cmake (as part
-# of the main build, when clang++ is installed) and by fuzz/run_config.sh:
+# of the main build, when clang++ is installed) and by fuzz/run.sh TARGET:
 #   fuzz_config    the config loader (fuzz_config.cpp)
-#   fuzz_decoder   the protocol's receive path (fuzz_decoder.c; fuzz/run.sh builds it alone too)
+#   fuzz_decoder   the protocol's receive path (fuzz_decoder.c)
 cmake_minimum_required(VERSION 3.20)
 project(duav_fuzz LANGUAGES C CXX)
 set(CMAKE_CXX_STANDARD 17)

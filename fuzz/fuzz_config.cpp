@@ -1,6 +1,6 @@
 // libFuzzer target for the config loader (parse_config: YAML, --set overrides, every section's
 // validation). Built with clang by fuzz/CMakeLists.txt (-fsanitize=fuzzer,address,undefined) and
-// run by fuzz/run_config.sh and the ctest fuzz.config.
+// run by fuzz/run.sh config and the ctest fuzz.config.
 //
 // The first byte picks how the rest becomes input:
 //   even: the bytes are the YAML text itself (seeds: the configs in configs/);

@@ -1,7 +1,8 @@
 # The libFuzzer targets (fuzz/CMakeLists.txt), built with clang as a project of their own when
 # clang is installed, and the config loader's run briefly as a test (fuzz.config: 5 s from its
 # seed corpus and what earlier runs added in <build>/fuzz/config_corpus). Long runs:
-# fuzz/run_config.sh [SECONDS] for the config loader, fuzz/run.sh [RUNS] for the decoder.
+# fuzz/run.sh config [SECONDS] for the config loader, fuzz/run.sh decoder [SECONDS] [RUNS] for
+# the decoder.
 find_program(DUAV_CLANGXX clang++)
 find_program(DUAV_CLANG clang)
 if(NOT DUAV_CLANGXX OR NOT DUAV_CLANG)
@@ -24,6 +25,6 @@ ExternalProject_Add(duav_fuzz
   INSTALL_COMMAND ""
   EXCLUDE_FROM_ALL OFF)
 
-add_test(NAME fuzz.config COMMAND bash ${PROJECT_SOURCE_DIR}/fuzz/run_config.sh 5)
+add_test(NAME fuzz.config COMMAND bash ${PROJECT_SOURCE_DIR}/fuzz/run.sh config 5)
 set_tests_properties(fuzz.config PROPERTIES
   ENVIRONMENT "DUAV_FUZZ_BUILD=${DUAV_FUZZ_BUILD};DUAV_FUZZ_PREBUILT=1" LABELS fuzz TIMEOUT 120)
