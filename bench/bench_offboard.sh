@@ -17,18 +17,16 @@ for exe in bench/bench_offboard examples/offboard_pid apps/duav_run; do
   [[ -x "$build/$exe" ]] || { echo "no $build/$exe: cmake --build $build --target $(basename $exe)" >&2; exit 1; }
 done
 python="$repo/.venv/bin/python"
+source "$repo/scripts/netns.sh"
 
 ns="duav-bench-offboard-$$"
 work="$(mktemp -d)"
 cleanup() {
-  ip netns del "$ns" 2>/dev/null || true
+  netns_down "$ns"
   rm -rf "$work"
 }
 trap cleanup EXIT
-ip netns add "$ns"
-ip netns exec "$ns" ip link set lo up
-ip netns exec "$ns" ip link set lo multicast on
-ip netns exec "$ns" ip route add 224.0.0.0/4 dev lo
+netns_up "$ns"
 
 # The Python client is the duav package that scripts/setup.sh installs into .venv.
 cd "$repo"

@@ -13,6 +13,7 @@ bench="$build/bench/bench_telemetry"
 [[ -x "$bench" ]] || { echo "no $bench: cmake --build $build --target bench_telemetry" >&2; exit 1; }
 sink_bin=$(ls "$repo"/.venv/lib/python3*/site-packages/bin/lcm-sink | head -n1)
 url='udpm://239.255.76.67:7667?ttl=0'
+source "$repo/scripts/netns.sh"
 
 ns="duav-bench-$$"
 work="$(mktemp -d)"
@@ -22,14 +23,11 @@ cleanup() {
     kill "$listener_pid" 2>/dev/null || true
     wait "$listener_pid" 2>/dev/null || true
   fi
-  ip netns del "$ns" 2>/dev/null || true
+  netns_down "$ns"
   rm -rf "$work"
 }
 trap cleanup EXIT
-ip netns add "$ns"
-ip netns exec "$ns" ip link set lo up
-ip netns exec "$ns" ip link set lo multicast on
-ip netns exec "$ns" ip route add 224.0.0.0/4 dev lo
+netns_up "$ns"
 
 # A live consumer that keeps nothing, as lcm-spy would be: the publisher pays for delivery.
 ip netns exec "$ns" "$sink_bin" --lcm-url="$url" >/dev/null &

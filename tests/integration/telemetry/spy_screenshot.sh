@@ -9,6 +9,7 @@ repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)"
 build="$(cd "${1:?usage: $0 BUILD_DIR [OUTPUT.png]}" && pwd)"
 output="${2:-$repo/docs/img/lcm-spy.png}"
 url='udpm://239.255.76.67:7667?ttl=0'
+source "$repo/scripts/netns.sh"
 ns="duav-spy-$$"
 display=":$((90 + $$ % 9))"
 work="$(mktemp -d)"
@@ -16,15 +17,12 @@ pids=()
 cleanup() {
   for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
   wait 2>/dev/null || true
-  ip netns del "$ns" 2>/dev/null || true
+  netns_down "$ns"
   rm -rf "$work"
 }
 trap cleanup EXIT
 
-ip netns add "$ns"
-ip netns exec "$ns" ip link set lo up
-ip netns exec "$ns" ip link set lo multicast on
-ip netns exec "$ns" ip route add 224.0.0.0/4 dev lo
+netns_up "$ns"
 in_ns() { ip netns exec "$ns" "$@"; }
 
 # Background programs are started with ip netns exec itself (it execs them), so that $! is the
