@@ -243,6 +243,14 @@ class Renderer:
     def p(self, text: str = "") -> None:
         self.out.append(text)
 
+    def para(self, condition: bool, sentence: str, *figures: Tuple[str, str]) -> None:
+        """A paragraph that states a claim about the data (claim: it stops the rendering when the
+        data no longer support it), then the figures (name, alt text) that show it."""
+        self.p(self.claim(condition, sentence))
+        self.p()
+        for name, alt in figures:
+            self.img(name, alt)
+
     def table(self, header: Sequence[str], rows: Sequence[Sequence[str]],
               align: Optional[Sequence[str]] = None) -> None:
         align = align or ["---"] + ["---:"] * (len(header) - 1)
@@ -358,7 +366,7 @@ class Renderer:
         self.p("```")
         self.p()
         near = self.placements_near_table4()
-        self.p(self.claim(
+        self.para(
             near == ["none"] and self.is_baseline("lag", "none"),
             "No parameter was tuned toward the paper's numbers, but one reading was chosen with "
             "them in view, and this page says so wherever it matters: where the 1/(s+1) of "
@@ -367,8 +375,7 @@ class Renderer:
             "near Table 4 (the verdict and \"Where the 1/(s+1) sits\" below show all four). "
             "Every other reading duav uses where the paper is silent (docs/model.md, "
             "docs/controllers.md) was fixed before these runs; the sweeps below show how far "
-            "each of them moves each number."))
-        self.p()
+            "each of them moves each number.")
 
     def verdicts(self) -> None:
         self.p("## Verdict")
@@ -547,7 +554,7 @@ class Renderer:
         lo, hi = int(np.argmin(per["fsmfc"])), int(np.argmax(per["fsmfc"]))
         def name(i: int) -> str:
             return f"{segs[i]['kind']} {segs[i]['start_s']:g}-{segs[i]['end_s']:g} s"
-        self.p(self.claim(
+        self.para(
             min(pid_r) > max(pid_h) and smc_h > smc_r
             and self.base("fsmfc")["time_saturated_s"] > 140.0,
             f"Without a filter the controllers meet the corners of eq. (31) as they are: z_d' "
@@ -559,8 +566,7 @@ class Renderer:
             f"({f4(smc_h)} against {f4(smc_r)} mm). The F-SMFC's segment RMSEs measure its "
             f"limit cycle (Figures, below), not tracking: from {f4(per['fsmfc'][lo])} mm "
             f"({name(lo)}) to {f4(per['fsmfc'][hi])} mm ({name(hi)}), the smallest of the three "
-            f"in {wins} of {len(segs)} segments."))
-        self.p()
+            f"in {wins} of {len(segs)} segments.")
 
     def figures(self) -> None:
         self.p("## Figures (cf. Figs. 9-16)")
@@ -589,7 +595,7 @@ class Renderer:
         else:
             rank = (f"overshoots less than both at {', '.join(least) or 'no corner'}"
                     + (f" and more than both at {', '.join(most)}" if most else ""))
-        self.p(self.claim(
+        self.para(
             len(pid) == len(smc) == len(fs) == 4 and min(pid + smc) > 5.0
             and self.base("fsmfc")["time_saturated_s"] > 140.0,
             f"Fig. 10, the corners A-D: without a prefilter every controller overshoots the "
@@ -599,15 +605,14 @@ class Renderer:
             f"\"the quickest responses\" at the corners (section 4); duav's does not settle: "
             f"it oscillates about every hold, the limit cycle (saturated more than half the "
             f"run), so its overshoot is where that cycle happens to be when a hold begins: it "
-            f"{rank}."))
-        self.p()
-        self.img("baseline_corners.png", "corner details")
+            f"{rank}.",
+            ("baseline_corners.png", "corner details"))
         self.p("Figs. 11 and 12, the error against eq. (31) and its running RMS:")
         self.p()
         self.img("baseline_error.png", "tracking error")
         self.img("baseline_rms_error.png", "running RMS error")
         b = {c: self.base(c) for c in study.CONTROLLERS}
-        self.p(self.claim(
+        self.para(
             b["smc"]["chattering_us"] > 100 * b["pid"]["chattering_us"]
             and b["fsmfc"]["mean_abs_tau_u_us"] > 5 * b["pid"]["mean_abs_tau_u_us"],
             f"Fig. 22, the control signal. The SMC's sign(sigma_1) switches the command by "
@@ -616,12 +621,11 @@ class Renderer:
             f"{b['pid']['chattering_us']:.3g} us for the PID. The F-SMFC's limit cycle swings "
             f"the command between the PWM limits ({b['fsmfc']['time_saturated_s']:.0f} s "
             f"saturated, mean abs tau_u {b['fsmfc']['mean_abs_tau_u_us']:.0f} us against the "
-            f"PID's {b['pid']['mean_abs_tau_u_us']:.0f} us)."))
-        self.p()
-        self.img("baseline_control.png", "control signal")
+            f"PID's {b['pid']['mean_abs_tau_u_us']:.0f} us).",
+            ("baseline_control.png", "control signal"))
         lg = self.log("fsmfc")
         same = (self.rec("fuzzy_input", "e", "fsmfc") == self.rec("fuzzy_input", "|e|", "fsmfc"))
-        self.p(self.claim(
+        self.para(
             lg["share_beyond_rule1"] > 0.0 and lg["max_abs_e_ctrl_mm"] > 3.0 and same,
             f"Figs. 13-14, delta_2 and k_2. The scheduler does move, as in the paper's "
             f"Figs. 13-14: the limit cycle's error reaches {lg['max_abs_e_ctrl_mm']:.1f} mm, "
@@ -634,21 +638,19 @@ class Renderer:
             f"same whatever k_2. "
             f"Reading the fuzzy input as e instead of |e| gives a bit-identical run (below). And "
             f"k_2 could only change the frequency of the undamped mode, sqrt(k_2) = 3.56-3.63 "
-            f"rad/s, not its damping."))
-        self.p()
-        self.img("baseline_delta2.png", "delta_2")
-        self.img("baseline_k2.png", "k_2")
+            f"rad/s, not its damping.",
+            ("baseline_delta2.png", "delta_2"),
+            ("baseline_k2.png", "k_2"))
         es, ef = self.log("smc")["max_abs_e_ctrl_mm"], self.log("fsmfc")["max_abs_e_ctrl_mm"]
-        self.p(self.claim(
+        self.para(
             es > ef,
             f"Figs. 15-16, phase portraits of the controller's error (measured z minus z_d) "
             f"with the sliding line of eq. (5), and for the F-SMFC also in the (int e, e') plane "
             f"where its surface of eq. (16) is a line. The SMC's error reaches "
             f"{es:.1f} mm after the corners and slides back along its line; the F-SMFC's "
-            f"({ef:.1f} mm at most) circles instead of converging."))
-        self.p()
-        self.img("baseline_phase_smc.png", "phase portrait SMC")
-        self.img("baseline_phase_fsmfc.png", "phase portrait F-SMFC")
+            f"({ef:.1f} mm at most) circles instead of converging.",
+            ("baseline_phase_smc.png", "phase portrait SMC"),
+            ("baseline_phase_fsmfc.png", "phase portrait F-SMFC"))
         self.p("Figs. 6-7, the membership functions of Table 3, the schedule they produce "
                "(with the logged samples of the run as points) and the F-SMFC command over "
                "(e, e') on a hold, after the PWM limits:")
@@ -682,16 +684,15 @@ class Renderer:
                  f"{pr[key]:.{d}f}", f"{dm[key]:.{d}f}"] for key, title, d in keys]
         self.table(["metric", "paper F-SMFC", "duav F-SMFC printed", "duav F-SMFC damped"], rows)
         b = {c: self.base(c) for c in study.CONTROLLERS}
-        self.p(self.claim(
+        self.para(
             pr == b["fsmfc"] and dm["time_saturated_s"] < 0.05 * 280.0
             and pr["time_saturated_s"] > 0.5 * 280.0,
             f"The printed column is the baseline's F-SMFC run, unchanged. The damped law touches "
             f"the PWM limits only at the corners of eq. (31), where z_d' jumps and the vehicle "
             f"needs about a second at full thrust to turn: {dm['time_saturated_s']:.1f} s of "
             f"280 s ({100 * dm['time_saturated_s'] / 280:.1f} %), against the printed law's "
-            f"{pr['time_saturated_s']:.0f} s."))
-        self.p()
-        self.p(self.claim(
+            f"{pr['time_saturated_s']:.0f} s.")
+        self.para(
             dm["rmse_mm"] < min(b["pid"]["rmse_mm"], b["smc"]["rmse_mm"])
             and dm["chattering_us"] < b["smc"]["chattering_us"]
             and dm["chattering_us"] < 0.2 * pr["chattering_us"]
@@ -704,8 +705,7 @@ class Renderer:
             f"{study.PAPER_TABLE4['fsmfc']} mm, and neither number was aimed at: with Table 3's "
             f"k_2 any Hurwitz surface tracks eq. (31) to well under a millimetre between the "
             f"corners, so the damped law's RMSE is no evidence about how the paper scored its "
-            f"F-SMFC."))
-        self.p()
+            f"F-SMFC.")
         self.p("Figs. 9-12 and 22 for both laws: tracking, the corners, the error and its running "
                "RMS, the control signal.")
         self.p()
@@ -714,15 +714,14 @@ class Renderer:
                           ("rms_error", "running RMS error"), ("control", "control signal")):
             self.img(f"damped_{stem}.png", alt)
         lg = self.log(fs, "damped")
-        self.p(self.claim(
+        self.para(
             lg["k2_max"] > lg["k2_min"] and lg["share_beyond_rule1"] < 0.05,
             f"Figs. 13-14: the damped law's schedule moves only at the corners, where |e| "
             f"passes 3 mm (max {lg['max_abs_e_ctrl_mm']:.1f} mm): k_2 from {lg['k2_min']:.4g} to "
             f"{lg['k2_max']:.4g}, the first rule left in {100 * lg['share_beyond_rule1']:.1f} % "
-            f"of the samples."))
-        self.p()
-        self.img("damped_delta2.png", "delta_2, printed and damped")
-        self.img("damped_k2.png", "k_2, printed and damped")
+            f"of the samples.",
+            ("damped_delta2.png", "delta_2, printed and damped"),
+            ("damped_k2.png", "k_2, printed and damped"))
         self.p("Fig. 16, the phase portraits: the printed law circles; the damped law's error "
                "returns to the origin after every corner along the slow eigenvector e' = -0.51 e "
                "of s^2 + lambda s + k_2 (poles -0.51 and -24.8 1/s), a stable node. In the right "
@@ -752,7 +751,7 @@ class Renderer:
         smc_t = self.log("smc", "prefilter")["rmse_vs_tracked_mm"]
         fs_t = self.log("fsmfc", "prefilter")["rmse_vs_tracked_mm"]
         pid_p = self.base("pid", "prefilter")["rmse_mm"]
-        self.p(self.claim(
+        self.para(
             smc_t < 0.05 and fs_t < 0.05 and not self.near(pid_p, "pid"),
             f"The last row is the key to this table. Against the reference they actually track, "
             f"the SMC and the F-SMFC are off by {smc_t:.4f} and {fs_t:.4f} mm RMS; a vehicle that "
@@ -761,8 +760,7 @@ class Renderer:
             f"reference, SMC and F-SMFC would be near 0; scored against eq. (31), they are at "
             f"the filter's {f4(pf)}. Neither is 14.2 or 11.3, and the PID lands "
             f"{pct(pid_p, study.PAPER_TABLE4['pid'])} from Table 4: this is why the committed "
-            f"configs do not use this reading."))
-        self.p()
+            f"configs do not use this reading.")
         self.p("Per segment:")
         self.p()
         self.segment_table("prefilter")
@@ -774,44 +772,40 @@ class Renderer:
         dev = self.log("pid", "prefilter")["hold_overshoot_mm"]
         others = (self.log("smc", "prefilter")["hold_overshoot_mm"]
                   + self.log("fsmfc", "prefilter")["hold_overshoot_mm"])
-        self.p(self.claim(
+        self.para(
             len(dev) == 4 and min(dev) > 5.0 and max(others) < 0.5,
             f"At the corners the SMC and the F-SMFC lie on the dotted prefiltered reference and "
             f"arrive at each hold without overshoot (at most {max(others):.2f} mm); the PID lags "
             f"on the ramps and overshoots the four holds by "
-            f"{', '.join(f'{v:.1f}' for v in dev)} mm."))
-        self.p()
-        self.img("prefilter_corners.png", "prefilter: corners")
+            f"{', '.join(f'{v:.1f}' for v in dev)} mm.",
+            ("prefilter_corners.png", "prefilter: corners"))
         ev = self.base("smc", "prefilter")["counters"].get("integrator_root_events", 0)
         ev_b = self.base("smc")["counters"].get("integrator_root_events", 0)
-        self.p(self.claim(
+        self.para(
             ev > 100 * max(ev_b, 1),
             f"The control signal: the SMC tracks to micrometres, so its relay switches around "
             f"the vehicle's friction at almost every sample of the holds, and the vehicle sticks "
             f"and slips ({ev} friction events in the run, against {ev_b} without the filter); "
             f"the F-SMFC stays in its linear range "
-            f"({self.base('fsmfc', 'prefilter')['time_saturated_s']:.1f} s saturated)."))
-        self.p()
-        self.img("prefilter_control.png", "prefilter: control signal")
+            f"({self.base('fsmfc', 'prefilter')['time_saturated_s']:.1f} s saturated).",
+            ("prefilter_control.png", "prefilter: control signal"))
         lg = self.log("fsmfc", "prefilter")
-        self.p(self.claim(
+        self.para(
             lg["max_abs_e_ctrl_mm"] < 3.0 and lg["share_beyond_rule1"] == 0.0,
             f"The F-SMFC's error against its tracked reference never exceeds "
             f"{lg['max_abs_e_ctrl_mm']:.3f} mm, inside the left shoulder of the first membership "
             f"function, so the scheduler never leaves its first rule: k_2 = {lg['k2_min']:g} and "
             f"delta_2 = {lg['delta2_min']:g} throughout, unlike the paper's Figs. 13-14, where "
-            f"both move."))
-        self.p()
-        self.img("prefilter_k2.png", "prefilter: k_2")
+            f"both move.",
+            ("prefilter_k2.png", "prefilter: k_2"))
         es = self.log("smc", "prefilter")["max_abs_e_ctrl_mm"]
         ef = lg["max_abs_e_ctrl_mm"]
-        self.p(self.claim(
+        self.para(
             es < 0.1 and ef < 0.1,
             f"Phase portraits (error against the tracked reference): the errors stay below "
-            f"{1000 * es:.0f} um (SMC) and {1000 * ef:.0f} um (F-SMFC)."))
-        self.p()
-        self.img("prefilter_phase_smc.png", "prefilter: SMC phase portrait")
-        self.img("prefilter_phase_fsmfc.png", "prefilter: F-SMFC phase portrait")
+            f"{1000 * es:.0f} um (SMC) and {1000 * ef:.0f} um (F-SMFC).",
+            ("prefilter_phase_smc.png", "prefilter: SMC phase portrait"),
+            ("prefilter_phase_fsmfc.png", "prefilter: F-SMFC phase portrait"))
 
     def sweeps(self) -> None:
         self.p("## What moves each number")
@@ -845,15 +839,14 @@ class Renderer:
         fs10 = self.rec("sample_time_prefilter", "10", "fsmfc")
         fs_sat = [self.rec("sample_time", v, "fsmfc")["time_saturated_s"]
                   for v in study.SAMPLE_TIMES_MS]
-        self.p(self.claim(
+        self.para(
             all(spread(sw, c) < 0.1 for sw in ("sample_time", "sample_time_prefilter")
                 for c in ("pid", "smc")),
             f"PID and SMC do not depend on the sample time (spread below 0.1 mm over two "
             f"decades, with or without the filter): their closed loops are slow (PID poles at "
             f"23-26 s, SMC surface 7.9 s) next to any of these samples. So the sample time cannot "
-            f"explain their distance from Table 4."))
-        self.p()
-        self.p(self.claim(
+            f"explain their distance from Table 4.")
+        self.para(
             min(fs_sat) > 100.0 and spread("sample_time_prefilter", "fsmfc",
                                            study.SAMPLE_TIMES_MS[:5]) < 0.01
             and fs10["time_saturated_s"] > 10.0,
@@ -863,8 +856,7 @@ class Renderer:
             f"the prefilter it is at the filter's RMSE up to 2 ms; at 10 ms it starts to break "
             f"({f4(fs10['rmse_mm'])} mm, {fs10['time_saturated_s']:.0f} s saturated): sampled "
             f"with zero-order hold, its undamped loop grows by |lambda| = sqrt(1 + k_2 T^2 / 2) "
-            f"per sample, e-folding in 32 s at 10 ms against 316 s at 1 ms."))
-        self.p()
+            f"per sample, e-folding in 32 s at 10 ms against 316 s at 1 ms.")
 
     def lag(self) -> None:
         self.p("### Where the 1/(s+1) sits")
@@ -872,7 +864,7 @@ class Renderer:
         self.sweep_table("lag", "placement")
         act = self.rec("lag", "actuator", "fsmfc")
         sen = self.rec("lag", "sensor", "fsmfc")
-        self.p(self.claim(
+        self.para(
             act["rmse_mm"] > 100 and sen["rmse_mm"] > 100,
             f"Inside the loop (on the actuator or on the sensor) the filter destabilises the "
             f"F-SMFC ({f4(act['rmse_mm'])} and {f4(sen['rmse_mm'])} mm against eq. (31), "
@@ -880,13 +872,12 @@ class Renderer:
             f"s^2 (s + 1) + k_2 has the right-half-plane roots 0.858 +- 1.981j, an e-folding "
             f"time of 1.2 s (docs/controllers.md). The paper's Figs. 9-16 show a tracking "
             f"F-SMFC, so its filter cannot have been in the loop with this law, whatever eq. "
-            f"(30)'s initial tau_u suggests."))
-        self.p()
+            f"(30)'s initial tau_u suggests.")
         pid = {p: self.rmse("lag", p, "pid") for p in self.PLACEMENTS}
         smc = {p: self.rmse("lag", p, "smc") for p in self.PLACEMENTS}
         t4 = study.PAPER_TABLE4
         near = self.placements_near_table4()
-        self.p(self.claim(
+        self.para(
             near == ["none"] and pid["none"] < t4["pid"] < pid["reference"] and pid["none"]
             < smc["none"] and smc["reference"] < pid["reference"],
             f"**This table, Table 4 included, is the evidence for the committed reading.** For "
@@ -899,8 +890,7 @@ class Renderer:
             f"the paper does (PID better than SMC; the prefilter reverses them). Had the paper "
             f"printed no Table 4, `reference`, under which all three of its laws track smoothly, "
             f"would have been as defensible a reading; the choice of `none` rests on the paper's "
-            f"results as much as on its text, and the F-SMFC pays for it with its limit cycle."))
-        self.p()
+            f"results as much as on its text, and the F-SMFC pays for it with its limit cycle.")
 
     def noise(self) -> None:
         self.p("### Sensing noise")
@@ -917,7 +907,7 @@ class Renderer:
         p01 = self.rec("noise", "0.1", "pid")
         s01 = self.rec("noise", "0.1", "smc")
         fs = [self.rmse("noise", v, "fsmfc") for v in values]
-        self.p(self.claim(
+        self.para(
             p01["time_saturated_s"] > 50 and s01["rmse_mm"] > 100 and max(fs) < 30.0,
             f"A backward difference at 1 ms turns 0.1 mm of noise into sqrt(2) x 0.1 / 0.001 = "
             f"141 mm/s of velocity noise. The PID multiplies it by K_D = 4.858 (690 us) and "
@@ -928,16 +918,14 @@ class Renderer:
             f"limit cycle, whose RMSE the noise moves up and down "
             f"({', '.join(f4(v) for v in fs)} mm) as erratically as the sample time does: it is "
             f"a relay already, and uses the velocity only inside its delta_2 term. Noise is "
-            f"therefore no route to Table 4: it moves the PID and the SMC away from it."))
-        self.p()
+            f"therefore no route to Table 4: it moves the PID and the SMC away from it.")
         pf1 = self.rec("noise_filtered", "1", "pid")
         sf1 = self.rec("noise_filtered", "1", "smc")
-        self.p(self.claim(
+        self.para(
             self.near(pf1["rmse_mm"], "pid") and not self.near(sf1["rmse_mm"], "smc"),
             f"The velocity filter keeps the PID near its noise-free value up to 1 mm of noise "
             f"({f4(pf1['rmse_mm'])} mm); the SMC, whose sign(sigma_1) switches on the filtered "
-            f"velocity too, still degrades ({f4(sf1['rmse_mm'])} mm at 1 mm)."))
-        self.p()
+            f"velocity too, still degrades ({f4(sf1['rmse_mm'])} mm at 1 mm).")
 
     def friction(self) -> None:
         self.p("### Coulomb friction")
@@ -957,24 +945,22 @@ class Renderer:
         sp50 = self.rmse("friction_prefilter", "0.005", "smc")
         sp0 = self.rmse("friction_prefilter", "0", "smc")
         fs = [self.rmse("friction", v, "fsmfc") for v in ("0", "0.0005", "0.005")]
-        self.p(self.claim(
+        self.para(
             p0 < p5 < p50 and self.rmse("friction", "0.05", "pid") > 300
             and all(self.rmse("friction", "0.05", c) > 300 for c in study.CONTROLLERS),
             f"Friction is the one open parameter the PID is sensitive to: {f4(p0)} mm without, "
             f"{f4(p5)} at 0.0005 N, {f4(p50)} at 0.005 N (stick-slip at every reversal of z'). "
             f"Above {lift:.4f} N no controller flies: static friction then exceeds the "
             f"b (2000 - 1580) + c = 9.92 mm/s^2 that full PWM gives, and the vehicle stays on "
-            f"the ground (RMSE = RMS of z_d = {f4(self.sc['rms_z_d_mm'])} mm)."))
-        self.p()
-        self.p(self.claim(
+            f"the ground (RMSE = RMS of z_d = {f4(self.sc['rms_z_d_mm'])} mm).")
+        self.para(
             s50 > 100 and s0 < 20 and abs(sp50 - sp0) < 0.1,
             f"Without the filter the SMC is not robust to friction: at 0.005 N it loses the "
             f"reference ({f4(s50)} mm, against {f4(s0)} without friction), although its model "
             f"compensates the same value; behind the prefilter the same friction costs it "
             f"{abs(sp50 - sp0):.4f} mm. The F-SMFC's RMSE moves erratically "
             f"({', '.join(f4(v) for v in fs)} mm for 0, 0.0005 and 0.005 N), as everything "
-            f"moves its limit cycle."))
-        self.p()
+            f"moves its limit cycle.")
 
     def readings(self) -> None:
         self.p("### The readings of eq. (9), eq. (24), the scheduler, the disturbance, "
@@ -999,17 +985,16 @@ class Renderer:
                    align=["---", "---", "---:", "---:", "---:"])
         ro = self.rec("eq9", "reference only", "smc")
         rp = self.rec("eq9_prefilter", "reference only", "smc")
-        self.p(self.claim(
+        self.para(
             ro["rmse_mm"] > 300 and rp["rmse_mm"] > 300,
             f"**Eq. (9) read literally** (1/b on z_d'' only) adds accelerations to "
             f"microseconds: the hover term becomes -c = 0.44 us instead of -c/b = 17.94 us and "
             f"the SMC cannot lift the vehicle ({f4(ro['rmse_mm'])} mm, {f4(rp['rmse_mm'])} behind "
-            f"the prefilter). The whole-law reading is the only one that flies."))
-        self.p()
+            f"the prefilter). The whole-law reading is the only one that flies.")
         d = self.rec("eq24", "direct", "fsmfc")
         lg = self.log("fsmfc", "direct")
         paper = study.PAPER_TABLE4["fsmfc"]
-        self.p(self.claim(
+        self.para(
             paper < d["rmse_mm"] < 1.2 * paper and lg["share_beyond_rule1"] > 0.5
             and d["time_saturated_s"] < 1.0 and min(lg["hold_overshoot_mm"]) > 5.0,
             f"**Eq. (24) read literally** (tau_v sent to the ESC as microseconds) gives "
@@ -1023,17 +1008,16 @@ class Renderer:
             f"overshoots the holds by {', '.join(f'{v:.1f}' for v in lg['hold_overshoot_mm'])} mm "
             f"(figures below). duav does not adopt it: eq. (18) and (23) derive the inverse "
             f"dynamics (docs/controllers.md), and the closeness to Table 4 is reported, not "
-            f"used."))
-        self.p()
-        self.img("direct_tracking.png", "F-SMFC with the direct mapping: tracking")
-        self.img("direct_error.png", "F-SMFC with the direct mapping: error")
-        self.img("direct_k2.png", "F-SMFC with the direct mapping: k_2")
+            f"used.",
+            ("direct_tracking.png", "F-SMFC with the direct mapping: tracking"),
+            ("direct_error.png", "F-SMFC with the direct mapping: error"),
+            ("direct_k2.png", "F-SMFC with the direct mapping: k_2"))
         fi = [self.rec("fuzzy_input", v, "fsmfc") for v in ("|e|", "e")]
         dm = {v: self.rec("delta_m", v, "fsmfc") for v, _ in
               next(s for s in study.SWEEPS if s.name == "delta_m").points}
         dm_same = dm["0.003, 0.003, 0.003"] == dm["0.003, 0.0035, 0.004"]
         dm_all4 = dm["0.004, 0.004, 0.004"]["rmse_mm"]
-        self.p(self.claim(
+        self.para(
             fi[0] == fi[1] and dm_same and dm_all4 != dm["0.003, 0.0035, 0.004"]["rmse_mm"]
             and self.log("fsmfc", "prefilter")["share_beyond_rule1"] == 0.0,
             f"**The fuzzy input and delta_M.** Reading the input as e instead of |e|, or "
@@ -1043,20 +1027,18 @@ class Renderer:
             f"0.004 gives {f4(dm_all4)} mm, because the limit cycle turns any change into "
             f"another trajectory. Behind the prefilter "
             f"the scheduler never leaves its first rule. delta_M, which the paper omits, is "
-            f"therefore not a reason for any difference from Table 4."))
-        self.p()
+            f"therefore not a reason for any difference from Table 4.")
         dist = {c: abs(self.rmse("disturbance", "none", c) - self.rmse("disturbance", "0.5 sin t", c))
                 for c in study.CONTROLLERS}
         vel = {c: abs(self.rmse("velocity", "true state", c)
                       - self.rmse("velocity", "backward difference", c))
                for c in study.CONTROLLERS}
-        self.p(self.claim(
+        self.para(
             max(dist["pid"], dist["smc"]) < 0.25 and max(vel["pid"], vel["smc"]) < 0.05,
             f"For the PID and the SMC, the disturbance of eq. (29) moves no RMSE by more than "
             f"{max(dist['pid'], dist['smc']):.2f} mm, and measuring the velocity exactly instead "
             f"of differencing z by no more than {max(vel['pid'], vel['smc']):.3f} mm. The "
-            f"F-SMFC's limit cycle moves by {dist['fsmfc']:.2f} and {vel['fsmfc']:.2f} mm."))
-        self.p()
+            f"F-SMFC's limit cycle moves by {dist['fsmfc']:.2f} and {vel['fsmfc']:.2f} mm.")
 
     def integrator(self) -> None:
         self.p("### Integrator")
@@ -1077,21 +1059,19 @@ class Renderer:
         fn = [self.rmse("integrator", v, "fsmfc") for v in methods]
         ev = self.rec("integrator_prefilter", "cvode", "smc")["counters"].get(
             "integrator_root_events", 0)
-        self.p(self.claim(
+        self.para(
             max(spread_p.values()) < 0.05 and max(spread_b.values()) < 0.05,
             "Every config integrates with CVODE. The integrators agree to "
             + ", ".join(f"{spread_b[c]:.1e} mm ({CONTROLLER_NAMES[c]})" for c in ("pid", "smc"))
             + " without the filter and to "
             + ", ".join(f"{spread_p[c]:.1e} mm ({CONTROLLER_NAMES[c]})" for c in study.CONTROLLERS)
             + f" behind it, where CVODE locates {ev} friction events in the SMC's run: no "
-              f"number above depends on how the plant is integrated, except the next."))
-        self.p()
-        self.p(self.claim(
+              f"number above depends on how the plant is integrated, except the next.")
+        self.para(
             span(fn) > 10 * max(max(spread_p.values()), 1e-6),
             f"Without the filter the F-SMFC's limit cycle is sensitive to everything, the "
             f"integrator included ({', '.join(f4(v) for v in fn)} mm for CVODE, RK4 and RK4 "
-            f"with 10 substeps): another sign that no digit of its RMSE there means anything."))
-        self.p()
+            f"with 10 substeps): another sign that no digit of its RMSE there means anything.")
 
     def conclusion(self) -> None:
         self.p("## Which numbers are reproduced, and why not")
