@@ -6,22 +6,17 @@ residuals over time and their distribution against the noise level the fit impli
 
 Reads OUT_DIR/identification.csv and OUT_DIR/identification.json.
 """
-import argparse
-import json
-import pathlib
-
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import figure_cli  # noqa: E402
+
 
 def load(out_dir):
-    out_dir = pathlib.Path(out_dir)
-    data = np.genfromtxt(out_dir / "identification.csv", delimiter=",", names=True)
-    summary = json.loads((out_dir / "identification.json").read_text())
-    return data, summary
+    return figure_cli.load(out_dir, "identification.csv", "identification.json")
 
 
 def estimate_text(summary):
@@ -94,17 +89,5 @@ def make_figure(data, summary):
     return fig
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out_dir")
-    parser.add_argument("--output", help="figure file (default OUT_DIR/identification.png)")
-    args = parser.parse_args()
-    data, summary = load(args.out_dir)
-    fig = make_figure(data, summary)
-    output = args.output or str(pathlib.Path(args.out_dir) / "identification.png")
-    fig.savefig(output, dpi=110)
-    print(output)
-
-
 if __name__ == "__main__":
-    main()
+    figure_cli.main(__doc__, load, make_figure, "identification.png")

@@ -6,22 +6,17 @@ squares), the tangent at the steepest point, and L and T marked.
 
 Reads OUT_DIR/step_response.csv and OUT_DIR/tune_zn.json.
 """
-import argparse
-import json
-import pathlib
-
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import figure_cli  # noqa: E402
+
 
 def load(out_dir):
-    out_dir = pathlib.Path(out_dir)
-    data = np.genfromtxt(out_dir / "step_response.csv", delimiter=",", names=True)
-    summary = json.loads((out_dir / "tune_zn.json").read_text())
-    return data, summary
+    return figure_cli.load(out_dir, "step_response.csv", "tune_zn.json")
 
 
 def make_figure(data, summary):
@@ -62,17 +57,5 @@ def make_figure(data, summary):
     return fig
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out_dir")
-    parser.add_argument("--output", help="figure file (default OUT_DIR/step_response.png)")
-    args = parser.parse_args()
-    data, summary = load(args.out_dir)
-    fig = make_figure(data, summary)
-    output = args.output or str(pathlib.Path(args.out_dir) / "step_response.png")
-    fig.savefig(output, dpi=110)
-    print(output)
-
-
 if __name__ == "__main__":
-    main()
+    figure_cli.main(__doc__, load, make_figure, "step_response.png")
