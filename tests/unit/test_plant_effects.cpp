@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <memory>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -49,7 +50,16 @@ void hold(Plant& plant, double pwm, double t_end_s, double dt_s) {
   for (int k = 1; k <= n; ++k) plant.advance_to(k == n ? t_end_s : t0 + k * dt_s, pwm);
 }
 
-class Effects : public ::testing::TestWithParam<IntegratorMethod> {};
+/// Each effect under each integrator (the parameter): start() makes the plant of p on it, at
+/// rest at z_mm with pwm_us applied.
+class Effects : public ::testing::TestWithParam<IntegratorMethod> {
+ protected:
+  std::unique_ptr<Plant> start(const PlantParams& p, double z_mm, double pwm_us) const {
+    auto plant = make_plant(p, Disturbance(), integrator(GetParam()));
+    plant->reset(at_rest(z_mm, pwm_us));
+    return plant;
+  }
+};
 
 INSTANTIATE_TEST_SUITE_P(Plant, Effects,
                          ::testing::Values(IntegratorMethod::kCvode, IntegratorMethod::kRk4),
@@ -68,8 +78,7 @@ TEST_P(Effects, DragGivesTheTerminalVelocity) {
   const double a0 = p.b_mm_s2_per_us * (pwm - kTau0) + p.c_mm_s2;
   const double k1 = 0.5, k2 = 0.01;
   const double w = (-k1 + std::sqrt(k1 * k1 - 4.0 * k2 * a0)) / (2.0 * k2);
-  auto plant = make_plant(p, Disturbance(), integrator(GetParam()));
-  plant->reset(at_rest(0.0, pwm));
+  auto plant = start(p, 0.0, pwm);
   hold(*plant, pwm, 40.0, 1e-3);  // time constant 1 / (k1 + 2 k2 w) = 1.2 s: 33 of them
   EXPECT_NEAR(plant->state().zdot_mm_s, -w, 1e-8 * w);
   EXPECT_GT(w, 1.0);
@@ -87,8 +96,7 @@ TEST_P(Effects, QuadraticThrustHoversAtItsRoot) {
   const double hover = hover_pwm_us(p, 1000.0, 2000.0);
   EXPECT_NEAR(hover, kTau0 + x, 1e-9);
   EXPECT_NEAR(thrust_accel_mm_s2(p, kTau0 + x), 0.0, 1e-12);
-  auto plant = make_plant(p, Disturbance(), integrator(GetParam()));
-  plant->reset(at_rest(500.0, hover));
+  auto plant = start(p, 500.0, hover);
   hold(*plant, hover, 10.0, 1e-3);
   EXPECT_NEAR(plant->state().z_mm, 500.0, 1e-8);
   plant->reset(at_rest(500.0, hover + 1.0));
@@ -104,8 +112,7 @@ TEST_P(Effects, MotorLagGivesTheFirstOrderStepResponse) {
   PlantParams p = free_params();
   const double Tm = 0.08, D = 100.0, p0 = kTau0;
   p.effects.motor_lag_time_constant_s = Tm;
-  auto plant = make_plant(p, Disturbance(), integrator(GetParam()));
-  plant->reset(at_rest(0.0, p0));
+  auto plant = start(p, 0.0, p0);
   const double b = p.b_mm_s2_per_us, c = p.c_mm_s2;
   for (int k = 1; k <= 500; ++k) {
     const double t = k * 1e-3;
@@ -126,8 +133,7 @@ TEST_P(Effects, MotorLagBehindThePapersActuatorLagIsTheTwoLagCascade) {
   p.lag.placement = LagPlacement::kActuator;
   p.effects.motor_lag_time_constant_s = 0.25;
   const double T = 1.0, Tm = 0.25, D = 50.0;
-  auto plant = make_plant(p, Disturbance(), integrator(GetParam()));
-  plant->reset(at_rest(0.0, kTau0));
+  auto plant = start(p, 0.0, kTau0);
   for (int k = 1; k <= 3000; ++k) {
     const double t = k * 1e-3;
     plant->advance_to(t, kTau0 + D);
@@ -154,8 +160,7 @@ TEST_P(Effects, GroundEffectShiftsTheEquilibriumHeight) {
   const double A = -100.0, g = kStandardGravity_mm_s2;
   const double h = 205.0 / (4.0 * std::sqrt(-A / g));
   const double z_eq = h - 200.0;
-  auto plant = make_plant(p, Disturbance(), integrator(GetParam()));
-  plant->reset(at_rest(z_eq + 20.0, pwm));
+  auto plant = start(p, z_eq + 20.0, pwm);
   hold(*plant, pwm, 40.0, 1e-3);
   EXPECT_NEAR(plant->state().z_mm, z_eq, 1e-6);
   EXPECT_NEAR(plant->state().zdot_mm_s, 0.0, 1e-6);
@@ -236,39 +241,49 @@ TEST(PlantEffectsConfig, EffectsAreOffByDefaultAndLoadWhenGiven) {
   EXPECT_DOUBLE_EQ(e.rotor_radius_mm, 205.0);  // Table 5: 410-mm duct
 }
 
-TEST(PlantEffectsConfig, UnknownEffectKeyNamesKeyAndLine) {
-  const ConfigError e = config_error(
-      "controller: {type: pid}\nplant:\n  effects:\n    drag: {linear_per_s: 0.1}\n"
-      "    motor_lga: {time_constant_s: 0.1}\n");
-  EXPECT_EQ(e.key(), "plant.effects.motor_lga");
-  EXPECT_EQ(e.line(), 5);
+/// A bad effects section, the key and line its ConfigError must name, and a word its message
+/// must hold (empty: only key and line are checked).
+struct BadEffects {
+  const char* name;
+  const char* yaml;
+  const char* key;
+  int line;
+  const char* says;
+};
+
+void PrintTo(const BadEffects& bad, std::ostream* os) {
+  *os << bad.name;
 }
 
-TEST(PlantEffectsConfig, NonMonotonicThrustTableNamesKeyAndLine) {
-  const ConfigError e = config_error(
-      "controller: {type: pid}\nplant:\n  effects:\n    thrust_map:\n      model: table\n"
-      "      pwm_us: [1000, 1500, 2000]\n      thrust_kgf: [0.5, 2.6, 2.4]\n");
-  EXPECT_EQ(e.key(), "plant.effects.thrust_map.thrust_kgf");
-  EXPECT_EQ(e.line(), 7);
-  EXPECT_NE(std::string(e.what()).find("monotonic"), std::string::npos);
+class PlantEffectsBadInput : public ::testing::TestWithParam<BadEffects> {};
+
+TEST_P(PlantEffectsBadInput, NamesKeyAndLine) {
+  const BadEffects& bad = GetParam();
+  const ConfigError e =
+      config_error(std::string("controller: {type: pid}\nplant:\n  effects:\n") + bad.yaml);
+  EXPECT_EQ(e.key(), bad.key);
+  EXPECT_EQ(e.line(), bad.line);
+  EXPECT_NE(std::string(e.what()).find(bad.says), std::string::npos) << e.what();
 }
 
-TEST(PlantEffectsConfig, NegativeTimeConstantNamesKeyAndLine) {
-  const ConfigError e = config_error(
-      "controller: {type: pid}\nplant:\n  effects:\n    motor_lag:\n      time_constant_s: -0.1\n");
-  EXPECT_EQ(e.key(), "plant.effects.motor_lag.time_constant_s");
-  EXPECT_EQ(e.line(), 5);
-}
-
-TEST(PlantEffectsConfig, PolynomialWithoutHoverNamesKeyAndLine) {
-  // a0 > 0 and rising: the vehicle climbs at every PWM of the range, there is no hover.
-  const ConfigError e = config_error(
-      "controller: {type: pid}\nplant:\n  effects:\n    thrust_map:\n      model: polynomial\n"
-      "      coefficients: [5.0, 0.002, 1.0e-5]\n");
-  EXPECT_EQ(e.key(), "plant.effects.thrust_map");
-  EXPECT_EQ(e.line(), 4);
-  EXPECT_NE(std::string(e.what()).find("hover"), std::string::npos);
-}
+INSTANTIATE_TEST_SUITE_P(
+    PlantEffectsConfig, PlantEffectsBadInput,
+    ::testing::Values(
+        BadEffects{"UnknownEffectKey",
+                   "    drag: {linear_per_s: 0.1}\n    motor_lga: {time_constant_s: 0.1}\n",
+                   "plant.effects.motor_lga", 5, ""},
+        BadEffects{"NonMonotonicThrustTable",
+                   "    thrust_map:\n      model: table\n      pwm_us: [1000, 1500, 2000]\n"
+                   "      thrust_kgf: [0.5, 2.6, 2.4]\n",
+                   "plant.effects.thrust_map.thrust_kgf", 7, "monotonic"},
+        BadEffects{"NegativeTimeConstant", "    motor_lag:\n      time_constant_s: -0.1\n",
+                   "plant.effects.motor_lag.time_constant_s", 5, ""},
+        // a0 > 0 and rising: the vehicle climbs at every PWM of the range, there is no hover.
+        BadEffects{"PolynomialWithoutHover",
+                   "    thrust_map:\n      model: polynomial\n"
+                   "      coefficients: [5.0, 0.002, 1.0e-5]\n",
+                   "plant.effects.thrust_map", 4, "hover"}),
+    [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace
 }  // namespace duav
