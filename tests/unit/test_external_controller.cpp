@@ -83,6 +83,13 @@ class ScriptedLink final : public ControllerLink {
   std::deque<Queued> queue_;
 };
 
+/// No answer at all: the request is lost, or the controller is gone.
+Answer silence() {
+  Answer a;
+  a.silent = true;
+  return a;
+}
+
 Answer reply(std::int64_t tick, double tau_u_us, std::int64_t latency_ns = 100'000) {
   Answer a;
   a.latency_ns = latency_ns;
@@ -122,11 +129,23 @@ std::int64_t counter(const Counters& c, const std::string& name) {
   return -1;
 }
 
+/// The scripted link's shared state and the controller's log. make() builds the controller of
+/// params(timing) on the link; start() also resets it, which pings the link (tick -1).
 struct Fixture {
   ScriptedLink::Shared shared;
   std::ostringstream log;
-  std::unique_ptr<Controller> make(const ExternalControllerParams& p) {
-    return make_external_controller(p, std::make_unique<ScriptedLink>(shared), log);
+  std::unique_ptr<Controller> make(ExternalControllerParams::Timing timing) {
+    return make_external_controller(params(timing), std::make_unique<ScriptedLink>(shared), log);
+  }
+  std::unique_ptr<Controller> start(ExternalControllerParams::Timing timing) {
+    auto c = make(timing);
+    c->reset();
+    return c;
+  }
+  /// How many times tick was sent (the first send and the resends).
+  std::ptrdiff_t sends_of(std::int64_t tick) const {
+    return std::count_if(shared.sent.begin(), shared.sent.end(),
+                         [tick](const ControllerRequest& s) { return s.tick == tick; });
   }
 };
 
@@ -136,8 +155,7 @@ TEST(ExternalController, LockstepAppliesEachTicksReplyAndCarriesTheInputs) {
   f.shared.respond = [](const ControllerRequest& r) {
     return reply(r.tick, 3.0 * r.tick, 200'000);
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kLockstep));
-  c->reset();  // the ping
+  auto c = f.start(ExternalControllerParams::Timing::kLockstep);  // the ping
   ASSERT_EQ(f.shared.sent.size(), 1u);
   EXPECT_EQ(f.shared.sent[0].tick, -1);
   for (std::int64_t k = 0; k < 5; ++k) {
@@ -166,16 +184,10 @@ TEST(ExternalController, LockstepWaitsForASlowControllerResendingEvery50ms) {
   Fixture f;
   // The reply to the first send of tick 0 is lost; each send is answered 0.12 s later.
   f.shared.respond = [&](const ControllerRequest& r) {
-    if (r.tick == 0 && std::count_if(f.shared.sent.begin(), f.shared.sent.end(),
-                                     [](const ControllerRequest& s) { return s.tick == 0; }) == 1) {
-      Answer a;
-      a.silent = true;
-      return a;
-    }
+    if (r.tick == 0 && f.sends_of(0) == 1) return silence();
     return reply(r.tick, 7.0, 120 * kMs);
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kLockstep));
-  c->reset();
+  auto c = f.start(ExternalControllerParams::Timing::kLockstep);
   const std::int64_t t0 = f.shared.now_ns;
   EXPECT_EQ(t0, 120 * kMs);  // the ping: sends at 0 and 50 and 100 ms, the first answer at 120
   EXPECT_EQ(c->update(input_at(0)), 7.0);
@@ -190,15 +202,10 @@ TEST(ExternalController, LockstepWaitsForASlowControllerResendingEvery50ms) {
 TEST(ExternalController, LockstepEndsTheRunWhenNoReplyComesWithinTheTimeout) {
   Fixture f;
   f.shared.respond = [](const ControllerRequest& r) {
-    if (r.tick == 2) {
-      Answer a;
-      a.silent = true;
-      return a;
-    }
+    if (r.tick == 2) return silence();
     return reply(r.tick, 1.0);
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kLockstep));
-  c->reset();
+  auto c = f.start(ExternalControllerParams::Timing::kLockstep);
   c->update(input_at(0));
   c->update(input_at(1));
   const std::int64_t before = f.shared.now_ns;
@@ -211,9 +218,7 @@ TEST(ExternalController, LockstepEndsTheRunWhenNoReplyComesWithinTheTimeout) {
   }
   EXPECT_EQ(f.shared.now_ns - before, 1000 * kMs);  // exactly timeout_s
   // Sent at 0, 50, ..., 950 ms: 20 times.
-  EXPECT_EQ(std::count_if(f.shared.sent.begin(), f.shared.sent.end(),
-                          [](const ControllerRequest& s) { return s.tick == 2; }),
-            20);
+  EXPECT_EQ(f.sends_of(2), 20);
 }
 
 TEST(ExternalController, AStartedControllerThatExitsEndsLockstepAtOnce) {
@@ -221,14 +226,11 @@ TEST(ExternalController, AStartedControllerThatExitsEndsLockstepAtOnce) {
   f.shared.respond = [&](const ControllerRequest& r) {
     if (r.tick == 1) {
       f.shared.peer_failure = "the controller process (pid 1) exited with status 3";
-      Answer a;
-      a.silent = true;
-      return a;
+      return silence();
     }
     return reply(r.tick, 1.0);
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kLockstep));
-  c->reset();
+  auto c = f.start(ExternalControllerParams::Timing::kLockstep);
   c->update(input_at(0));
   const std::int64_t before = f.shared.now_ns;
   EXPECT_THROW(c->update(input_at(1)), Error);
@@ -237,12 +239,8 @@ TEST(ExternalController, AStartedControllerThatExitsEndsLockstepAtOnce) {
 
 TEST(ExternalController, NoAnswerToThePingIsAnErrorBeforeTheRun) {
   Fixture f;
-  f.shared.respond = [](const ControllerRequest&) {
-    Answer a;
-    a.silent = true;
-    return a;
-  };
-  auto c = f.make(params(ExternalControllerParams::Timing::kDeadline));
+  f.shared.respond = [](const ControllerRequest&) { return silence(); };
+  auto c = f.make(ExternalControllerParams::Timing::kDeadline);
   EXPECT_THROW(c->reset(), Error);
   EXPECT_EQ(f.shared.now_ns, 1000 * kMs);
 }
@@ -253,8 +251,7 @@ TEST(ExternalController, DeadlineHoldsTheAppliedCommandThenFaults) {
   f.shared.respond = [](const ControllerRequest& r) {
     return reply(r.tick, 10.0 + r.tick, r.tick >= 2 ? 700'000 : 100'000);
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kDeadline));
-  c->reset();
+  auto c = f.start(ExternalControllerParams::Timing::kDeadline);
   EXPECT_EQ(c->update(input_at(0)), 10.0);
   c->on_applied(10.0);
   EXPECT_EQ(c->update(input_at(1)), 11.0);
@@ -279,15 +276,10 @@ TEST(ExternalController, DeadlineHoldsTheAppliedCommandThenFaults) {
 TEST(ExternalController, AValidReplyEndsTheRunOfMisses) {
   Fixture f;
   f.shared.respond = [](const ControllerRequest& r) {
-    if (r.tick == 1 || r.tick == 2 || r.tick == 3 || r.tick == 5) {
-      Answer a;
-      a.silent = true;
-      return a;
-    }
+    if (r.tick == 1 || r.tick == 2 || r.tick == 3 || r.tick == 5) return silence();
     return reply(r.tick, 5.0);
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kDeadline));
-  c->reset();
+  auto c = f.start(ExternalControllerParams::Timing::kDeadline);
   for (std::int64_t k = 0; k < 8; ++k) {
     c->update(input_at(k));
     c->on_applied(5.0);
@@ -317,8 +309,7 @@ TEST(ExternalController, BadRepliesAreCountedAndNeverApplied) {
         return reply(r.tick, 20.0);
     }
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kDeadline));
-  c->reset();
+  auto c = f.start(ExternalControllerParams::Timing::kDeadline);
   EXPECT_EQ(c->update(input_at(0)), 20.0);
   c->on_applied(20.0);
   // Every bad reply is a miss: ticks 1-5 hold tick 0's applied command; the fourth in a row
@@ -343,8 +334,7 @@ TEST(ExternalController, LockstepRejectsABadReplyWithoutWaitingForAnother) {
   f.shared.respond = [](const ControllerRequest& r) {
     return reply(r.tick, r.tick == 1 ? kNaN : 4.0);
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kLockstep));
-  c->reset();
+  auto c = f.start(ExternalControllerParams::Timing::kLockstep);
   c->update(input_at(0));
   c->on_applied(4.0);
   const std::int64_t start = f.shared.now_ns;
@@ -357,15 +347,10 @@ TEST(ExternalController, LockstepRejectsABadReplyWithoutWaitingForAnother) {
 TEST(ExternalController, BeforeAnyReplyAMissHoldsTheEscMinimum) {
   Fixture f;
   f.shared.respond = [](const ControllerRequest& r) {
-    if (r.tick >= 0) {
-      Answer a;
-      a.silent = true;
-      return a;
-    }
+    if (r.tick >= 0) return silence();
     return reply(r.tick, 0.0);
   };
-  auto c = f.make(params(ExternalControllerParams::Timing::kDeadline));
-  c->reset();
+  auto c = f.start(ExternalControllerParams::Timing::kDeadline);
   EXPECT_EQ(c->update(input_at(0)), -580.0);  // initial_hold_tau_u_us
 }
 
@@ -413,6 +398,13 @@ RunSummary fly(const ExperimentConfig& cfg, Controller& controller, CommandLog* 
   return exp.run(RunInfo{}).summary;
 }
 
+/// sim_pid.yaml holding 100 mm for duration_s, on RK4.
+ExperimentConfig pid_hover(int duration_s) {
+  return load_config(kConfigs + "sim_pid.yaml",
+                     {"run.duration_s=" + std::to_string(duration_s), "reference.type=hold",
+                      "reference.z_mm=100", "integrator.method=rk4"});
+}
+
 // The wire carries enough for the built-in PID's conditional anti-windup: with the ESC capped at
 // 1650 us the command saturates for seconds, and the remote PID still flies bit for bit the same.
 TEST(ExternalControllerLoop, TheRemotePidReproducesTheBuiltInOneExactlyThroughSaturation) {
@@ -427,7 +419,7 @@ TEST(ExternalControllerLoop, TheRemotePidReproducesTheBuiltInOneExactlyThroughSa
   Fixture f;
   auto pid = make_controller(cfg.controller);
   f.shared.respond = [&](const ControllerRequest& r) { return remote_pid(*pid, r); };
-  auto external = f.make(params(ExternalControllerParams::Timing::kLockstep));
+  auto external = f.make(ExternalControllerParams::Timing::kLockstep);
   const RunSummary b = fly(cfg, *external);
   EXPECT_EQ(b.outcome, "completed");
   EXPECT_EQ(b.overall.rmse_mm, a.overall.rmse_mm);
@@ -439,22 +431,16 @@ TEST(ExternalControllerLoop, TheRemotePidReproducesTheBuiltInOneExactlyThroughSa
 // command for hold_ticks ticks, then lands through the failsafe; a bad reply never reaches the
 // actuator.
 TEST(ExternalControllerLoop, AControllerThatStopsAnsweringIsHeldThenLandedInFailsafe) {
-  const ExperimentConfig cfg = load_config(
-      kConfigs + "sim_pid.yaml",
-      {"run.duration_s=10", "reference.type=hold", "reference.z_mm=100", "integrator.method=rk4"});
+  const ExperimentConfig cfg = pid_hover(10);
   Fixture f;
   auto pid = make_controller(cfg.controller);
   f.shared.respond = [&](const ControllerRequest& r) {
     if (r.tick == 1000) return reply(r.tick, 5.0e4);  // out of range: rejected
     if (r.tick == 1001) return reply(r.tick, kNaN);   // rejected
-    if (r.tick >= 3000) {
-      Answer a;
-      a.silent = true;  // the controller is gone
-      return a;
-    }
+    if (r.tick >= 3000) return silence();             // the controller is gone
     return remote_pid(*pid, r);
   };
-  auto external = f.make(params(ExternalControllerParams::Timing::kDeadline));
+  auto external = f.make(ExternalControllerParams::Timing::kDeadline);
   CommandLog log;
   const RunSummary s = fly(cfg, *external, &log);
   EXPECT_EQ(s.outcome.rfind("aborted: external controller: no valid reply for 4 consecutive", 0),
@@ -488,25 +474,19 @@ struct StatusLog {
 // Every status_t carries the external controller's counts at its phase change (issue 17): a user
 // watching DUAV_STATUS sees the misses that led to the failsafe, as summary.json counts them.
 TEST(ExternalControllerLoop, StatusCarriesTheMissedLateAndRejectedCountsAtEachPhaseChange) {
-  const ExperimentConfig cfg = load_config(
-      kConfigs + "sim_pid.yaml",
-      {"run.duration_s=5", "reference.type=hold", "reference.z_mm=100", "integrator.method=rk4"});
+  const ExperimentConfig cfg = pid_hover(5);
   Fixture f;
   auto pid = make_controller(cfg.controller);
   f.shared.respond = [&](const ControllerRequest& r) {
     if (r.tick == 1000) return reply(r.tick, 5.0e4);  // out of range: rejected, a miss
-    if (r.tick >= 2000) {
-      Answer a;
-      a.silent = true;  // the controller is gone
-      return a;
-    }
+    if (r.tick >= 2000) return silence();             // the controller is gone
     Answer a = remote_pid(*pid, r);
     // 0.7 ms after its publish, past the 0.5 ms deadline: a miss, and a late reply once it
     // arrives (during tick 1504's wait, after the replies of ticks 1501-1504 at 0.05 ms each).
     if (r.tick == 1500) a.latency_ns = 700'000;
     return a;
   };
-  auto external = f.make(params(ExternalControllerParams::Timing::kDeadline));
+  auto external = f.make(ExternalControllerParams::Timing::kDeadline);
 
   lcm::LCM bus("memq://");
   ASSERT_TRUE(bus.good());
