@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 #include <stdexcept>
+#include <vector>
 
 #include "duav/controller.hpp"
 
@@ -313,6 +314,17 @@ TEST(Fsmfc, RejectsBadParameters) {
   EXPECT_THROW(make_fsmfc(p), std::invalid_argument);
 }
 
+/// Three membership functions' breakpoints in the order Table 3 prints them: L's left and peak,
+/// M's left, L's right, M's peak, H's left, M's right, H's peak and right.
+std::vector<double> table3_order(const std::vector<TriangularMf>& m) {
+  if (m.size() != 3) {
+    ADD_FAILURE() << m.size() << " membership functions, not 3";
+    return {};
+  }
+  return {m[0].left, m[0].peak,  m[1].left, m[0].right, m[1].peak,
+          m[2].left, m[1].right, m[2].peak, m[2].right};
+}
+
 TEST(PaperFsmfcParams, AreTable3) {
   const FsmfcParams p = paper_fsmfc_params();
   EXPECT_EQ(p.xi2_mm_s, 360.0);
@@ -320,29 +332,11 @@ TEST(PaperFsmfcParams, AreTable3) {
   EXPECT_EQ(p.k2_max, 13.2);
   EXPECT_EQ(p.delta2_min, 0.003);
   EXPECT_EQ(p.delta2_max, 0.004);
-  ASSERT_EQ(p.k_schedule.inputs.size(), 3u);
-  // e_L1..e_H3 of Table 3 in printed order: 0 3 5 8 10 14 20 20 50.
-  const auto& k = p.k_schedule.inputs;
-  EXPECT_EQ(k[0].left, 0);
-  EXPECT_EQ(k[0].peak, 3);
-  EXPECT_EQ(k[1].left, 5);
-  EXPECT_EQ(k[0].right, 8);
-  EXPECT_EQ(k[1].peak, 10);
-  EXPECT_EQ(k[2].left, 14);
-  EXPECT_EQ(k[1].right, 20);
-  EXPECT_EQ(k[2].peak, 20);
-  EXPECT_EQ(k[2].right, 50);
-  // e_L*1..e_H*3: 0 3 4 10 10 14 16 20 50.
-  const auto& d = p.delta_schedule.inputs;
-  EXPECT_EQ(d[0].left, 0);
-  EXPECT_EQ(d[0].peak, 3);
-  EXPECT_EQ(d[1].left, 4);
-  EXPECT_EQ(d[0].right, 10);
-  EXPECT_EQ(d[1].peak, 10);
-  EXPECT_EQ(d[2].left, 14);
-  EXPECT_EQ(d[1].right, 16);
-  EXPECT_EQ(d[2].peak, 20);
-  EXPECT_EQ(d[2].right, 50);
+  // e_L1..e_H3 and e_L*1..e_H*3 of Table 3, as printed.
+  EXPECT_EQ(table3_order(p.k_schedule.inputs),
+            (std::vector<double>{0, 3, 5, 8, 10, 14, 20, 20, 50}));
+  EXPECT_EQ(table3_order(p.delta_schedule.inputs),
+            (std::vector<double>{0, 3, 4, 10, 10, 14, 16, 20, 50}));
   EXPECT_EQ(p.k_schedule.outputs, (std::vector<double>{12.65, 12.92, 13.15}));
   EXPECT_EQ(p.delta_schedule.outputs, (std::vector<double>{0.003, 0.0035, 0.004}));
   EXPECT_EQ(p.fuzzy_input, FuzzyInput::kAbsError);
