@@ -16,17 +16,13 @@ SOURCE_DIR = HERE.parents[2]
 SMALL = HERE / "small_sweep.yaml"
 SWEEPS = sorted((SOURCE_DIR / "configs" / "sweeps").glob("*.yaml"))
 sys.path.insert(0, str(SOURCE_DIR / "scripts"))
+sys.path.insert(0, str(HERE.parent))
+import processes  # noqa: E402
+from processes import without_wall_time  # noqa: E402
 
 
 def run(cmd, **kw):
-    return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, timeout=600, **kw)
-
-
-def without_wall_time(path):
-    doc = json.loads(path.read_text())
-    for r in doc["runs"]:
-        r.pop("wall_time_s")
-    return doc
+    return processes.run(cmd, timeout=600, **kw)
 
 
 def test_in_process_sweep_is_identical_on_one_and_two_threads(duav_run, tmp_path):

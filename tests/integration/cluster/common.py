@@ -2,17 +2,14 @@
 comparison of two sweep output folders (wall times aside)."""
 import json
 import pathlib
-import shutil
-import subprocess
+import sys
 
 HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+from processes import run, without_wall_time  # noqa: E402,F401  (run: the tests import it from here)
+
 SWEEP = HERE / "sweep24.yaml"
 RUNS = 24
-
-
-def run(cmd, **kw):
-    return subprocess.run([str(c) for c in cmd], capture_output=True, text=True,
-                          timeout=kw.pop("timeout", 300), **kw)
 
 
 def copy_sweep(tmp_path):
@@ -27,13 +24,6 @@ def in_process(duav_run, sweep, out):
     r = run([duav_run, "--sweep", sweep, "--threads", 2, "--output", out, "--quiet"])
     assert r.returncode == 0, r.stderr
     return out
-
-
-def without_wall_time(path):
-    doc = json.loads(path.read_text())
-    for r in doc["runs"]:
-        r.pop("wall_time_s")
-    return doc
 
 
 def assert_same_outputs(expected, actual):
