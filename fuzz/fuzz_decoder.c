@@ -1,6 +1,7 @@
 /* libFuzzer target for the protocol's receive path: the streaming decoder, the COBS decoder and
  * the device state machine, i.e. everything a byte from the serial line can reach on the host and
- * on the firmware. Built and run by fuzz/run.sh decoder (clang, -fsanitize=fuzzer,address,undefined).
+ * on the firmware. Built by fuzz/CMakeLists.txt (clang, -fsanitize=fuzzer,address,undefined) and
+ * run by fuzz/run.sh decoder.
  *
  * Besides memory and UB errors (the sanitizers), it checks the properties a crash-free decoder
  * could still violate:
