@@ -1,6 +1,7 @@
 // Identification mode (--identify [FILE]): flies the identification experiment (lift-off under a
 // light stabiliser, then a PRBS and/or steps in tau_u) in simulation or on the rig (--hw), fits
-// b, c and fbar_b of eq. (1)-(2) by least squares (duav/identification.hpp) and writes
+// b, c and fbar_b of eq. (1)-(2) and the rig-effect terms the file names by least squares
+// (duav/identification_fit.hpp), says which named terms the data cannot identify, and writes
 //   identification.json   estimates, standard errors, covariance, fit quality (and, in
 //                         simulation, the true values and z-scores)
 //   identification.csv    the data with the fitted z and the residual
@@ -118,6 +119,8 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   const bool figure = analysis::run_figure_script(
       "plot_identification.py", {out_dir, "--output", out_dir + "/identification.png"});
 
+  for (const RefusedTerm& t : fit.refused)
+    std::cerr << "duav_run: identification: " << t.reason << "\n";
   if (!common.quiet) {
     std::cout << "identification (" << fit.samples_used << " samples in " << fit.stretches.size()
               << " stretches; residual " << std::setprecision(4) << fit.residual_std_mm
@@ -143,6 +146,14 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
       print_estimate(std::cout, ("d cos " + w + "t").c_str(), d.cosine_mm_s2, "mm/s^2",
                      truth ? t(truth->disturbance[h].cosine_mm_s2.value) : std::nullopt);
     }
+    for (const TermEstimate& te : fit.terms) {
+      const std::optional<double> tv = truth ? true_term_value(*truth, te.name) : std::nullopt;
+      print_estimate(std::cout, te.name.c_str(), {te.value, te.std_error}, "", tv);
+      std::cout << "    " << term_key(te.term) << ": t = " << std::setprecision(3) << te.t_ratio()
+                << (te.significant() ? ", significant" : ", NOT significant")
+                << " at 5 % (|t| > 1.96); resolved to +- " << te.resolution_mm_s2
+                << " mm/s^2 of z''\n";
+    }
     if (is_rig) {
       // Late or stale ticks break the zero-order-hold timing the fit assumes.
       std::cout << "  rig:";
@@ -165,11 +176,14 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 const Mode kIdentifyMode{
     "identify",
     "identify",
-    "estimate b, c and fbar_b of eq. (1)-(2) from an experiment",
+    "estimate b, c, fbar_b of eq. (1)-(2) and named rig effects from an experiment",
     "--identify[=FILE] [--config FILE] [--hw DEVICE] [options]",
     "Flies the identification experiment (lift-off under a light stabiliser, then a PRBS "
     "and/or steps in tau_u), in simulation or on the rig with --hw, fits b, c and fbar_b of "
-    "eq. (1)-(2) by least squares and writes identification.json (estimates, standard errors, "
+    "eq. (1)-(2) and the rig-effect terms the file names (fit.terms: thrust_curvature, "
+    "drag_linear, drag_quadratic, ground_effect, motor_lag) by least squares, refuses with the "
+    "reason a named term the data cannot identify, and writes identification.json (estimates, "
+    "standard errors, "
     "covariance, fit quality; in simulation the true values too), identification.csv, "
     "plant_identified.yaml (a plant: section for configs) and identification.png into "
     "--output (default out/identify-<run.name>). --config replaces the experiment file's "

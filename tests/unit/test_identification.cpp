@@ -5,7 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <iostream>
 #include <random>
+#include <sstream>
+#include <stdexcept>
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
@@ -216,7 +220,7 @@ TEST(IdentificationFit, FixedFrictionFitsBAndC) {
   EXPECT_NEAR(r.b_mm_s2_per_us.value, 0.024674, 1e-11);
   EXPECT_NEAR(r.c_mm_s2.value, -0.442705, 1e-8);
   EXPECT_EQ(r.friction_accel_mm_s2.std_error, 0.0);
-  ASSERT_EQ(r.covariance.rows(), 3);
+  ASSERT_EQ(r.covariance.rows(), 3u);
   EXPECT_EQ(r.covariance(2, 2), 0.0);
   EXPECT_GT(r.covariance(0, 0), 0.0);
 }
@@ -290,10 +294,13 @@ struct ExperimentRun {
 };
 
 /// The identification experiment on the duav plant through the experiment loop.
-ExperimentRun run_plant_experiment(const std::string& disturbance_yaml,
-                                   const std::string& plant_effects = "") {
+ExperimentRun run_plant_experiment(
+    const std::string& disturbance_yaml, const std::string& plant_effects = "",
+    const std::function<void(IdentificationExperimentParams&)>& design = nullptr,
+    double sample_time_s = 0.002) {
   ExperimentRun out{parse_config(R"(
-run: {sample_time_s: 0.002, duration_s: 300, seed: 7}
+run: {sample_time_s: )" + std::to_string(sample_time_s) +
+                                     R"(, duration_s: 300, seed: 7}
 plant: {b_mm_s2_per_us: 0.0231, c_mm_s2: -0.47, friction_force_N: 0.0008, mass_kg: 2.39)" +
                                      plant_effects + R"(}
 noise: {std_mm: 0.5}
@@ -310,6 +317,7 @@ controller: {type: pid}
   e.stabiliser.setpoint_mm = 400.0;
   e.excitation.prbs = {20.0, 1.5, 9, 1};
   e.excitation.steps = {{0.0, 0.0}, {100.0, 8.0}, {180.0, -8.0}};
+  if (design) design(e);
 
   auto plant = make_plant(cfg.plant, Disturbance(cfg.disturbance), cfg.integrator);
   SimulatedProcess process(std::move(plant), cfg.initial, cfg.run.sample_time_s, cfg.noise,
@@ -377,7 +385,7 @@ TEST(IdentificationExperiment, FitsAKnownPeriodicDisturbanceAlongside) {
   expect_within(r.disturbance[0].sine_mm_s2, 0.5 * std::cos(0.6), 4, "A_sin");
   expect_within(r.disturbance[0].cosine_mm_s2, 0.5 * std::sin(0.6), 4, "A_cos");
   EXPECT_LT(r.disturbance[0].sine_mm_s2.std_error, 0.02);
-  EXPECT_EQ(r.covariance.rows(), 5);
+  EXPECT_EQ(r.covariance.rows(), 5u);
   EXPECT_EQ(r.parameter_names[3], "A_sin(1.000000 rad/s)");
   // Without the harmonic terms the same data fit worse, and b comes out biased: the
   // disturbance, 0.5 mm of position at 1 rad/s, is left in the residual and leaks into the
@@ -413,7 +421,7 @@ TEST(IdentificationExperiment, RecoversThrustCurvatureAndDragWithinTheirErrorBar
   expect_within({r.terms[1].value, r.terms[1].std_error}, k1, 4, "k_1");
   EXPECT_TRUE(r.terms[0].significant()) << r.terms[0].value << " +- " << r.terms[0].std_error;
   EXPECT_TRUE(r.terms[1].significant()) << r.terms[1].value << " +- " << r.terms[1].std_error;
-  EXPECT_EQ(r.covariance.rows(), 5);
+  EXPECT_EQ(r.covariance.rows(), 5u);
   const std::string yaml = identified_plant_yaml(r, 2.39, "test");
   const ExperimentConfig back = parse_config(yaml + "controller: {type: pid}\n", "identified", {});
   ASSERT_EQ(back.plant.effects.thrust.coefficients.size(), 3u) << yaml;
@@ -424,17 +432,164 @@ TEST(IdentificationExperiment, RecoversThrustCurvatureAndDragWithinTheirErrorBar
   EXPECT_GT(plain.residual_std_mm, r.residual_std_mm);
 }
 
-TEST(IdentificationFit, RefusesTheMotorLagWithAClearMessage) {
-  const auto data = simulate_exact(experiment_in_the_air(), 0.1, 1);
+std::string describe(const IdentificationResult& r) {
+  std::ostringstream os;
+  os << "b " << r.b_mm_s2_per_us.value << " +- " << r.b_mm_s2_per_us.std_error << ", c "
+     << r.c_mm_s2.value << " +- " << r.c_mm_s2.std_error << ", F " << r.friction_accel_mm_s2.value
+     << " +- " << r.friction_accel_mm_s2.std_error << ", residual " << r.residual_std_mm << ", GN "
+     << r.gauss_newton_iterations << "\n";
+  for (const TermEstimate& t : r.terms) {
+    os << "  " << t.name << " " << t.value << " +- " << t.std_error << " (resolution "
+       << t.resolution_mm_s2 << " mm/s^2)\n";
+  }
+  for (const RefusedTerm& t : r.refused) os << "  refused: " << t.reason << "\n";
+  return os.str();
+}
+
+/// Doublets of +-offset_us, each half `half_s` long, alternately up-first and down-first, every
+/// `period_s` (times relative to the excitation's start): fast excursions of the vehicle.
+std::vector<InputStep> doublets(double offset_us, double half_s, double period_s, double until_s) {
+  std::vector<InputStep> steps;
+  for (double t = 0.0, sign = 1.0; t + 2.0 * half_s < until_s; t += period_s, sign = -sign) {
+    steps.push_back({t + 1.0, sign * offset_us});
+    steps.push_back({t + 1.0 + half_s, -sign * offset_us});
+    steps.push_back({t + 1.0 + 2.0 * half_s, 0.0});
+  }
+  return steps;
+}
+
+const TermEstimate& term_named(const IdentificationResult& r, const std::string& name) {
+  const TermEstimate* t = r.term(name);
+  if (!t) throw std::runtime_error("no term " + name + "\n" + describe(r));
+  return *t;
+}
+
+void fast_sweeps(IdentificationExperimentParams& e) {
+  e.stabiliser.setpoint_mm = 500.0;
+  e.excitation.steps = doublets(250.0, 5.0, 25.0, 260.0);
+}
+
+/// Within `sigmas` standard errors of the truth, with a standard error small enough (a quarter of
+/// the true value) that an estimate of 0, a fit that missed the term, would fail.
+void expect_recovered(const TermEstimate& t, double truth, double sigmas = 4.0) {
+  EXPECT_LT(std::fabs(t.value - truth), sigmas * t.std_error)
+      << t.name << ": " << t.value << " +- " << t.std_error << ", true " << truth;
+  EXPECT_LT(t.std_error, 0.25 * std::fabs(truth)) << t.name;
+  EXPECT_TRUE(t.significant()) << t.name;
+}
+
+ExperimentConfig loads_back(const IdentificationResult& r) {
+  const std::string yaml = identified_plant_yaml(r, 2.39, "test");
+  return parse_config(yaml + "controller: {type: pid}\n", "identified", {});
+}
+
+bool refused(const IdentificationResult& r, FitParams::Term term, const std::string& words) {
+  for (const RefusedTerm& t : r.refused) {
+    if (t.term == term && t.reason.find(words) != std::string::npos) return true;
+  }
+  return false;
+}
+
+TEST(IdentificationExperiment, RecoversQuadraticDragWhenFastAndRefusesItWhenSlow) {
+  // Drag k_1 z' + k_2 z'|z'|. Under doublets of +-250 us the vehicle reaches about 30 mm/s and
+  // both coefficients are recovered; hovering at 400 mm under the light PRBS (a few mm/s) the
+  // data cannot fix k_2 (nor k_1) across the envelope, and both are refused with the reason.
+  const std::string effects = ", effects: {drag: {linear_per_s: 0.05, quadratic_per_mm: 1.0e-3}}";
+  FitParams fp;
+  fp.terms = {FitParams::Term::kDragLinear, FitParams::Term::kDragQuadratic};
+  const ExperimentRun fast = run_plant_experiment("disturbance: []\n", effects, fast_sweeps, 0.005);
+  const IdentificationResult r = fit_plant_model(fast.data, fp);
+  EXPECT_TRUE(r.refused.empty()) << describe(r);
+  expect_recovered(term_named(r, "linear_per_s"), 0.05);
+  expect_recovered(term_named(r, "quadratic_per_mm"), 1e-3);
+  expect_within(r.b_mm_s2_per_us, 0.0231, 4, "b");
+  expect_within(r.c_mm_s2, -0.47, 4, "c");
+  const ExperimentConfig back = loads_back(r);
+  EXPECT_NEAR(back.plant.effects.drag_quadratic_per_mm, term_named(r, "quadratic_per_mm").value,
+              1e-9);
+  EXPECT_NEAR(back.plant.effects.drag_linear_per_s, term_named(r, "linear_per_s").value, 1e-8);
+
+  const ExperimentRun slow =
+      run_plant_experiment("disturbance: []\n", effects + ", initial: {z_mm: 400}", nullptr, 0.005);
+  const IdentificationResult q = fit_plant_model(slow.data, fp);
+  EXPECT_TRUE(refused(q, FitParams::Term::kDragQuadratic,
+                      "drag_quadratic cannot be identified from these data: quadratic_per_mm = "))
+      << describe(q);
+  EXPECT_EQ(q.term("quadratic_per_mm"), nullptr);
+  EXPECT_NE(identified_plant_yaml(q, 2.39, "t").find("# REFUSED fit.terms: drag_quadratic"),
+            std::string::npos);
+}
+
+void low_heights(IdentificationExperimentParams& e) {
+  e.stabiliser.setpoint_mm = 600.0;
+  e.stabiliser.more_setpoints_mm = {350.0, 200.0, 100.0};
+  e.stabiliser.kp_us_per_mm = 2.0;
+  e.stabiliser.kd_us_s_per_mm = 20.0;
+  e.stabiliser.ki_us_per_mm_s = 0.2;
+  e.excitation.start_s = 30.0;
+}
+
+void one_height(IdentificationExperimentParams& e) {
+  low_heights(e);
+  e.stabiliser.more_setpoints_mm.clear();
+}
+
+TEST(IdentificationExperiment, RecoversTheGroundEffectAtLowHeightsAndRefusesItHigh) {
+  // G(z) = 1 / (1 - (R / 4 (z + h_0))^2) with R = 60 mm, h_0 = 400 mm: a thrust gain of 0.09 %
+  // (8.8 mm/s^2) at 100 mm, 0.02 % at 600 mm. Stepping through 600, 350, 200 and 100 mm the fit
+  // recovers R and h_0 by Gauss-Newton; holding 600 mm only (starting there, no lift-off), the
+  // data see a nearly constant G - 1 that c absorbs, and the term is refused; so is it on a
+  // plant without ground effect.
+  const std::string effects =
+      ", effects: {ground_effect: {rotor_radius_mm: 60, rotor_height_at_z0_mm: 400}}";
+  FitParams fp;
+  fp.terms = {FitParams::Term::kGroundEffect};
+  const ExperimentRun low = run_plant_experiment("disturbance: []\n", effects, low_heights, 0.005);
+  const IdentificationResult r = fit_plant_model(low.data, fp);
+  EXPECT_TRUE(r.refused.empty()) << describe(r);
+  EXPECT_GT(r.gauss_newton_iterations, 0);
+  expect_recovered(term_named(r, "rotor_radius_mm"), 60.0);
+  expect_recovered(term_named(r, "rotor_height_at_z0_mm"), 400.0);
+  expect_within(r.b_mm_s2_per_us, 0.0231, 4, "b");
+  expect_within(r.c_mm_s2, -0.47, 4, "c");
+  const ExperimentConfig back = loads_back(r);
+  EXPECT_TRUE(back.plant.effects.ground_effect);
+  EXPECT_NEAR(back.plant.effects.rotor_radius_mm, term_named(r, "rotor_radius_mm").value, 1e-6);
+
+  const ExperimentRun high = run_plant_experiment(
+      "disturbance: []\n", effects + ", initial: {z_mm: 600}", one_height, 0.005);
+  const IdentificationResult q = fit_plant_model(high.data, fp);
+  EXPECT_TRUE(refused(q, FitParams::Term::kGroundEffect,
+                      "ground_effect cannot be identified from these data: rotor_radius_mm = "))
+      << describe(q);
+  EXPECT_TRUE(q.terms.empty());
+  const ExperimentRun none = run_plant_experiment("disturbance: []\n", "", low_heights, 0.005);
+  EXPECT_TRUE(refused(fit_plant_model(none.data, fp), FitParams::Term::kGroundEffect,
+                      "ground_effect cannot be identified"));
+}
+
+TEST(IdentificationExperiment, RecoversAMotorLagAndRefusesOneTooShortToSee) {
+  // T_m p' = tau_u - p. With T_m = 50 ms the PRBS's 170 command flips delay the response enough
+  // for output error on z to recover it; with T_m = 5 ms the same experiment cannot tell the lag
+  // from none, and the term is refused (the decision is the data's: same name, same experiment).
   FitParams fp;
   fp.terms = {FitParams::Term::kMotorLag};
-  try {
-    fit_plant_model(data, fp);
-    ADD_FAILURE() << "the motor lag was fitted";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("motor_lag cannot be identified"), std::string::npos)
-        << e.what();
-  }
+  const ExperimentRun run = run_plant_experiment(
+      "disturbance: []\n", ", effects: {motor_lag: {time_constant_s: 0.05}}", nullptr, 0.005);
+  const IdentificationResult r = fit_plant_model(run.data, fp);
+  EXPECT_TRUE(r.refused.empty()) << describe(r);
+  expect_recovered(term_named(r, "time_constant_s"), 0.05);
+  expect_within(r.b_mm_s2_per_us, 0.0231, 4, "b");
+  EXPECT_NEAR(loads_back(r).plant.effects.motor_lag_time_constant_s,
+              term_named(r, "time_constant_s").value, 1e-9);
+
+  const ExperimentRun tiny = run_plant_experiment(
+      "disturbance: []\n", ", effects: {motor_lag: {time_constant_s: 0.005}}", nullptr, 0.005);
+  const IdentificationResult q = fit_plant_model(tiny.data, fp);
+  EXPECT_TRUE(refused(q, FitParams::Term::kMotorLag,
+                      "motor_lag cannot be identified from these data: time_constant_s = "))
+      << describe(q);
+  EXPECT_TRUE(q.terms.empty());
 }
 
 // ---- the experiment file ---------------------------------------------------------------------
@@ -473,6 +628,25 @@ fit: {friction: fixed, friction_force_N: 0.001}
       parse_identification_spec("fit: {terms: [thrust_curvature, drag_linear]}\n", "spec.yaml", ".")
           .fit.terms.size(),
       2u);
+  const IdentificationSpec all = parse_identification_spec(
+      "experiment: {stabiliser: {setpoint_mm: 600, more_setpoints_mm: [300, 100], ki_us_per_mm_s: "
+      "0.2}}\nfit: {terms: [drag_quadratic, ground_effect, motor_lag], term_resolution_mm_s2: 1}\n",
+      "spec.yaml", ".");
+  EXPECT_EQ(all.fit.terms, (std::vector<FitParams::Term>{FitParams::Term::kDragQuadratic,
+                                                         FitParams::Term::kGroundEffect,
+                                                         FitParams::Term::kMotorLag}));
+  EXPECT_EQ(all.fit.term_resolution_mm_s2, 1.0);
+  EXPECT_EQ(all.experiment.stabiliser.more_setpoints_mm, (std::vector<double>{300.0, 100.0}));
+  EXPECT_EQ(all.experiment.stabiliser.ki_us_per_mm_s, 0.2);
+  // 300 s less the 30-s lift shared by three setpoints: 90 s each, a 5-s ramp into the next.
+  const auto w = identification_waypoints(all.experiment, 0.0);
+  ASSERT_EQ(w.size(), 7u);
+  EXPECT_DOUBLE_EQ(w[2].t_s, 115.0);
+  EXPECT_DOUBLE_EQ(w[3].t_s, 120.0);
+  EXPECT_EQ(w[3].z_mm, 300.0);
+  EXPECT_EQ(w[6].z_mm, 100.0);
+  EXPECT_EQ(key_of("experiment: {stabiliser: {more_setpoints_mm: [100], transition_s: 200}}\n"),
+            "experiment.stabiliser.transition_s");
   EXPECT_EQ(key_of("experiment: {excitation: {steps: [[5, 1], [2, 1]]}}\n"),
             "experiment.excitation.steps");
   EXPECT_EQ(key_of("experiment: {prior: {b_mm_s2_per_us: 0.02}}\n"), "experiment.prior.c_mm_s2");

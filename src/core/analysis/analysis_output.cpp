@@ -82,6 +82,7 @@ TruePlant true_plant_of(const ExperimentConfig& config, const std::vector<double
   t.b_mm_s2_per_us = config.plant.b_mm_s2_per_us;
   t.c_mm_s2 = config.plant.c_mm_s2;
   t.friction_accel_mm_s2 = config.plant.friction_accel_mm_s2();
+  t.effects = config.plant.effects;
   for (double w : frequencies) {
     DisturbanceEstimate d;
     d.frequency_rad_s = w;
@@ -122,17 +123,32 @@ void write_identification_outputs(const std::string& dir, const IdentificationDa
   j["disturbance"] = dist;
   nlohmann::json terms = nlohmann::json::array();
   for (const TermEstimate& t : r.terms) {
-    terms.push_back({{"name", t.name},
+    nlohmann::json e{{"term", term_key(t.term)},
+                     {"name", t.name},
                      {"value", t.value},
                      {"std_error", t.std_error},
+                     {"resolution_mm_s2", t.resolution_mm_s2},
                      {"t_ratio", t.t_ratio()},
-                     {"significant_at_5_percent", t.significant()}});
+                     {"significant_at_5_percent", t.significant()}};
+    if (truth) {
+      if (const auto v = true_term_value(*truth, t.name)) {
+        e["true"] = *v;
+        e["z_score"] = t.std_error > 0.0 ? num((t.value - *v) / t.std_error) : nlohmann::json();
+      }
+    }
+    terms.push_back(e);
   }
   j["effect_terms"] = terms;
+  nlohmann::json refused = nlohmann::json::array();
+  for (const RefusedTerm& t : r.refused) {
+    refused.push_back({{"term", term_key(t.term)}, {"reason", t.reason}});
+  }
+  j["refused_terms"] = refused;
+  j["gauss_newton_iterations"] = r.gauss_newton_iterations;
   nlohmann::json cov = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < r.covariance.rows(); ++i) {
+  for (std::size_t i = 0; i < r.covariance.rows(); ++i) {
     nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index k = 0; k < r.covariance.cols(); ++k) row.push_back(r.covariance(i, k));
+    for (std::size_t k = 0; k < r.covariance.rows(); ++k) row.push_back(r.covariance(i, k));
     cov.push_back(row);
   }
   j["covariance"] = {{"parameters", r.parameter_names}, {"matrix", cov}};

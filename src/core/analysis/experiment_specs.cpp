@@ -2,18 +2,20 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "duav/config_reader.hpp"
 #include "duav/error.hpp"
-#include "duav/identification.hpp"
+#include "duav/identification_spec.hpp"
 #include "duav/tuning.hpp"
 
 namespace duav {
 
 namespace fs = std::filesystem;
+using Term = FitParams::Term;
 
 namespace {
 
@@ -66,10 +68,13 @@ StabiliserParams parse_stabiliser(ConfigSection s, StabiliserParams p) {
   p.setpoint_mm = s.number("setpoint_mm", p.setpoint_mm);
   p.lift_time_s = s.number("lift_time_s", p.lift_time_s, NumberRange::positive());
   p.kp_us_per_mm = s.number("kp_us_per_mm", p.kp_us_per_mm, NumberRange::non_negative());
+  p.ki_us_per_mm_s = s.number("ki_us_per_mm_s", p.ki_us_per_mm_s, NumberRange::non_negative());
   p.kd_us_s_per_mm = s.number("kd_us_s_per_mm", p.kd_us_s_per_mm, NumberRange::non_negative());
   p.velocity_filter_time_constant_s =
       s.number("velocity_filter_time_constant_s", p.velocity_filter_time_constant_s,
                NumberRange::non_negative());
+  p.more_setpoints_mm = s.numbers("more_setpoints_mm", p.more_setpoints_mm);
+  p.transition_s = s.number("transition_s", p.transition_s, NumberRange::positive());
   s.finish();
   return p;
 }
@@ -106,6 +111,15 @@ IdentificationSpec parse_identification_spec(const std::string& text, const std:
     x.stabiliser = parse_stabiliser(e.section("stabiliser"), x.stabiliser);
     if (!(x.stabiliser.lift_time_s < x.duration_s)) {
       e.fail("duration_s", "must be longer than stabiliser.lift_time_s");
+    }
+    if (!x.stabiliser.more_setpoints_mm.empty()) {
+      const double share = (x.duration_s - x.stabiliser.lift_time_s) /
+                           static_cast<double>(1 + x.stabiliser.more_setpoints_mm.size());
+      if (!(x.stabiliser.transition_s < share)) {
+        e.section("stabiliser")
+            .fail("transition_s", "must be shorter than each setpoint's share of the time (" +
+                                      std::to_string(share) + " s)");
+      }
     }
     ConfigSection ex = e.section("excitation");
     x.excitation.start_s = ex.number("start_s", x.excitation.start_s, NumberRange::non_negative());
@@ -165,21 +179,27 @@ IdentificationSpec parse_identification_spec(const std::string& text, const std:
     p.contact_margin_mm =
         f.number("contact_margin_mm", p.contact_margin_mm, NumberRange::non_negative());
     p.disturbance_frequencies_rad_s = f.numbers("disturbance_frequencies_rad_s", {});
+    p.term_resolution_mm_s2 =
+        f.number("term_resolution_mm_s2", p.term_resolution_mm_s2, NumberRange::positive());
+    p.envelope_speed_mm_s =
+        f.number("envelope_speed_mm_s", p.envelope_speed_mm_s, NumberRange::positive());
+    p.nonlinear_relative_std_error = f.number(
+        "nonlinear_relative_std_error", p.nonlinear_relative_std_error, NumberRange::positive());
     if (f.has("terms")) {
       YAML::Node terms = f.raw("terms");
       if (!terms.IsSequence()) f.fail("terms", "expected a list of rig-effect terms");
+      const Term all[] = {Term::kThrustCurvature, Term::kDragLinear, Term::kDragQuadratic,
+                          Term::kGroundEffect, Term::kMotorLag};
       for (const YAML::Node& t : terms) {
         const std::string name = t.IsScalar() ? t.Scalar() : std::string();
-        if (name == "thrust_curvature") {
-          p.terms.push_back(FitParams::Term::kThrustCurvature);
-        } else if (name == "drag_linear") {
-          p.terms.push_back(FitParams::Term::kDragLinear);
-        } else if (name == "motor_lag") {
-          p.terms.push_back(FitParams::Term::kMotorLag);
-        } else {
+        const Term* found = std::find_if(std::begin(all), std::end(all),
+                                         [&](Term x) { return name == term_key(x); });
+        if (found == std::end(all)) {
           f.fail("terms", "unknown term '" + name +
-                              "'; expected thrust_curvature, drag_linear or motor_lag");
+                              "'; expected thrust_curvature, drag_linear, drag_quadratic, "
+                              "ground_effect or motor_lag");
         }
+        p.terms.push_back(*found);
       }
     } else {
       f.raw("terms");
@@ -201,6 +221,8 @@ void complete_from_config(IdentificationSpec& spec, const ExperimentConfig& conf
   if (!spec.prior_given) spec.experiment.prior = config.controller.pid.model;
   spec.fit.ground_z_mm = config.plant.ground_z_mm;
   spec.fit.top_stop_z_mm = config.plant.top_stop_z_mm;
+  spec.fit.tau_u_min_us = config.actuator.pwm_min_us - config.actuator.tau_esc0_us;
+  spec.fit.tau_u_max_us = config.actuator.pwm_max_us - config.actuator.tau_esc0_us;
   if (spec.fit.friction == FitParams::Friction::kFixed) {
     const double force = spec.fixed_friction_force_N.value_or(config.plant.friction_force_N);
     spec.fit.fixed_friction_accel_mm_s2 = 1000.0 * force / config.plant.mass_kg;

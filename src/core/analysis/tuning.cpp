@@ -2,6 +2,7 @@
 
 #include "duav/tuning.hpp"
 
+#include <Eigen/Dense>
 #include <unsupported/Eigen/LevenbergMarquardt>
 
 #include <algorithm>
