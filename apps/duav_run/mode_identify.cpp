@@ -151,8 +151,14 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
       print_estimate(std::cout, te.name.c_str(), {te.value, te.std_error}, "", tv);
       std::cout << "    " << term_key(te.term) << ": t = " << std::setprecision(3) << te.t_ratio()
                 << (te.significant() ? ", significant" : ", NOT significant")
-                << " at 5 % (|t| > 1.96); resolved to +- " << te.resolution_mm_s2
-                << " mm/s^2 of z''\n";
+                << " at 5 % (|t| > 1.96); ";
+      if (std::isnan(te.resolution_mm_s2)) {
+        std::cout << "standard error " << 100.0 * te.std_error / std::fabs(te.value)
+                  << " % of the estimate\n";
+      } else {
+        std::cout << "changes z'' by +- " << te.resolution_mm_s2
+                  << " mm/s^2 at the envelope's edge\n";
+      }
     }
     if (is_rig) {
       // Late or stale ticks break the zero-order-hold timing the fit assumes.
@@ -176,7 +182,7 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
 const Mode kIdentifyMode{
     "identify",
     "identify",
-    "estimate b, c, fbar_b of eq. (1)-(2) and named rig effects from an experiment",
+    "estimate eq. (1)-(2) and the named rig effects from an experiment",
     "--identify[=FILE] [--config FILE] [--hw DEVICE] [options]",
     "Flies the identification experiment (lift-off under a light stabiliser, then a PRBS "
     "and/or steps in tau_u), in simulation or on the rig with --hw, fits b, c and fbar_b of "

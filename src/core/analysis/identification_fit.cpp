@@ -805,8 +805,8 @@ std::string hint_for(Term t) {
       return "fly near the ground, at several low heights "
              "(configs/experiments/identify_sim_ground.yaml)";
     case Term::kMotorLag:
-      return "excite faster: a shorter PRBS bit and a larger amplitude "
-             "(configs/experiments/identify_sim_motor_lag.yaml), or measure the lag with a "
+      return "give it more command changes (a longer experiment, a shorter PRBS bit; "
+             "configs/experiments/identify_sim_motor_lag.yaml), or measure the lag with a "
              "command step on the load cell";
   }
   return "";

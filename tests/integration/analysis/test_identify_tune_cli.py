@@ -60,6 +60,74 @@ def test_identification_recovers_the_simulated_plant(duav_run, tmp_path):
     assert "±" in fig.axes[0].texts[0].get_text()
 
 
+def test_identification_recovers_the_ground_effect_and_its_plant_file_flies(duav_run, tmp_path):
+    # identify_sim_ground.yaml's simulated rig: R = 60 mm, h_0 = 400 mm, fitted by Gauss-Newton
+    # from four heights; within four standard errors, each small enough that 0 would fail.
+    out = tmp_path / "ground"
+    r = run([duav_run, f"--identify={EXPERIMENTS / 'identify_sim_ground.yaml'}", "--output", out])
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "identification.json").read_text())
+    assert summary["refused_terms"] == []
+    assert summary["gauss_newton_iterations"] > 0
+    terms = {t["name"]: t for t in summary["effect_terms"]}
+    for name, true in (("rotor_radius_mm", 60.0), ("rotor_height_at_z0_mm", 400.0)):
+        t = terms[name]
+        assert t["true"] == true and t["term"] == "ground_effect"
+        assert abs(t["value"] - true) < 4 * t["std_error"] < true, t
+        assert t["significant_at_5_percent"]
+    # plant_identified.yaml is a plant: section, effects included: fly it as a config.
+    config = yaml.safe_load((SOURCE_DIR / "configs/sim_fsmfc.yaml").read_text())
+    config["plant"] = yaml.safe_load((out / "plant_identified.yaml").read_text())["plant"]
+    assert config["plant"]["effects"]["ground_effect"]["rotor_radius_mm"] == pytest.approx(
+        terms["rotor_radius_mm"]["value"], rel=1e-8)
+    flown = tmp_path / "identified.yaml"
+    flown.write_text(yaml.safe_dump(config))
+    r = run([duav_run, "--config", flown, "--duration", 2, "--output", tmp_path / "fly", "--quiet",
+             "--lcm-url", "memq://"])
+    assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("experiment, truth", [
+    ("identify_sim_drag.yaml", {"linear_per_s": 0.05, "quadratic_per_mm": 1e-3}),
+    ("identify_sim_motor_lag.yaml", {"time_constant_s": 0.05}),
+])
+def test_identification_recovers_each_named_term(duav_run, tmp_path, experiment, truth):
+    out = tmp_path / "id"
+    r = run([duav_run, f"--identify={EXPERIMENTS / experiment}", "--output", out])
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "identification.json").read_text())
+    assert summary["refused_terms"] == []
+    terms = {t["name"]: t for t in summary["effect_terms"]}
+    assert set(terms) == set(truth)
+    for name, true in truth.items():
+        t = terms[name]
+        assert t["true"] == pytest.approx(true)
+        assert abs(t["value"] - true) < 4 * t["std_error"] < true, t
+    section = yaml.safe_load((out / "plant_identified.yaml").read_text())["plant"]
+    assert section["effects"]
+
+
+def test_identification_refuses_a_term_the_data_cannot_identify(duav_run, tmp_path):
+    # identify_sim.yaml's plant has no motor lag: named, the lag is fitted and refused from the
+    # data (its standard error), with the reason; b, c and fbar_b are still identified.
+    spec = yaml.safe_load((EXPERIMENTS / "identify_sim.yaml").read_text())
+    spec["config"] = str(SOURCE_DIR / "configs/sim_fsmfc.yaml")
+    spec["fit"]["terms"] = ["motor_lag"]
+    path = tmp_path / "lag.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "lag"
+    r = run([duav_run, f"--identify={path}", "--output", out])
+    assert r.returncode == 0, r.stderr
+    assert "motor_lag cannot be identified from these data: time_constant_s = " in r.stderr
+    summary = json.loads((out / "identification.json").read_text())
+    (refused,) = summary["refused_terms"]
+    assert refused["term"] == "motor_lag" and "standard error" in refused["reason"]
+    assert summary["effect_terms"] == []
+    assert "# REFUSED fit.terms: motor_lag" in (out / "plant_identified.yaml").read_text()
+    est = summary["b_mm_s2_per_us"]
+    assert abs(est["value"] - 0.024674) < 4 * est["std_error"]
+
+
 def test_identification_without_excitation_fails_cleanly(duav_run, tmp_path):
     # Open loop with a constant command a little above hover: the vehicle rises, tau_u never
     # changes, and b cannot be told from c.
