@@ -28,3 +28,7 @@ fit:
   # Known periodic disturbances, fitted alongside b, c and fbar_b. duav_emulator flies
   # hw_fsmfc.yaml's d_sys = 0.5 sin t (eq. 29); on a real rig list what you know, or [].
   disturbance_frequencies_rad_s: [1.0]
+  # Rig effects to fit beside b, c and fbar_b (docs/model.md, "Identifying them"), each refused
+  # with the reason when the data cannot identify it; the identify_sim_{drag,ground,motor_lag}
+  # experiments excite them:
+  # terms: [thrust_curvature, drag_linear, drag_quadratic, ground_effect, motor_lag]

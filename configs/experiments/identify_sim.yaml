@@ -30,3 +30,7 @@ fit:
   min_stretch_s: 2.0        # shorter one-direction stretches are dropped
   contact_margin_mm: 10     # samples this close to the ground or the top stop are dropped
   disturbance_frequencies_rad_s: [1.0]   # eq. (29)'s 0.5 sin t is fitted too, so it biases nothing
+  # Rig effects to fit beside b, c and fbar_b (docs/model.md, "Identifying them"), each refused
+  # with the reason when the data cannot identify it; the identify_sim_{drag,ground,motor_lag}
+  # experiments excite them:
+  # terms: [thrust_curvature, drag_linear, drag_quadratic, ground_effect, motor_lag]

@@ -15,7 +15,7 @@ SWEEPS = sorted((CONFIGS / "sweeps").glob("*.yaml"))
 # Where the configs this file does not run are run (each briefly, through real processes).
 ELSEWHERE = {
     "hw_*.yaml": "tests/integration/rig/test_rig.py (every hw_* config flies the emulated rig)",
-    "experiments/identify_sim.yaml": "tests/integration/analysis/test_identify_tune_cli.py",
+    "experiments/identify_sim*.yaml": "tests/integration/analysis/test_identify_tune_cli.py",
     "experiments/tune_zn_sim.yaml": "tests/integration/analysis/test_identify_tune_cli.py",
     "experiments/identify_hw.yaml": "tests/integration/rig/test_rig.py (against duav_emulator)",
     "sim_offboard_pid.yaml": "tests/integration/offboard/test_offboard.py (in a network namespace)",
