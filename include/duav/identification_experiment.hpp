@@ -23,7 +23,7 @@ struct PrbsParams {
 
 class Prbs {
  public:
-  explicit Prbs(PrbsParams params);  ///< throws std::invalid_argument on a bad order or seed
+  explicit Prbs(PrbsParams params);  ///< throws InvalidArgument on a bad order or seed
   /// +1 or -1 for bit n (periodic).
   int bit(std::int64_t n) const;
   /// The signal at time t_s after the start: +-amplitude_us, held for bit_time_s.

@@ -46,8 +46,8 @@ TEST(Prbs, MaximumLengthSequencesHaveTheTwoValuedAutocorrelation) {
     for (std::size_t k = 0; k < p.period(); ++k) sum += p.bit(static_cast<std::int64_t>(k));
     EXPECT_EQ(sum, 1) << "order " << n;  // one more +1 than -1
   }
-  EXPECT_THROW(Prbs(PrbsParams{1.0, 1.0, 21, 1}), std::invalid_argument);
-  EXPECT_THROW(Prbs(PrbsParams{1.0, 1.0, 4, 16}), std::invalid_argument);  // zero low bits
+  EXPECT_THROW(Prbs(PrbsParams{1.0, 1.0, 21, 1}), InvalidArgument);
+  EXPECT_THROW(Prbs(PrbsParams{1.0, 1.0, 4, 16}), InvalidArgument);  // zero low bits
 }
 
 TEST(Prbs, HoldsEachBitForItsBitTime) {

@@ -4,7 +4,8 @@
 #include "duav/identification_experiment.hpp"
 
 #include <cmath>
-#include <stdexcept>
+
+#include "duav/error.hpp"
 
 namespace duav {
 
@@ -42,11 +43,11 @@ const std::vector<std::vector<int>>& lfsr_taps() {
 
 Prbs::Prbs(PrbsParams params) : params_(params) {
   const int n = params_.order;
-  if (n < 2 || n > 20) throw std::invalid_argument("Prbs: order must be 2..20");
-  if (!(params_.bit_time_s > 0.0)) throw std::invalid_argument("Prbs: bit_time_s must be > 0");
+  if (n < 2 || n > 20) throw InvalidArgument("Prbs: order must be 2..20");
+  if (!(params_.bit_time_s > 0.0)) throw InvalidArgument("Prbs: bit_time_s must be > 0");
   const std::uint32_t full = (1u << n) - 1u;
   std::uint32_t state = params_.seed & full;
-  if (state == 0) throw std::invalid_argument("Prbs: the seed must be nonzero in its low bits");
+  if (state == 0) throw InvalidArgument("Prbs: the seed must be nonzero in its low bits");
   std::uint32_t mask = 0;
   for (int t : lfsr_taps()[static_cast<std::size_t>(n)]) mask |= 1u << (t - 1);
   bits_.resize(full);
@@ -81,11 +82,11 @@ class ExcitationController final : public Controller {
         prbs_(p.excitation.prbs.amplitude_us != 0.0 ? p.excitation.prbs
                                                     : PrbsParams{0.0, 1.0, 2, 1}) {
     if (!(p_.prior.b_mm_s2_per_us > 0.0)) {
-      throw std::invalid_argument("identification: the prior b must be > 0");
+      throw InvalidArgument("identification: the prior b must be > 0");
     }
     for (std::size_t i = 1; i < p_.excitation.steps.size(); ++i) {
       if (!(p_.excitation.steps[i].t_s > p_.excitation.steps[i - 1].t_s)) {
-        throw std::invalid_argument("identification: step times must increase");
+        throw InvalidArgument("identification: step times must increase");
       }
     }
   }
@@ -151,14 +152,14 @@ std::vector<Waypoint> identification_waypoints(const IdentificationExperimentPar
                                                double z0_mm) {
   const StabiliserParams& s = p.stabiliser;
   if (!(s.lift_time_s > 0.0) || !(p.duration_s > s.lift_time_s)) {
-    throw std::invalid_argument("identification: need 0 < lift_time_s < duration_s");
+    throw InvalidArgument("identification: need 0 < lift_time_s < duration_s");
   }
   // Each setpoint holds for an equal share of the time after the lift; the ramp to the next one
   // takes transition_s out of the end of the previous share.
   const std::size_t n = 1 + s.more_setpoints_mm.size();
   const double share = (p.duration_s - s.lift_time_s) / static_cast<double>(n);
   if (n > 1 && !(s.transition_s > 0.0 && s.transition_s < share)) {
-    throw std::invalid_argument(
+    throw InvalidArgument(
         "identification: the transition between setpoints must be > 0 and shorter than each "
         "setpoint's share of the time");
   }
