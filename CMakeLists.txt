@@ -45,6 +45,7 @@ find_package(lcm REQUIRED)
 include(GNUInstallDirs)
 
 configure_file(include/duav/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/duav/version.hpp" @ONLY)
+include(cmake/telemetry_fields.cmake)
 
 add_subdirectory(lcmtypes)
 add_subdirectory(src)

@@ -22,7 +22,8 @@ endfunction()
 
 _duav_telemetry_test(python_reader test_lcmlog.py)
 _duav_telemetry_test(no_bus test_no_bus.py)
-# The column dictionary (python/duav/columns.csv) against the CSV header, lcmtypes/ and the docs.
+# The telemetry field table (python/duav/columns.csv) against the CSV header, the LCM log as
+# duav-plot reads it, lcmtypes/, files of the former column names and the docs.
 _duav_telemetry_test(columns test_columns.py)
 # Real-time runs on a real bus: alone, so that a busy machine does not make the logger drop
 # datagrams.

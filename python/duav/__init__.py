@@ -4,7 +4,7 @@
     duav.state_t, duav.gains_t, ...      the LCM message types of lcmtypes/*.lcm (lcm-gen --python)
     from duav import lcmlog, columns, plot
     lcmlog.read_log(path)                a run.lcmlog (or an lcm-logger file) as numpy arrays
-    columns.COLUMNS                      the timeseries.csv column dictionary: units, LCM fields
+    columns.COLUMNS                      the telemetry field table (columns, units, LCM fields)
     plot                                 the paper's figures and column plots (command duav-plot)
 
 The message modules (duav/<type>_t.py) are written by the package build (setup.py); every *_t

@@ -51,10 +51,10 @@ _DTYPES = {
 }
 
 # The columns of a run's timeseries.csv and where the same value travels in the LCM messages:
-# column -> (channel, field) or (channel, array field, index), from the column dictionary
-# (duav/columns.csv). Besides these, the CSV has `phase`, state_t.mode as a name.
+# column -> (channel, field) or (channel, array field, index), from the telemetry field table
+# (duav/columns.csv). Besides these, the CSV has `phase`, state_t.mode by name.
 CSV_COLUMNS = {c.name: (c.channel, c.field) if c.index is None else (c.channel, c.field, c.index)
-               for c in COLUMNS.values() if c.unit != "text"}
+               for c in COLUMNS.values() if c.type != "phase"}
 
 
 def message_types() -> Dict[bytes, type]:

@@ -100,7 +100,7 @@ def log_numbers(run) -> Dict[str, float]:
     e_track = (run["z_mm"] - run["z_cmd_mm"])[running]
     out = {
         "rmse_vs_tracked_mm": float(np.sqrt(np.mean(e_track ** 2))),
-        "max_abs_e_ctrl_mm": float(np.max(np.abs(run["e_ctrl_mm"][running]))),
+        "max_abs_e_ctrl_mm": float(np.max(np.abs(run["control_error_mm"][running]))),
         "max_z_mm": float(np.max(run["z_mm"])),
         # Overshoot into each hold of eq. (31): above it after an ascent, below it after a
         # descent (the lag on arrival is not counted).

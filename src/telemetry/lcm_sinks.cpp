@@ -27,6 +27,7 @@
 #include <functional>
 #include <sstream>
 #include <thread>
+#include <tuple>
 #include <type_traits>
 #include <vector>
 
@@ -40,6 +41,7 @@
 #include "duav/state_t.hpp"
 #include "duav/status_t.hpp"
 #include "duav/summary_t.hpp"
+#include "duav/telemetry_fields.inc"
 
 namespace duav {
 namespace {
@@ -122,6 +124,18 @@ void put_be32(std::uint8_t* p, std::uint32_t v) {
 void put_be64(std::uint8_t* p, std::uint64_t v) {
   v = htobe64(v);
   std::memcpy(p, &v, sizeof v);
+}
+
+// A telemetry field's value into its LCM message member. One overload per table type, so that a
+// table row whose record and field do not fit (a double into an int8_t) does not compile.
+void set_field(double& field, double value) {
+  field = value;
+}
+void set_field(std::int8_t& field, bool value) {
+  field = value ? 1 : 0;
+}  // LCM boolean
+void set_field(std::int8_t& field, RunPhase value) {
+  field = static_cast<std::int8_t>(value);
 }
 
 /// Where the encoded messages go; used by the sink's own thread only. A message is encoded in
@@ -459,7 +473,7 @@ class LcmSink final : public TelemetrySink {
         break;
       case Slot::Kind::kMessage: {
         const std::unique_ptr<EncodedMessage> m(slot.message);
-        if (!m->controller.empty()) gains_.controller = m->controller;
+        if (!m->controller.empty()) std::get<gains_t>(messages_).controller = m->controller;
         guarded([&] {
           std::uint8_t* dst = transport_->begin_message(*m->channel, m->utime, m->bytes.size());
           std::memcpy(dst, m->bytes.data(), m->bytes.size());
@@ -485,52 +499,21 @@ class LcmSink final : public TelemetrySink {
   }
 
   void send_tick(const TickRecord& tick, std::int64_t utime) {
-    state_.utime = utime;
-    state_.tick = tick.tick;
-    state_.t_s = tick.t_s;
-    state_.z_mm = tick.meas.z_true_mm;
-    state_.zdot_mm_s = tick.meas.zdot_true_mm_s;
-    state_.z_d_mm = tick.ref.z_mm;
-    state_.zdot_d_mm_s = tick.ref.zdot_mm_s;
-    state_.zddot_d_mm_s2 = tick.ref.zddot_mm_s2;
-    state_.z_cmd_mm = tick.tracked.z_mm;
-    state_.zdot_cmd_mm_s = tick.tracked.zdot_mm_s;
-    state_.zddot_cmd_mm_s2 = tick.tracked.zddot_mm_s2;
-    state_.error_mm = tick.error_mm;
-    state_.control_error_mm = tick.control_error_mm;
-    state_.z_measured_mm = tick.meas.z_mm;
-    state_.zdot_estimate_mm_s = tick.zdot_estimate_mm_s;
-    state_.mode = static_cast<std::int8_t>(tick.phase);
-    state_.sample_status = static_cast<std::int8_t>(tick.meas.status);
-    send(channel_state_, state_, utime);
-
-    command_.utime = utime;
-    command_.tick = tick.tick;
-    command_.tau_u_requested_us = tick.command.tau_u_requested_us;
-    command_.tau_u_applied_us = tick.command.tau_u_applied_us;
-    command_.tau_esc_us = tick.command.pwm_us;
-    command_.applied_pwm_us = tick.meas.applied_pwm_us;
-    command_.saturated = tick.command.saturated;
-    command_.rate_limited = tick.command.rate_limited;
-    command_.status = static_cast<std::int8_t>(tick.command.status);
-    send(channel_command_, command_, utime);
-
-    const ControllerTelemetry& g = tick.gains;
-    gains_.utime = utime;
-    gains_.tick = tick.tick;
-    gains_.sigma = g.sigma;
-    gains_.kp = g.kp;
-    gains_.ki = g.ki;
-    gains_.kd = g.kd;
-    gains_.integral = g.integral;
-    gains_.k = g.k;
-    gains_.delta = g.delta;
-    for (int i = 0; i < 3; ++i) {
-      gains_.mu_k[i] = g.mu_k[i];
-      gains_.mu_delta[i] = g.mu_delta[i];
-    }
-    gains_.tau_v_mm_s2 = g.tau_v;
-    send(channel_gains_, gains_, utime);
+    auto& [state, command, gains] = messages_;
+    // The fields the telemetry field table (python/duav/columns.csv) does not hold: each
+    // message's header, and the enumerations that are not timeseries.csv columns.
+    state.utime = command.utime = gains.utime = utime;
+    state.tick = command.tick = gains.tick = tick.tick;
+    state.sample_status = static_cast<std::int8_t>(tick.meas.status);
+    command.status = static_cast<std::int8_t>(tick.command.status);
+    // Every field of the table, each into the message member it names.
+#define DUAV_SET(name, type, record, message, field) \
+  set_field(std::get<message>(messages_).field, tick.record);
+    DUAV_TELEMETRY_FIELDS(DUAV_SET)
+#undef DUAV_SET
+    send(channel_state_, state, utime);
+    send(channel_command_, command, utime);
+    send(channel_gains_, gains, utime);
   }
 
   // Fixed at construction, read by both sides.
@@ -549,11 +532,9 @@ class LcmSink final : public TelemetrySink {
   std::int64_t total_ = 0, dropped_ = 0;  // messages
   std::uint64_t flush_requested_ = 0;
 
-  // The thread's side. Reused every tick so that encoding does not allocate; gains_.controller is
-  // set once, from the run info.
-  state_t state_;
-  command_t command_;
-  gains_t gains_;
+  // The thread's side. Reused every tick so that encoding does not allocate; gains_t::controller
+  // is set once, from the run info.
+  std::tuple<state_t, command_t, gains_t> messages_;
 
   // Shared. Each has one writer; the thread's acknowledgement sits on its own cache line.
   alignas(64) std::atomic<std::uint64_t> flushed_{0};

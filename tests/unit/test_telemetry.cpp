@@ -773,7 +773,7 @@ TEST(CsvSink, ValuesRoundTripToTheSameDoubles) {
       EXPECT_EQ(cells[3], "-0");
       EXPECT_EQ(cells[7], "5e-324");  // zddot_cmd_mm_s2: the smallest subnormal
       EXPECT_EQ(cells[8], "2.2250738585072014e-308");
-      EXPECT_EQ(cells[12], "inf");  // e_mm
+      EXPECT_EQ(cells[12], "inf");  // error_mm
     }
     ++row;
   }

@@ -1,14 +1,14 @@
 """duav-plot: the paper's figures, or any columns, from one or more duav runs.
 
     duav-plot out/compare/sim_pid out/compare/sim_smc out/compare/sim_fsmfc -o out/compare/figures
-    duav-plot out/sim_pid out/sim_fsmfc --columns z_mm,z_d_mm,tau_u_us -o out/plots
+    duav-plot out/sim_pid out/sim_fsmfc --columns z_mm,z_d_mm,tau_u_applied_us -o out/plots
     duav-plot out/sim_fsmfc/timeseries.csv --columns k,delta --span 20:60
 
 Each RUN is a run's output folder (its run.lcmlog is read, else its timeseries.csv) or one of
 those files. Without --columns: writes <stem>.png (and <stem>.pdf with --pdf) for every paper
 figure that applies and says on stderr which panels it left out because the runs are too short
 for them. With --columns: one figure, columns.png, the named timeseries.csv columns of every RUN
-against time, one axes per unit (the units: docs/telemetry.md, "Column dictionary").
+against time, one axes per unit (the units: docs/telemetry.md, "Telemetry fields").
 Both write manifest.json: per figure its axes, lines and the SHA-256 of the data it shows (also
 stored in each PNG as the text chunk "duav-data-sha256").
 Exit codes: 0 written, 2 bad input (an unreadable run, an unknown column or figure).
@@ -84,7 +84,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help="folder for the figures (default ./figures)")
     parser.add_argument("--columns", metavar="COL,COL,...", type=str,
                         help="plot these timeseries.csv columns against time instead of the "
-                             "paper's figures (e.g. z_mm,z_d_mm,tau_u_us)")
+                             "paper's figures (e.g. z_mm,z_d_mm,tau_u_applied_us)")
     parser.add_argument("--span", type=_span, metavar="T0:T1",
                         help="with --columns: only this time span, s")
     parser.add_argument("--label", action="append", default=[],

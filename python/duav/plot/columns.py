@@ -1,6 +1,6 @@
-"""Any columns of any runs against time (duav-plot RUN... --columns z_mm,z_d_mm,tau_u_us).
+"""Any columns of any runs against time (duav-plot RUN... --columns z_mm,z_d_mm,tau_u_applied_us).
 
-Columns that share a unit (duav/columns.csv) share an axes, with the unit on it; each further
+Columns that share a unit (the telemetry field table, duav/columns.csv) share an axes, with the unit on it; each further
 unit gets its own axes below, all on one time axis. Every run draws every column: runs in colour,
 columns by line style, so two runs of the same controller stay apart.
 """
@@ -28,10 +28,13 @@ def parse_columns(text: str) -> List[str]:
         raise ValueError("--columns needs at least one column name")
     for name in names:
         col = dictionary.COLUMNS.get(name)
+        if col is None and name in dictionary.RENAMED:
+            raise ValueError(f"column {name!r} is now called {dictionary.RENAMED[name]!r} "
+                             "(docs/telemetry.md, \"Telemetry fields\")")
         if col is None:
             raise ValueError(f"no column {name!r}; the columns are "
                              + ", ".join(dictionary.COLUMNS))
-        if col.unit == "text":
+        if col.type == "phase":
             raise ValueError(f"column {name!r} is text ({col.description}), not a number to plot")
     return names
 

@@ -155,7 +155,7 @@ def fig_corners(runs: Sequence[Run], opts: PlotOptions,
 def fig_error(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
     fig, (ax,) = _new(width_in=opts.width_in)
     for run, color in zip(runs, _colors(runs)):
-        ax.plot(run["t_s"], run["e_mm"], color=color, lw=0.8, label=run.label)
+        ax.plot(run["t_s"], run["error_mm"], color=color, lw=0.8, label=run.label)
     ax.set(xlabel="t [s]", ylabel="e = z - z_d [mm]",
            title="Tracking error against eq. (31) (cf. Fig. 11 / 20)")
     ax.grid(alpha=0.3)
@@ -171,7 +171,8 @@ def running_rms(e_mm: np.ndarray) -> np.ndarray:
 def fig_rms_error(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figure]:
     fig, (ax,) = _new(width_in=opts.width_in)
     for run, color in zip(runs, _colors(runs)):
-        ax.plot(run["t_s"], running_rms(run["e_mm"]), color=color, lw=1.2, label=_rmse_label(run))
+        ax.plot(run["t_s"], running_rms(run["error_mm"]), color=color, lw=1.2,
+                label=_rmse_label(run))
     ax.set(xlabel="t [s]", ylabel="running RMS of e [mm]",
            title="RMS error as it accumulates (cf. Fig. 12 / 21)")
     ax.grid(alpha=0.3)
@@ -189,10 +190,10 @@ def fig_control(runs: Sequence[Run], opts: PlotOptions,
                      f"{end:g} s (choose another with --control-window)")
     fig, axes = _new(2 if zoom else 1, 1, height_in=6.5 if zoom else 4.0, width_in=opts.width_in)
     for run, color in zip(runs, _colors(runs)):
-        axes[0].plot(run["t_s"], run["tau_u_us"], color=color, lw=0.6, label=run.label)
+        axes[0].plot(run["t_s"], run["tau_u_applied_us"], color=color, lw=0.6, label=run.label)
         if zoom:
             m = (run["t_s"] >= t0) & (run["t_s"] <= t1)
-            axes[1].plot(run["t_s"][m], run["tau_u_us"][m], color=color, lw=0.8,
+            axes[1].plot(run["t_s"][m], run["tau_u_applied_us"][m], color=color, lw=0.8,
                          marker=".", ms=2, label=run.label)
     axes[0].set(xlabel="t [s]", ylabel="tau_u [us]  (PWM = 1580 + tau_u)",
                 title="Control signal after saturation (cf. Fig. 22)")
@@ -241,7 +242,7 @@ def _slug(text: str) -> str:
 def controller_error(run: Run) -> Tuple[np.ndarray, np.ndarray]:
     """(e, e') as the controller sees them: measured z minus the tracked reference, and the
     velocity estimate minus the tracked reference's velocity (the inputs of eq. 5 and 16)."""
-    return run["e_ctrl_mm"], run["zdot_est_mm_s"] - run["zdot_cmd_mm_s"]
+    return run["control_error_mm"], run["zdot_estimate_mm_s"] - run["zdot_cmd_mm_s"]
 
 
 def _frame(ax, x: np.ndarray, y: np.ndarray, margin: float = 0.08) -> None:
@@ -341,7 +342,9 @@ def fig_gain_schedule(runs: Sequence[Run], opts: PlotOptions) -> Dict[str, Figur
     k2, delta2 = law.gains(x)
     fig, axes = _new(1, 2, height_in=3.8, width_in=opts.width_in)
     run = chosen[0][0]
-    logged_e = np.abs(run["e_ctrl_mm"]) if law.fuzzy_input == "abs_error" else run["e_ctrl_mm"]
+    logged_e = run["control_error_mm"]
+    if law.fuzzy_input == "abs_error":
+        logged_e = np.abs(logged_e)
     inside = logged_e <= x[-1]
     for ax, curve, column, what in ((axes[0], k2, "k", "k_2 [1/s^2]"),
                                     (axes[1], delta2, "delta", "delta_2 [1/s]")):

@@ -1,8 +1,10 @@
 """One duav run as numpy arrays, read from its run.lcmlog (through duav.lcmlog) or its
 timeseries.csv, with its effective config and summary.json.
 
-Columns carry the names of timeseries.csv (src/core/output/csv_sink.cpp csv_columns()), whichever
-file they came from, so the figures do not care. The LCM log is preferred: it holds every
+Columns carry the names of the telemetry field table (duav/columns.csv), which are those of
+timeseries.csv and of the LCM fields, whichever file they came from, so the figures do not care; a
+timeseries.csv written before the names were unified (z_meas_mm, tau_u_us, ...) is read under
+the current names. The LCM log is preferred: it holds every
 published tick (telemetry.rate_hz), while the CSV's rows are every output.csv_decimation-th
 control tick, independently of it.
 """
@@ -18,7 +20,7 @@ from typing import Any, Dict, Optional
 import numpy as np
 import yaml
 
-from .. import lcmlog
+from .. import columns, lcmlog
 
 CONTROLLER_NAMES = {"pid": "PID", "smc": "SMC", "fsmfc": "F-SMFC"}
 
@@ -48,7 +50,8 @@ class Run:
 
 
 def read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
-    """timeseries.csv as arrays; `phase` stays text, every other column is float."""
+    """timeseries.csv as arrays; `phase` stays text, every other column is float. Columns under a
+    former name (columns.RENAMED: e_mm, tau_u_us, ...) get their current one."""
     with open(path, newline="") as f:
         reader = csv.reader(f)
         header = next(reader)
@@ -56,6 +59,7 @@ def read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
     data: Dict[str, np.ndarray] = {}
     for j, name in enumerate(header):
         column = [row[j] for row in rows]
+        name = columns.RENAMED.get(name, name)
         data[name] = np.array(column) if name == "phase" else np.array(column, dtype=float)
     return data
 

@@ -1,24 +1,28 @@
 #include <charconv>
 #include <cstdio>
 #include <limits>
+#include <type_traits>
+#include <utility>
 
 #include "duav/error.hpp"
 #include "duav/output.hpp"
+#include "duav/telemetry_fields.inc"
 
 namespace duav {
 
+// The columns are the telemetry field table's (python/duav/columns.csv), in its order; each one's
+// TickRecord member has the type the table says.
+#define DUAV_CHECK_TYPE(name, type, record, message, field)                                   \
+  static_assert(                                                                              \
+      std::is_same_v<std::decay_t<decltype(std::declval<const TickRecord&>().record)>, type>, \
+      "columns.csv: the type of " #name " is not that of TickRecord::" #record);
+DUAV_TELEMETRY_FIELDS(DUAV_CHECK_TYPE)
+#undef DUAV_CHECK_TYPE
+
 const std::vector<std::string>& csv_columns() {
-  // Kept as a table by hand: clang-format would put one name per line.
-  // clang-format off
-  static const std::vector<std::string> columns = {
-      "t_s",         "phase",        "z_d_mm",       "zdot_d_mm_s",  "zddot_d_mm_s2",
-      "z_cmd_mm",    "zdot_cmd_mm_s", "zddot_cmd_mm_s2",
-      "z_mm",        "zdot_mm_s",    "z_meas_mm",    "zdot_est_mm_s", "e_mm", "e_ctrl_mm",
-      "tau_u_req_us", "tau_u_us",    "tau_esc_us",   "applied_pwm_us", "saturated",
-      "rate_limited", "sigma",       "k",            "delta",        "kp",
-      "ki",          "kd",           "integral",     "tau_v_mm_s2",  "mu_k_1",
-      "mu_k_2",      "mu_k_3",       "mu_delta_1",   "mu_delta_2",   "mu_delta_3"};
-  // clang-format on
+#define DUAV_NAME(name, type, record, message, field) #name,
+  static const std::vector<std::string> columns = {DUAV_TELEMETRY_FIELDS(DUAV_NAME)};
+#undef DUAV_NAME
   return columns;
 }
 
@@ -40,6 +44,12 @@ void put(std::string& line, double v) {
   const auto result = std::to_chars(buf, buf + sizeof buf, v);
   line.append(buf, result.ptr);
 }
+void put(std::string& line, bool v) {
+  line += v ? '1' : '0';
+}
+void put(std::string& line, RunPhase v) {
+  line += to_string(v);
+}
 }  // namespace
 
 void CsvSink::on_tick(const TickRecord& r) {
@@ -48,27 +58,13 @@ void CsvSink::on_tick(const TickRecord& r) {
   if (r.tick % decimation_ != 0) return;
   std::string& line = line_;
   line.clear();
-  put(line, r.t_s);
+  // Every column followed by a comma; the last comma becomes the row's end.
+#define DUAV_PUT(name, type, record, message, field) \
+  put(line, r.record);                               \
   line += ',';
-  line += to_string(r.phase);
-  const ReferenceSample& ref = r.ref;
-  for (double v :
-       {ref.z_mm, ref.zdot_mm_s, ref.zddot_mm_s2, r.tracked.z_mm, r.tracked.zdot_mm_s,
-        r.tracked.zddot_mm_s2, r.meas.z_true_mm, r.meas.zdot_true_mm_s, r.meas.z_mm,
-        r.zdot_estimate_mm_s, r.error_mm, r.control_error_mm, r.command.tau_u_requested_us,
-        r.command.tau_u_applied_us, r.command.pwm_us, r.meas.applied_pwm_us}) {
-    line += ',';
-    put(line, v);
-  }
-  line += r.command.saturated ? ",1" : ",0";
-  line += r.command.rate_limited ? ",1" : ",0";
-  const ControllerTelemetry& g = r.gains;
-  for (double v : {g.sigma, g.k, g.delta, g.kp, g.ki, g.kd, g.integral, g.tau_v, g.mu_k[0],
-                   g.mu_k[1], g.mu_k[2], g.mu_delta[0], g.mu_delta[1], g.mu_delta[2]}) {
-    line += ',';
-    put(line, v);
-  }
-  line += '\n';
+  DUAV_TELEMETRY_FIELDS(DUAV_PUT)
+#undef DUAV_PUT
+  line.back() = '\n';
   out_ << line;
 }
 

@@ -148,11 +148,12 @@ def test_bad_replies_are_counted_and_never_applied(ns, duav_run, tmp_path):
         assert f"tick {tick}: rejected" in r.stderr
     ts = rows(out)
     for k, row in enumerate(ts):
-        assert math.isfinite(float(row["tau_u_req_us"])) and abs(float(row["tau_u_req_us"])) < 1000
+        requested = float(row["tau_u_requested_us"])
+        assert math.isfinite(requested) and abs(requested) < 1000
         if k in (300, 400, 500):  # held: the command applied on the tick before
-            assert row["tau_u_req_us"] == ts[k - 1]["tau_u_us"]
+            assert row["tau_u_requested_us"] == ts[k - 1]["tau_u_applied_us"]
         else:
-            assert float(row["tau_u_req_us"]) == -2.0 * (float(row["z_meas_mm"]) - float(row["z_cmd_mm"]))
+            assert requested == -2.0 * (float(row["z_measured_mm"]) - float(row["z_cmd_mm"]))
 
 
 @pytest.mark.parametrize("mode, message", [
@@ -232,8 +233,8 @@ def test_rig_holds_then_lands_when_the_controller_dies(ns, duav_run, device_kind
     # first landing tick (its command never sent, docs/rig.md).
     held = running[-10:] + landing[:1]
     for before, row in zip(running[-11:], held):
-        assert row["tau_u_req_us"] == before["tau_u_us"]
-    assert float(held[0]["z_meas_mm"]) > 5.0  # in the air when the controller died
+        assert row["tau_u_requested_us"] == before["tau_u_applied_us"]
+    assert float(held[0]["z_measured_mm"]) > 5.0  # in the air when the controller died
     # Then the descent (docs/rig.md, "Landing"): never above hover thrust while not braking a
     # fast sink, a touchdown detected, the ESC minimum, and the device disarmed.
     pwm = [float(r["tau_esc_us"]) for r in landing]

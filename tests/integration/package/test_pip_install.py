@@ -78,9 +78,9 @@ def test_pip_install_into_a_fresh_venv_decodes_a_run(duav_run, tmp_path):
     assert int(count) == 200
     assert abs(float(t_end) - 1.99) < 1e-9
 
-    # The console script, with the column dictionary shipped as package data.
+    # The console script, with the telemetry field table shipped as package data.
     figures = tmp_path / "figures"
-    run([venv / "bin" / "duav-plot", out, "--columns", "z_mm,z_d_mm,tau_u_us", "-o", figures],
+    run([venv / "bin" / "duav-plot", out, "--columns", "z_mm,z_d_mm,tau_u_applied_us", "-o", figures],
         env=dict(env, MPLBACKEND="Agg", MPLCONFIGDIR=str(tmp_path / "mpl")))
     manifest = json.loads((figures / "manifest.json").read_text())
     assert manifest["columns"]["axes"] == 2  # mm and us

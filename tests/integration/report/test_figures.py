@@ -134,7 +134,7 @@ def test_lines_carry_the_logged_data(runs, figs):
     assert np.array_equal(figs["k2"].axes[0].get_lines()[0].get_ydata(), fsmfc["k"])
     # The running RMS ends at the RMS of the plotted error.
     rms = figs["rms_error"].axes[0].get_lines()[0].get_ydata()
-    assert rms[-1] == pytest.approx(np.sqrt(np.mean(pid["e_mm"] ** 2)), rel=1e-12)
+    assert rms[-1] == pytest.approx(np.sqrt(np.mean(pid["error_mm"] ** 2)), rel=1e-12)
 
 
 def test_csv_and_lcm_log_give_the_same_figures(short_compare, figs):
@@ -147,9 +147,9 @@ def test_csv_and_lcm_log_give_the_same_figures(short_compare, figs):
 
 def test_fingerprint_sees_a_change_of_data(runs):
     fig_a = make_figures(runs)["error"]
-    runs[0].data["e_mm"] = runs[0]["e_mm"] + 1e-3
+    runs[0].data["error_mm"] = runs[0]["error_mm"] + 1e-3
     fig_b = make_figures(runs)["error"]
-    runs[0].data["e_mm"] = runs[0]["e_mm"] - 1e-3
+    runs[0].data["error_mm"] = runs[0]["error_mm"] - 1e-3
     assert figures.fingerprint(fig_a) != figures.fingerprint(fig_b)
 
 
@@ -206,7 +206,7 @@ def test_short_runs_keep_the_corner_panels_they_reach(runs):
 def test_columns_of_several_runs_overlay_with_units(short_compare, tmp_path):
     pid = load_run(short_compare / "sim_pid")  # from run.lcmlog
     fsmfc = load_run(short_compare / "sim_fsmfc" / "timeseries.csv")
-    fig = plot_columns([pid, fsmfc], ["z_mm", "z_d_mm", "tau_u_us"])
+    fig = plot_columns([pid, fsmfc], ["z_mm", "z_d_mm", "tau_u_applied_us"])
     mm, us = fig.axes
     assert mm.get_ylabel() == "z_mm, z_d_mm [mm]" and us.get_ylabel() == "tau_u_us [us]"
     assert mm.get_xlabel() == "" and us.get_xlabel() == "t [s]"  # one shared time axis
@@ -214,7 +214,8 @@ def test_columns_of_several_runs_overlay_with_units(short_compare, tmp_path):
     assert labels == ["PID: z_mm", "F-SMFC: z_mm", "PID: z_d_mm", "F-SMFC: z_d_mm"]
     for line, (run_, column) in zip(mm.get_lines() + us.get_lines(),
                                     [(pid, "z_mm"), (fsmfc, "z_mm"), (pid, "z_d_mm"),
-                                     (fsmfc, "z_d_mm"), (pid, "tau_u_us"), (fsmfc, "tau_u_us")]):
+                                     (fsmfc, "z_d_mm"), (pid, "tau_u_applied_us"),
+                                     (fsmfc, "tau_u_applied_us")]):
         assert np.array_equal(line.get_xdata(), run_["t_s"])
         assert np.array_equal(line.get_ydata(), run_[column], equal_nan=True)
 
@@ -222,10 +223,10 @@ def test_columns_of_several_runs_overlay_with_units(short_compare, tmp_path):
 def test_columns_of_one_run_from_its_log_and_its_csv_coincide(short_compare):
     log = load_run(short_compare / "sim_smc")
     table = load_run(short_compare / "sim_smc" / "timeseries.csv")
-    (ax,) = plot_columns([log, table], ["e_mm"]).axes
+    (ax,) = plot_columns([log, table], ["error_mm"]).axes
     a, b = ax.get_lines()
-    assert (a.get_label(), b.get_label()) == ("SMC (sim_smc/run.lcmlog): e_mm",
-                                              "SMC (sim_smc/timeseries.csv): e_mm")
+    assert (a.get_label(), b.get_label()) == ("SMC (sim_smc/run.lcmlog): error_mm",
+                                              "SMC (sim_smc/timeseries.csv): error_mm")
     assert np.array_equal(a.get_ydata(), b.get_ydata())  # the CSV round-trips the log's doubles
 
 
@@ -243,7 +244,8 @@ def test_columns_whose_unit_depends_on_the_controller_get_an_axes_each(runs):
 def test_columns_cli(short_compare, tmp_path, capsys):
     out = tmp_path / "cols"
     runs_ = [str(short_compare / f"sim_{c}") for c in ("pid", "smc")]
-    assert cli.main(runs_ + ["--columns", "z_mm,e_mm,tau_u_us", "-o", str(out), "--quiet"]) == 0
+    assert cli.main(runs_ + ["--columns", "z_mm,error_mm,tau_u_applied_us", "-o", str(out),
+                             "--quiet"]) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     assert set(manifest) == {"columns"} and manifest["columns"]["lines"] == [4, 2]
     assert (out / "columns.png").stat().st_size > 10_000

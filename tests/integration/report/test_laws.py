@@ -81,8 +81,8 @@ def test_fsmfc_law_reproduces_the_logged_commands(step_runs, name):
     k2, delta2 = law.gains(e)
     np.testing.assert_allclose(k2, r["k"], rtol=1e-13)
     np.testing.assert_allclose(delta2, r["delta"], rtol=1e-13)
-    tau = law.command(e, edot, r["integral"], r["zdot_est_mm_s"], r["zddot_cmd_mm_s2"])
-    np.testing.assert_allclose(tau, r["tau_u_req_us"], rtol=1e-10, atol=1e-9)
+    tau = law.command(e, edot, r["integral"], r["zdot_estimate_mm_s"], r["zddot_cmd_mm_s2"])
+    np.testing.assert_allclose(tau, r["tau_u_requested_us"], rtol=1e-10, atol=1e-9)
     if law.surface == "damped":  # docs/controllers.md, "Readings of the F-SMFC surface"
         sigma = edot + law.damping_lambda(r["k"]) * e + r["k"] * r["integral"]
     elif law.surface == "derivative":  # eq. (17)
@@ -94,7 +94,7 @@ def test_fsmfc_law_reproduces_the_logged_commands(step_runs, name):
 
 def test_signed_input_schedules_negative_errors_on_the_low_shoulder(step_runs):
     r = step_runs["signed"]
-    below = r["e_ctrl_mm"] < -5.0  # the vehicle below the step
+    below = r["control_error_mm"] < -5.0  # the vehicle below the step
     assert below.any()
     assert np.all(r["k"][below] == 12.65)
 
@@ -126,7 +126,7 @@ def test_running_rms_ends_at_the_summary_rmse(every_tick):
     for r in every_tick.values():
         # Every tick logged: the running RMS of the figure is Table 4's RMSE at its end.
         assert len(r["t_s"]) == r.summary["metrics"]["samples"] == 35000
-        assert running_rms(r["e_mm"])[-1] == pytest.approx(r.summary["metrics"]["rmse_mm"],
+        assert running_rms(r["error_mm"])[-1] == pytest.approx(r.summary["metrics"]["rmse_mm"],
                                                            rel=1e-12)
 
 

@@ -207,7 +207,7 @@ def test_frozen_sensor_is_caught_within_the_frozen_time(duav_run, emulator, tmp_
     assert "frozen" in r.summary["outcome"], r.summary["outcome"]
     rows = r.rows()
     running = [row for row in rows if row["phase"] == "running"]
-    z = [float(row["z_meas_mm"]) for row in running]
+    z = [float(row["z_measured_mm"]) for row in running]
     last_move = max(i for i in range(1, len(z)) if abs(z[i] - z[i - 1]) > 0.0)
     ticks_to_detect = len(running) - last_move
     # Counted from the reading's last change; the stretch may have begun up to the 2-mm band
@@ -237,8 +237,8 @@ def test_implausible_reading_is_caught_at_once(duav_run, emulator, tmp_path, off
     rows = r.rows()
     running = [row for row in rows if row["phase"] == "running"]
     landing = [row for row in rows if row["phase"] == "landing"]
-    assert float(running[-1]["z_meas_mm"]) < 100.0  # every running tick read the truth
-    assert float(landing[0]["z_meas_mm"]) > float(running[-1]["z_meas_mm"]) + 90.0
+    assert float(running[-1]["z_measured_mm"]) < 100.0  # every running tick read the truth
+    assert float(landing[0]["z_measured_mm"]) > float(running[-1]["z_measured_mm"]) + 90.0
     start = rigtest.descent_start(trace)
     assert start is not None
     rigtest.assert_no_climb_after(trace, start)
@@ -302,8 +302,8 @@ def test_every_signal_lands_and_disarms(duav_run, emulator, tmp_path, sig):
     rows = r.rows()
     landing = [row for row in rows if row["phase"] == "landing"]
     assert len(landing) == summary["counters"]["landing_ticks"]  # every tick of it, in the CSV
-    assert float(landing[0]["z_meas_mm"]) > 10.0  # it started in the air ...
-    assert float(landing[-1]["z_meas_mm"]) <= 5.0  # ... and ended on the ground
+    assert float(landing[0]["z_measured_mm"]) > 10.0  # it started in the air ...
+    assert float(landing[-1]["z_measured_mm"]) <= 5.0  # ... and ended on the ground
     assert float(landing[-1]["tau_esc_us"]) == pytest.approx(1000.0)
     log = check_lcm_log(r.out)
     assert log["DUAV_STATUS"].messages[-1].phase_name == "done"
