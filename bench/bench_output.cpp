@@ -23,6 +23,7 @@
 #include "duav/lcm_sinks.hpp"
 #include "duav/output.hpp"
 #include "duav/runner.hpp"
+#include "duav/telemetry_fields.inc"
 
 namespace {
 
@@ -61,39 +62,20 @@ class Recorder final : public TelemetrySink {
   int decimation_;
 };
 
+// The doubles of a CSV row: the telemetry field table's columns of type double, in its order.
+void add_double(std::vector<double>& v, double x) {
+  v.push_back(x);
+}
+void add_double(std::vector<double>&, bool) {}
+void add_double(std::vector<double>&, RunPhase) {}
+
 std::vector<double> row_values(const TickRecord& r) {
-  const ControllerTelemetry& g = r.gains;
-  return {r.t_s,
-          r.ref.z_mm,
-          r.ref.zdot_mm_s,
-          r.ref.zddot_mm_s2,
-          r.tracked.z_mm,
-          r.tracked.zdot_mm_s,
-          r.tracked.zddot_mm_s2,
-          r.meas.z_true_mm,
-          r.meas.zdot_true_mm_s,
-          r.meas.z_mm,
-          r.zdot_estimate_mm_s,
-          r.error_mm,
-          r.control_error_mm,
-          r.command.tau_u_requested_us,
-          r.command.tau_u_applied_us,
-          r.command.pwm_us,
-          r.meas.applied_pwm_us,
-          g.sigma,
-          g.k,
-          g.delta,
-          g.kp,
-          g.ki,
-          g.kd,
-          g.integral,
-          g.tau_v,
-          g.mu_k[0],
-          g.mu_k[1],
-          g.mu_k[2],
-          g.mu_delta[0],
-          g.mu_delta[1],
-          g.mu_delta[2]};
+  std::vector<double> v;
+  v.reserve(csv_columns().size());
+#define DUAV_ADD(name, type, record, message, field) add_double(v, r.record);
+  DUAV_TELEMETRY_FIELDS(DUAV_ADD)
+#undef DUAV_ADD
+  return v;
 }
 
 }  // namespace

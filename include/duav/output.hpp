@@ -10,7 +10,8 @@
 
 namespace duav {
 
-/// Column names of timeseries.csv, in order (units in the names).
+/// Column names of timeseries.csv, in order (units in the names): the telemetry field table
+/// (python/duav/columns.csv, docs/telemetry.md "Telemetry fields").
 const std::vector<std::string>& csv_columns();
 
 class CsvSink final : public TelemetrySink {
