@@ -208,7 +208,7 @@ def test_columns_of_several_runs_overlay_with_units(short_compare, tmp_path):
     fsmfc = load_run(short_compare / "sim_fsmfc" / "timeseries.csv")
     fig = plot_columns([pid, fsmfc], ["z_mm", "z_d_mm", "tau_u_applied_us"])
     mm, us = fig.axes
-    assert mm.get_ylabel() == "z_mm, z_d_mm [mm]" and us.get_ylabel() == "tau_u_us [us]"
+    assert mm.get_ylabel() == "z_mm, z_d_mm [mm]" and us.get_ylabel() == "tau_u_applied_us [us]"
     assert mm.get_xlabel() == "" and us.get_xlabel() == "t [s]"  # one shared time axis
     labels = [line.get_label() for line in mm.get_lines()]
     assert labels == ["PID: z_mm", "F-SMFC: z_mm", "PID: z_d_mm", "F-SMFC: z_d_mm"]
