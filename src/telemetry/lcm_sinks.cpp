@@ -126,14 +126,17 @@ void put_be64(std::uint8_t* p, std::uint64_t v) {
   std::memcpy(p, &v, sizeof v);
 }
 
-// A telemetry field's value into its LCM message member. One overload per table type, so that a
-// table row whose record and field do not fit (a double into an int8_t) does not compile.
+// A telemetry field's value into its LCM message member. One overload per table type, and no
+// conversions (the deleted template wins over any), so that a table row whose record and field do
+// not fit (a double into an int8_t, a flag into a double) does not compile.
+template <class Field, class Value>
+void set_field(Field&, Value) = delete;
 void set_field(double& field, double value) {
   field = value;
 }
-void set_field(std::int8_t& field, bool value) {
+void set_field(std::int8_t& field, bool value) {  // an LCM boolean
   field = value ? 1 : 0;
-}  // LCM boolean
+}
 void set_field(std::int8_t& field, RunPhase value) {
   field = static_cast<std::int8_t>(value);
 }
