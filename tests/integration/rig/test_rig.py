@@ -147,8 +147,8 @@ def test_every_signal_lands_and_disarms(duav_run, emulator, tmp_path, sig):
     rows = r.rows()
     landing = [row for row in rows if row["phase"] == "landing"]
     assert len(landing) == summary["counters"]["landing_ticks"]  # every tick of it, in the CSV
-    assert float(landing[0]["z_meas_mm"]) > 10.0  # it started in the air ...
-    assert float(landing[-1]["z_meas_mm"]) <= 5.0  # ... and ended on the ground
+    assert float(landing[0]["z_measured_mm"]) > 10.0  # it started in the air ...
+    assert float(landing[-1]["z_measured_mm"]) <= 5.0  # ... and ended on the ground
     assert float(landing[-1]["tau_esc_us"]) == pytest.approx(1000.0)
     log = check_lcm_log(r.out)
     assert log["DUAV_STATUS"].messages[-1].phase_name == "done"
