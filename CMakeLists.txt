@@ -35,7 +35,7 @@ if(_duav_site_packages)
   list(APPEND CMAKE_PREFIX_PATH ${_duav_site_packages})
 endif()
 
-find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvode)
+find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvode arkode)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

@@ -7,6 +7,9 @@ and the median over the pairs of the ratio defaults / without, the figure of iss
 (at most 1.5x).
 
     .venv/bin/python bench/bench_duav_run.py build/apps/duav_run [--pairs 21] [--config FILE]
+
+With --integrators cvode,rk4,arkode the variants are instead the same run (defaults) under each
+`integrator.method`, in a rotating order; the ratios are to the first one.
 """
 from __future__ import annotations
 
@@ -42,6 +45,7 @@ def main() -> int:
     parser.add_argument("duav_run")
     parser.add_argument("--pairs", type=int, default=21)
     parser.add_argument("--config", default=str(SOURCE_DIR / "configs" / "sim_pid.yaml"))
+    parser.add_argument("--integrators", help="comma list of integrator.method values to compare")
     args = parser.parse_args()
     env_url = os.environ.get("LCM_DEFAULT_URL")
     with tempfile.TemporaryDirectory(prefix="duav_bench_run_") as tmp:
@@ -50,18 +54,26 @@ def main() -> int:
             "no CSV, no bus": [args.duav_run, "--config", args.config, "--quiet", "-o", f"{tmp}/b",
                                "--set", "output.csv=false", "--set", "telemetry.publish=false"],
         }
+        if args.integrators:
+            variants = {m: [args.duav_run, "--config", args.config, "--quiet", "-o", f"{tmp}/{m}",
+                            "--set", f"integrator.method={m}"]
+                        for m in args.integrators.split(",")}
         names = list(variants)
         timed(variants[names[0]])  # warm the page cache and the binary
         wall = {n: [] for n in names}
         cpu = {n: [] for n in names}
-        ratios = []
+        ratios = {n: [] for n in names[1:]}
+        cpu_ratios = {n: [] for n in names[1:]}
         for pair in range(args.pairs):
-            order = names if pair % 2 == 0 else names[::-1]
+            k = pair % len(names)
+            order = names[k:] + names[:k] if pair % 2 == 0 else (names[k:] + names[:k])[::-1]
             for n in order:
                 w, c = timed(variants[n])
                 wall[n].append(w)
                 cpu[n].append(c)
-            ratios.append(wall[names[0]][-1] / wall[names[1]][-1])
+            for n in names[1:]:
+                ratios[n].append(wall[names[0]][-1] / wall[n][-1])
+                cpu_ratios[n].append(cpu[names[0]][-1] / cpu[n][-1])
     load = os.getloadavg()[0]
     print(f"{args.config}, {args.pairs} interleaved pairs, load {load:.1f}"
           f"{', LCM_DEFAULT_URL=' + env_url if env_url else ''}")
@@ -69,9 +81,11 @@ def main() -> int:
         q = statistics.quantiles(wall[n], n=4)
         print(f"  {n:16s} wall {statistics.median(wall[n]):.3f} s [{q[0]:.3f}, {q[2]:.3f}]"
               f"  CPU {statistics.median(cpu[n]):.3f} s")
-    q = statistics.quantiles(ratios, n=4)
-    print(f"  ratio defaults / no CSV, no bus: {statistics.median(ratios):.2f}x "
-          f"[{q[0]:.2f}, {q[2]:.2f}] (median [quartiles] of the per-pair ratios)")
+    for n in names[1:]:
+        q = statistics.quantiles(ratios[n], n=4)
+        print(f"  ratio {names[0]} / {n}: wall {statistics.median(ratios[n]):.2f}x "
+              f"[{q[0]:.2f}, {q[2]:.2f}], CPU {statistics.median(cpu_ratios[n]):.2f}x "
+              f"(median [quartiles] of the per-pair ratios)")
     return 0
 
 

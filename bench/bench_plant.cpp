@@ -3,6 +3,7 @@
 // controller at a 1-ms sample time, on
 //   exact   the exact discretisation (make_exact_linear_plant), the reference for the errors;
 //   cvode   make_plant() with CVODE (the product default);
+//   arkode  make_plant() with ARKODE's explicit Runge-Kutta (integrator.method: arkode);
 //   rk4     make_plant() with fixed-step RK4;
 // each also through duav's experiment loop (duav::Experiment, what duav_run and the sweeps run:
 // velocity estimator, every metric of summary.json per segment, safety checks), which does more
@@ -25,6 +26,7 @@
 // that switches on exact comparisons (a saturating relay such as the F-SMFC's limit cycle)
 // amplifies differences at rounding level into different trajectories.
 
+#include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -586,7 +588,7 @@ void usage() {
       "                   [--rtol X] [--atol X] [--repeats N] [--rk4-substeps N]\n"
       "                   [--duration S] [--sample-time S] [--no-baselines] [--no-textbook]\n"
       "                   [--sweep] [--events] [--only "
-      "exact,cvode,rk4,experiment,hand,inline,\n"
+      "exact,cvode,arkode,rk4,experiment,hand,inline,\n"
       "                   bare,textbook,effects]\n");
 }
 
@@ -664,6 +666,11 @@ int main(int argc, char** argv) {
             o, c, [&] { return make_plant(plant, dist, cv); }, o.repeats);
         row(o, c, "cvode (plant)", rcv, &exact);
       }
+      if (o.runs("arkode")) {
+        const Result r = run_plant(
+            o, c, [&] { return detail::make_arkode_plant(plant, dist, cv); }, o.repeats);
+        row(o, c, "arkode (plant)", r, &exact);
+      }
       if (o.runs("rk4")) {
         rrk = run_plant(
             o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);
@@ -709,7 +716,47 @@ int main(int argc, char** argv) {
           row(o, c, "rk4 x" + std::to_string(o.rk4_substeps) + " (experiment)", r, &exact);
         }
       }
-      if (o.sweep) {
+      if (o.sweep && o.runs("cvode")) {
+        // Further CVODE options at the default tolerance: fused N_Vector operations, BDF.
+        for (int variant = 0; variant < 3; ++variant) {
+          detail::CvodeTuning tuning;
+          tuning.fused_ops = variant == 1;
+          tuning.bdf = variant == 2;
+          const Result r = run_plant(
+              o, c, [&] { return detail::make_cvode_plant(plant, dist, cv, tuning); }, o.repeats);
+          row(o, c,
+              variant == 0   ? "cvode adams"
+              : variant == 1 ? "cvode adams fused"
+                             : "cvode bdf",
+              r, &exact);
+        }
+      }
+      if (o.sweep && o.runs("arkode")) {
+        // ARKODE's explicit RK: embedded table, tolerance, and whether a restart keeps the step.
+        const std::pair<int, const char*> tables[] = {{ARKODE_VERNER_8_5_6, "verner 8-5-6"},
+                                                      {ARKODE_DORMAND_PRINCE_7_4_5, "dopri 7-4-5"},
+                                                      {ARKODE_FEHLBERG_13_7_8, "fehlberg 13-7-8"},
+                                                      {ARKODE_ZONNEVELD_5_3_4, "zonneveld 5-3-4"}};
+        for (const auto& [table, table_name] : tables) {
+          for (double tol : {1e-8, 1e-10, 1e-12}) {
+            for (bool keep : {true, false}) {
+              IntegratorParams s = cv;
+              s.rtol = s.atol = tol;
+              detail::ArkodeTuning tuning;
+              tuning.table = table;
+              tuning.keep_step = keep;
+              const Result r = run_plant(
+                  o, c, [&] { return detail::make_arkode_plant(plant, dist, s, tuning); },
+                  o.repeats);
+              char name[96];
+              std::snprintf(name, sizeof name, "ark %s %.0e%s", table_name, tol,
+                            keep ? "" : " h0=est");
+              row(o, c, name, r, &exact);
+            }
+          }
+        }
+      }
+      if (o.sweep && o.runs("cvode")) {
         // The CVODE plant's SUNDIALS options (detail::CvodeTuning): Adams order cap, first step
         // after a restart (fraction of the sample; 0 = CVODE's estimate), stop time at the
         // samples, and tolerances.

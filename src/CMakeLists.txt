@@ -9,7 +9,7 @@ target_include_directories(duav_core PUBLIC
 target_link_libraries(duav_core
   PUBLIC Eigen3::Eigen Threads::Threads
   PUBLIC yaml-cpp
-  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared nlohmann_json::nlohmann_json)
+  PRIVATE SUNDIALS::cvode_shared SUNDIALS::arkode_shared SUNDIALS::nvecserial_shared nlohmann_json::nlohmann_json)
 set_target_properties(duav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Further parts (telemetry, protocol, serial) bring their own CMakeLists.txt.

@@ -135,19 +135,20 @@ struct PlantState {
 };
 
 enum class IntegratorMethod {
-  kCvode,  ///< SUNDIALS CVODE with root finding for friction and contact events (default)
-  kRk4,    ///< fixed-step classical RK4 with substeps, for sweeps; events resolved per substep
+  kCvode,   ///< SUNDIALS CVODE with root finding for friction and contact events (default)
+  kRk4,     ///< fixed-step classical RK4 with substeps, for sweeps; events resolved per substep
+  kArkode,  ///< SUNDIALS ARKODE explicit Runge-Kutta (Dormand-Prince 5(4)), adaptive, root finding
 };
 
 struct IntegratorParams {
   IntegratorMethod method = IntegratorMethod::kCvode;
-  /// CVODE tolerances. CVODE restarts at every sample whose command changed (the ZOH jump) and so
-  /// starts each sample at order 1: 1e-12 keeps the paper loop within 1e-7 mm RMSE of the exact
-  /// ZOH solution (1e-8: 6e-4 mm); docs/model.md, "CVODE".
+  /// CVODE and ARKODE tolerances. CVODE restarts at every sample whose command changed (the ZOH
+  /// jump) and so starts each sample at order 1: 1e-12 keeps the paper loop within 1e-7 mm RMSE of
+  /// the exact ZOH solution (1e-8: 6e-4 mm); docs/model.md, "CVODE".
   double rtol = 1e-12;
   double atol = 1e-12;
   int rk4_substeps = 1;     ///< RK4 steps per control sample
-  double max_step_s = 0.0;  ///< CVODE max step; 0 = no limit
+  double max_step_s = 0.0;  ///< CVODE and ARKODE max step; 0 = no limit
 };
 
 /// Work counters, for the benchmark and the summary.

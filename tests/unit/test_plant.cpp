@@ -72,6 +72,11 @@ DisturbanceTerm step(double amplitude, double start_s, double end_s = 1e300) {
 IntegratorParams cvode() {
   return IntegratorParams{};
 }
+IntegratorParams arkode() {
+  IntegratorParams i;
+  i.method = IntegratorMethod::kArkode;
+  return i;
+}
 IntegratorParams rk4(int substeps = 1) {
   IntegratorParams i;
   i.method = IntegratorMethod::kRk4;
@@ -116,10 +121,24 @@ TEST(Disturbance, SineUsesFrequencyAndPhase) {
 // ----------------------------------------------------------------------------------------------
 // Free flight under a held command
 
+std::string integrator_name(IntegratorMethod m) {
+  switch (m) {
+    case IntegratorMethod::kCvode:
+      return "Cvode";
+    case IntegratorMethod::kRk4:
+      return "Rk4";
+    case IntegratorMethod::kArkode:
+      return "Arkode";
+  }
+  return "?";
+}
+
 class BothIntegrators : public ::testing::TestWithParam<IntegratorMethod> {
  protected:
   IntegratorParams integrator() const {
-    return GetParam() == IntegratorMethod::kRk4 ? rk4() : cvode();
+    IntegratorParams i = cvode();
+    i.method = GetParam();
+    return i;
   }
   std::unique_ptr<Plant> make(const PlantParams& p, const Disturbance& d = Disturbance()) const {
     return make_plant(p, d, integrator());
@@ -127,11 +146,9 @@ class BothIntegrators : public ::testing::TestWithParam<IntegratorMethod> {
 };
 
 INSTANTIATE_TEST_SUITE_P(Plant, BothIntegrators,
-                         ::testing::Values(IntegratorMethod::kCvode, IntegratorMethod::kRk4),
-                         [](const auto& info) {
-                           return info.param == IntegratorMethod::kCvode ? std::string("Cvode")
-                                                                         : std::string("Rk4");
-                         });
+                         ::testing::Values(IntegratorMethod::kCvode, IntegratorMethod::kRk4,
+                                           IntegratorMethod::kArkode),
+                         [](const auto& info) { return integrator_name(info.param); });
 
 TEST_P(BothIntegrators, ConstantInputGivesAParabola) {
   // Issue 2: z = (b tau + c) t^2 / 2 from rest at z = 0, here with tau_u = 120 us.
@@ -560,9 +577,13 @@ TEST_P(ExactReference, CvodeAndRk4MatchTheExactDiscretisationInClosedLoop) {
   auto exact = make_exact_linear_plant(p, d);
   auto cv = make_plant(p, d, cvode());
   auto rk = make_plant(p, d, rk4());
+  auto ark = make_plant(p, d, arkode());
   const auto z_exact = fly(*exact, s0, 30.0, 1e-3);
   const auto z_cv = fly(*cv, s0, 30.0, 1e-3);
   const auto z_rk = fly(*rk, s0, 30.0, 1e-3);
+  const auto z_ark = fly(*ark, s0, 30.0, 1e-3);
+  EXPECT_LT(max_abs_diff(z_ark, z_exact), 5e-6);
+  EXPECT_EQ(ark->stats().root_events, 0);
   // CVODE at rtol = atol = 1e-8 keeps the altitude within 1e-6 mm over these 30 s (measured:
   // 2e-7 to 7e-7 mm); RK4 at 1 ms to near rounding (h^4 terms; measured 7e-11 to 2e-10 mm).
   EXPECT_LT(max_abs_diff(z_cv, z_exact), 5e-6);
@@ -580,7 +601,10 @@ TEST(PlantCrossCheck, Rk4AgreesWithCvodeWithFrictionAndStops) {
   const auto z_cv = fly(*cv, PlantState{}, 40.0, 1e-3);
   const auto z_rk = fly(*rk, PlantState{}, 40.0, 1e-3);
   EXPECT_LT(max_abs_diff(z_cv, z_rk), 1e-6);  // measured 9e-8 mm
-  EXPECT_GE(cv->stats().root_events, 1);      // at least the lift-off
+  auto ark = make_plant(p, d, arkode());
+  EXPECT_LT(max_abs_diff(fly(*ark, PlantState{}, 40.0, 1e-3), z_rk), 1e-6);
+  EXPECT_EQ(ark->stats().root_events, rk->stats().root_events);
+  EXPECT_GE(cv->stats().root_events, 1);  // at least the lift-off
   EXPECT_EQ(cv->stats().root_events, rk->stats().root_events);
   EXPECT_GT(z_cv.back(), 150.0);  // it flew
 }
@@ -611,10 +635,11 @@ TEST(PlantCrossCheck, PaperLoopWithFrictionHasOnlyPhysicalEvents) {
   std::vector<std::unique_ptr<Plant>> plants;
   plants.push_back(make_plant(p, d, cvode()));
   plants.push_back(make_plant(p, d, rk4()));
-  std::vector<std::vector<double>> z(2);
+  plants.push_back(make_plant(p, d, arkode()));
+  std::vector<std::vector<double>> z(plants.size());
   const double dt = 1e-3;
-  for (int i = 0; i < 2; ++i) {
-    Plant& plant = *plants[static_cast<std::size_t>(i)];
+  for (std::size_t i = 0; i < plants.size(); ++i) {
+    Plant& plant = *plants[i];
     plant.reset(PlantState{});
     double integral = 0.0, last_z = 0.0;
     for (int k = 0; k < 280000; ++k) {
@@ -626,10 +651,12 @@ TEST(PlantCrossCheck, PaperLoopWithFrictionHasOnlyPhysicalEvents) {
       const double ref_rate = (eq31(t + 1e-9) - eq31(t)) / 1e-9;
       const double pwm = kTau0 - (2.809 * e + 0.118 * integral + 4.858 * (zdot - ref_rate));
       plant.advance_to((k + 1) * dt, std::min(2000.0, std::max(1000.0, pwm)));
-      z[static_cast<std::size_t>(i)].push_back(plant.state().z_mm);
+      z[i].push_back(plant.state().z_mm);
     }
   }
   const IntegratorStats cv = plants[0]->stats(), rk = plants[1]->stats();
+  EXPECT_EQ(plants[2]->stats().root_events, rk.root_events);
+  EXPECT_LT(max_abs_diff(z[2], z[1]), 1e-5);
   EXPECT_LT(cv.root_events, 100);
   EXPECT_EQ(cv.root_events, rk.root_events);
   // Restarts: one per sample whose command differs from the last one (the ZOH jump), plus one per

@@ -52,10 +52,13 @@ void hold(Plant& plant, double pwm, double t_end_s, double dt_s) {
 class Effects : public ::testing::TestWithParam<IntegratorMethod> {};
 
 INSTANTIATE_TEST_SUITE_P(Plant, Effects,
-                         ::testing::Values(IntegratorMethod::kCvode, IntegratorMethod::kRk4),
+                         ::testing::Values(IntegratorMethod::kCvode, IntegratorMethod::kRk4,
+                                           IntegratorMethod::kArkode),
                          [](const auto& info) {
-                           return info.param == IntegratorMethod::kCvode ? std::string("Cvode")
-                                                                         : std::string("Rk4");
+                           const IntegratorMethod m = info.param;
+                           return std::string(m == IntegratorMethod::kCvode ? "Cvode"
+                                              : m == IntegratorMethod::kRk4 ? "Rk4"
+                                                                            : "Arkode");
                          });
 
 TEST_P(Effects, DragGivesTheTerminalVelocity) {
@@ -111,8 +114,9 @@ TEST_P(Effects, MotorLagGivesTheFirstOrderStepResponse) {
     const double t = k * 1e-3;
     plant->advance_to(t, p0 + D);
     const double e = std::exp(-t / Tm);
-    // RK4's error on exp(-h/T_m) at h/T_m = 1/80: 1.2e-9 us over the run.
-    ASSERT_NEAR(plant->state().applied_pwm_us, p0 + D * (1.0 - e), 1e-8) << "t = " << t;
+    // RK4's error on exp(-h/T_m) at h/T_m = 1/80: 1.2e-9 us over the run; the adaptive
+    // integrators hold rtol = 1e-12 of |p| per step (ARKODE: 1.0e-8 us at t = 14 ms).
+    ASSERT_NEAR(plant->state().applied_pwm_us, p0 + D * (1.0 - e), 1e-11 * p0) << "t = " << t;
     const double z =
         b * D * (0.5 * t * t - Tm * t + Tm * Tm * (1.0 - e)) + (b * (p0 - kTau0) + c) * 0.5 * t * t;
     ASSERT_NEAR(plant->state().z_mm, z, 1e-9) << "t = " << t;
@@ -177,8 +181,9 @@ TEST(PlantEffectsCrossCheck, CvodeAgreesWithFineStepRk4WithEveryEffectOn) {
   std::vector<std::unique_ptr<Plant>> plants;
   plants.push_back(make_plant(p, d, integrator(IntegratorMethod::kCvode)));
   plants.push_back(make_plant(p, d, integrator(IntegratorMethod::kRk4, 10)));
-  std::vector<std::vector<double>> z(2);
-  for (std::size_t i = 0; i < 2; ++i) {
+  plants.push_back(make_plant(p, d, integrator(IntegratorMethod::kArkode)));
+  std::vector<std::vector<double>> z(plants.size());
+  for (std::size_t i = 0; i < plants.size(); ++i) {
     Plant& plant = *plants[i];
     plant.reset(PlantState{});
     double last = 0.0;
@@ -192,12 +197,14 @@ TEST(PlantEffectsCrossCheck, CvodeAgreesWithFineStepRk4WithEveryEffectOn) {
       z[i].push_back(plant.state().z_mm);
     }
   }
-  double worst = 0.0;
-  for (std::size_t k = 0; k < z[0].size(); ++k)
-    worst = std::max(worst, std::abs(z[0][k] - z[1][k]));
-  EXPECT_LT(worst, 1e-5);
+  for (std::size_t i : {0u, 2u}) {  // CVODE and ARKODE, each against RK4
+    double worst = 0.0;
+    for (std::size_t k = 0; k < z[i].size(); ++k)
+      worst = std::max(worst, std::abs(z[i][k] - z[1][k]));
+    EXPECT_LT(worst, 1e-5) << i;
+    EXPECT_EQ(plants[i]->stats().root_events, plants[1]->stats().root_events) << i;
+  }
   EXPECT_GT(z[0].back(), 250.0);  // it flew
-  EXPECT_EQ(plants[0]->stats().root_events, plants[1]->stats().root_events);
 }
 
 // ----------------------------------------------------------------------------------------------

@@ -549,8 +549,10 @@ ExperimentConfig parse_tree(YAML::Node root, std::shared_ptr<ConfigOrigin> origi
   {
     ConfigSection s = top.section("integrator");
     IntegratorParams& i = cfg.integrator;
-    i.method = s.choice<IntegratorMethod>(
-        "method", i.method, {{"cvode", IntegratorMethod::kCvode}, {"rk4", IntegratorMethod::kRk4}});
+    i.method = s.choice<IntegratorMethod>("method", i.method,
+                                          {{"cvode", IntegratorMethod::kCvode},
+                                           {"rk4", IntegratorMethod::kRk4},
+                                           {"arkode", IntegratorMethod::kArkode}});
     i.rtol = s.number("rtol", i.rtol, NumberRange{0.0, 1e-2, true, false});
     i.atol = s.number("atol", i.atol, NumberRange{0.0, 1.0, true, false});
     i.rk4_substeps = static_cast<int>(s.integer("rk4_substeps", i.rk4_substeps, 1, 100000));

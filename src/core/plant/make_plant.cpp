@@ -20,6 +20,8 @@ std::unique_ptr<Plant> make_plant(const PlantParams& params, const Disturbance& 
   switch (integrator.method) {
     case IntegratorMethod::kCvode:
       return detail::make_cvode_plant(params, disturbance, integrator);
+    case IntegratorMethod::kArkode:
+      return detail::make_arkode_plant(params, disturbance, integrator);
     case IntegratorMethod::kRk4:
       if (integrator.rk4_substeps < 1) {
         throw std::invalid_argument("make_plant: rk4_substeps must be >= 1, got " +

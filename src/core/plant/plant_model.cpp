@@ -249,6 +249,8 @@ PlantModel::PlantModel(const PlantParams& p, const Disturbance& disturbance)
   if (e.motor_lag_time_constant_s > 0.0) layout_.motor = n++;
   if (m_.lag == PlantLag::kSensor) layout_.sensor = n++;
   layout_.size = n;
+  pwm_slot_ = layout_.motor >= 0 ? layout_.motor : layout_.actuator;
+  has_lags_ = n > 2;
   if (!(e.motor_lag_time_constant_s >= 0.0)) {
     throw std::invalid_argument("plant model: the motor lag time constant must be >= 0");
   }

@@ -222,9 +222,7 @@ class PlantModel {
   double drag(double v_mm_s) const { return k1_ * v_mm_s + k2_ * v_mm_s * std::fabs(v_mm_s); }
   /// The PWM the thrust follows in state x under command u.
   double thrust_pwm(const double* x, double u_us) const {
-    if (layout_.motor >= 0) return x[layout_.motor];
-    if (layout_.actuator >= 0) return x[layout_.actuator];
-    return u_us;
+    return pwm_slot_ >= 0 ? x[pwm_slot_] : u_us;
   }
   /// Eq. (1) without friction: a_net = G(z) (g + A(p)) - g - D(v) + d, with d = d_sys(t).
   double net_accel(const double* x, const PieceInput& in, double d) const {
@@ -254,6 +252,7 @@ class PlantModel {
       xdot[StateLayout::kZ] = x[StateLayout::kV];
       xdot[StateLayout::kV] = net_accel(x, in, d) - m_.friction * r.dir;
     }
+    if (!has_lags_) return;
     if (layout_.actuator >= 0) {
       xdot[layout_.actuator] = (in.u - x[layout_.actuator]) * inv_lag_T_;
     }
@@ -296,6 +295,10 @@ class PlantModel {
   double k1_, k2_;
   bool has_drag_;
   double inv_lag_T_, inv_motor_T_;
+  // Derived once from layout_ (the right-hand side runs four times an RK4 step): the state slot
+  // the thrust follows (-1: the command itself), and whether any lag state is declared.
+  int pwm_slot_ = -1;
+  bool has_lags_ = false;
 };
 
 /// The state a plant holds before its first reset(): eq. (30), moved onto the nearer stop when the

@@ -24,6 +24,9 @@ namespace {
 // More events than this inside one substep means the regimes chatter on the same instant.
 constexpr int kMaxEventsPerSubstep = 64;
 
+// N: the size of the model's declared state (2 to kMaxStates), a template parameter so that the
+// stage loops have a fixed length; the factory picks it from the layout once.
+template <int N>
 class Rk4Plant final : public Plant {
  public:
   Rk4Plant(const PlantParams& params, const Disturbance& disturbance, int substeps)
@@ -102,16 +105,18 @@ class Rk4Plant final : public Plant {
     const double hh = 0.5 * h;
     const double dm = model_.disturbance(ta + hh, in_);
     *d1 = model_.disturbance(ta + h, in_);
-    StateVector k1{}, k2{}, k3{}, k4{}, y{};
-    model_.rhs(x_.data(), in_, d_, regime_, k1.data());
-    for (int i = 0; i < kMaxStates; ++i) y[i] = x_[i] + hh * k1[i];
-    model_.rhs(y.data(), in_, dm, regime_, k2.data());
-    for (int i = 0; i < kMaxStates; ++i) y[i] = x_[i] + hh * k2[i];
-    model_.rhs(y.data(), in_, dm, regime_, k3.data());
-    for (int i = 0; i < kMaxStates; ++i) y[i] = x_[i] + h * k3[i];
-    model_.rhs(y.data(), in_, *d1, regime_, k4.data());
+    // Only the first N slots are used; rhs writes exactly those of k.
+    double k1[N], k2[N], k3[N], k4[N];
+    StateVector y{};
+    model_.rhs(x_.data(), in_, d_, regime_, k1);
+    for (int i = 0; i < N; ++i) y[i] = x_[i] + hh * k1[i];
+    model_.rhs(y.data(), in_, dm, regime_, k2);
+    for (int i = 0; i < N; ++i) y[i] = x_[i] + hh * k2[i];
+    model_.rhs(y.data(), in_, dm, regime_, k3);
+    for (int i = 0; i < N; ++i) y[i] = x_[i] + h * k3[i];
+    model_.rhs(y.data(), in_, *d1, regime_, k4);
     const double s = h / 6.0;
-    for (int i = 0; i < kMaxStates; ++i) {
+    for (int i = 0; i < N; ++i) {
       y[i] = x_[i] + s * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
     return y;
@@ -263,7 +268,17 @@ class Rk4Plant final : public Plant {
 
 std::unique_ptr<Plant> make_rk4_plant(const PlantParams& params, const Disturbance& disturbance,
                                       int substeps) {
-  return std::make_unique<Rk4Plant>(params, disturbance, substeps);
+  switch (PlantModel(params, disturbance).layout().size) {
+    case 2:
+      return std::make_unique<Rk4Plant<2>>(params, disturbance, substeps);
+    case 3:
+      return std::make_unique<Rk4Plant<3>>(params, disturbance, substeps);
+    case 4:
+      return std::make_unique<Rk4Plant<4>>(params, disturbance, substeps);
+    default:
+      static_assert(kMaxStates == 5, "one case per state size");
+      return std::make_unique<Rk4Plant<5>>(params, disturbance, substeps);
+  }
 }
 
 }  // namespace duav::detail
