@@ -38,6 +38,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <functional>
@@ -72,6 +73,7 @@ struct Options {
   bool textbook = true;
   bool sweep = false;
   bool events = false;
+  int pairs = 0;     // --pairs N: the interleaved-pair comparisons instead of the table
   std::string only;  // comma list of row kinds (exact, cvode, rk4, experiment, hand, inline, bare,
                      // textbook)
   bool runs(const std::string& kind) const {
@@ -587,7 +589,7 @@ void usage() {
       "usage: bench_plant [--controllers pid,smc,fsmfc] [--lag actuator|sensor|none]\n"
       "                   [--rtol X] [--atol X] [--repeats N] [--rk4-substeps N]\n"
       "                   [--duration S] [--sample-time S] [--no-baselines] [--no-textbook]\n"
-      "                   [--sweep] [--events] [--only "
+      "                   [--sweep] [--events] [--pairs N] [--only "
       "exact,cvode,arkode,rk4,experiment,hand,inline,\n"
       "                   bare,textbook,effects]\n");
 }
@@ -624,6 +626,8 @@ Options parse(int argc, char** argv) {
       o.sweep = true;
     } else if (a == "--only") {
       o.only = value();
+    } else if (a == "--pairs") {
+      o.pairs = std::max(1, std::stoi(value()));
     } else if (a == "--events") {
       o.events = true;
     } else if (a == "--help" || a == "-h") {
@@ -635,6 +639,97 @@ Options parse(int argc, char** argv) {
     }
   }
   return o;
+}
+
+// --pairs N: A and B run alternately N times (A first in even pairs, B first in odd ones), one
+// timed run each; prints the median CPU time of each and the median [quartiles] of the per-pair
+// ratios B / A, and the load average.
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto i = static_cast<std::size_t>(pos);
+  const double f = pos - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] * (1.0 - f) + v[i + 1] * f : v[i];
+}
+
+void pair_runs(const Options& o, const std::string& name_a, const std::function<Result()>& a,
+               const std::string& name_b, const std::function<Result()>& b) {
+  std::vector<double> ca, cb, ratio;
+  for (int k = 0; k < o.pairs; ++k) {
+    double cpu[2];
+    for (int j = 0; j < 2; ++j) {
+      const bool run_a = (j == 0) == (k % 2 == 0);
+      const double c0 = cpu_now();
+      (run_a ? a : b)();
+      cpu[run_a ? 0 : 1] = cpu_now() - c0;
+    }
+    ca.push_back(cpu[0]);
+    cb.push_back(cpu[1]);
+    ratio.push_back(cpu[1] / cpu[0]);
+  }
+  double load[1] = {0.0};
+  if (getloadavg(load, 1) != 1) load[0] = -1.0;
+  std::printf("%-30s %8.4f s | %-30s %8.4f s | ratio %.2fx [%.2f, %.2f] | %d pairs, load %.1f\n",
+              name_a.c_str(), quantile(ca, 0.5), name_b.c_str(), quantile(cb, 0.5),
+              quantile(ratio, 0.5), quantile(ratio, 0.25), quantile(ratio, 0.75), o.pairs, load[0]);
+  std::fflush(stdout);
+}
+
+PlantParams every_effect(const PlantParams& plant) {
+  // Every rig effect on (docs/model.md, "Rig effects"), weak enough that the loop still tracks.
+  PlantParams all = plant;
+  all.effects.thrust.kind = ThrustMap::Kind::kPolynomial;
+  all.effects.thrust.coefficients = {plant.c_mm_s2, plant.b_mm_s2_per_us, 1e-6};
+  all.effects.motor_lag_time_constant_s = 0.02;
+  all.effects.drag_linear_per_s = 1e-3;
+  all.effects.drag_quadratic_per_mm = 1e-5;
+  all.ground_z_mm = 0.0;  // the ground effect needs a ground (z starts there)
+  all.effects.ground_effect = true;
+  all.effects.rotor_height_at_z0_mm = 1e4;
+  return all;
+}
+
+// The comparisons of docs/performance.md "Plant and integrators", PID of Table 3, as
+// interleaved pairs: RK4 plant against the inline loop (lag none), every effect against the
+// linear model on RK4, and ARKODE against CVODE.
+void run_pairs(const Options& o, const PlantParams& plant, const Disturbance& dist) {
+  IntegratorParams cv;
+  cv.rtol = o.rtol;
+  cv.atol = o.atol;
+  IntegratorParams ark = cv;
+  ark.method = IntegratorMethod::kArkode;
+  IntegratorParams rk;
+  rk.method = IntegratorMethod::kRk4;
+  rk.rk4_substeps = o.rk4_substeps;
+  auto plant_run = [&](const PlantParams& p, const IntegratorParams& i) {
+    return [&o, p, i, &dist] {
+      auto pl = make_plant(p, dist, i);
+      pl->reset(PlantState{});
+      auto ctl = make_controller("pid");
+      Plant* q = pl.get();
+      return closed_loop(
+          o, *ctl,
+          [q](double t, double pwm) {
+            q->advance_to(t, pwm);
+            return q->state().sensed_z_mm;
+          },
+          [q](double) { return q->state().z_mm; }, false);
+    };
+  };
+  std::printf("# %g s at %g s, PID, lag %s; CPU seconds, medians of interleaved pairs\n",
+              o.duration_s, o.sample_time_s, o.lag.c_str());
+  if (o.lag == "none" && o.rk4_substeps == 1 && o.runs("inline")) {
+    pair_runs(
+        o, "inline loop, sin", [&] { return inline_loop(o, false, false); }, "rk4 plant",
+        plant_run(plant, rk));
+  }
+  if (o.runs("effects")) {
+    pair_runs(o, "rk4 linear", plant_run(plant, rk), "rk4 every effect",
+              plant_run(every_effect(plant), rk));
+  }
+  if (o.runs("cvode") || o.runs("arkode")) {
+    pair_runs(o, "cvode", plant_run(plant, cv), "arkode", plant_run(plant, ark));
+  }
 }
 
 }  // namespace
@@ -649,6 +744,10 @@ int main(int argc, char** argv) {
         "# 280-s eq. (31) loop, d = 0.5 sin t, dt = %g s, lag %s, rtol %g, atol %g, "
         "friction 0, stops out of reach; best of %d\n",
         o.sample_time_s, o.lag.c_str(), o.rtol, o.atol, o.repeats);
+    if (o.pairs > 0) {
+      run_pairs(o, plant, dist);
+      return 0;
+    }
     header();
     IntegratorParams cv;
     cv.rtol = o.rtol;
@@ -680,15 +779,7 @@ int main(int argc, char** argv) {
         // Every rig effect on (docs/model.md, "Rig effects"), weak enough that the loop still
         // tracks: the cost of the general model against the linear one, on the same loop. The
         // error columns are against the exact linear solution, i.e. what the effects change.
-        PlantParams all = plant;
-        all.effects.thrust.kind = ThrustMap::Kind::kPolynomial;
-        all.effects.thrust.coefficients = {plant.c_mm_s2, plant.b_mm_s2_per_us, 1e-6};
-        all.effects.motor_lag_time_constant_s = 0.02;
-        all.effects.drag_linear_per_s = 1e-3;
-        all.effects.drag_quadratic_per_mm = 1e-5;
-        all.ground_z_mm = 0.0;  // the ground effect needs a ground (z starts there)
-        all.effects.ground_effect = true;
-        all.effects.rotor_height_at_z0_mm = 1e4;
+        const PlantParams all = every_effect(plant);
         for (int pass = 0; pass < 2; ++pass) {  // interleaved: linear, all effects, twice
           const Result lin = run_plant(
               o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);

@@ -236,6 +236,7 @@ PlantModel::PlantModel(const PlantParams& p, const Disturbance& disturbance)
       ground_effect_(p.effects.ground_effect),
       ge_quarter_radius_(0.25 * p.effects.rotor_radius_mm),
       ge_offset_(p.effects.rotor_height_at_z0_mm),
+      ge_quarter_radius_sq_(ge_quarter_radius_ * ge_quarter_radius_),
       k1_(p.effects.drag_linear_per_s),
       k2_(p.effects.drag_quadratic_per_mm),
       has_drag_(k1_ != 0.0 || k2_ != 0.0),

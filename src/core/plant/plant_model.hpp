@@ -215,8 +215,9 @@ class PlantModel {
   /// Bennett 1955); 1 when off. Valid for h > R/4; the config requires h(ground) > R/4.
   double ground_factor(double z_mm) const {
     if (!ground_effect_) return 1.0;
-    const double r = ge_quarter_radius_ / (z_mm + ge_offset_);
-    return 1.0 / (1.0 - r * r);
+    // 1 / (1 - (R/4)^2 / h^2) = h^2 / (h^2 - (R/4)^2): one division a call, not two.
+    const double h = z_mm + ge_offset_, h2 = h * h;
+    return h2 / (h2 - ge_quarter_radius_sq_);
   }
   /// Aerodynamic drag D(v) = k_1 v + k_2 v |v|, mm/s^2 (opposes v).
   double drag(double v_mm_s) const { return k1_ * v_mm_s + k2_ * v_mm_s * std::fabs(v_mm_s); }
@@ -291,7 +292,7 @@ class PlantModel {
   std::vector<double> poly_;
   std::vector<double> table_p_, table_a_;
   bool ground_effect_;
-  double ge_quarter_radius_, ge_offset_;
+  double ge_quarter_radius_, ge_offset_, ge_quarter_radius_sq_;
   double k1_, k2_;
   bool has_drag_;
   double inv_lag_T_, inv_motor_T_;
