@@ -3,8 +3,8 @@
 // right-hand side x' = f(t, x, u) over a declared state, and the event (witness) functions of
 // the hybrid plant (friction stick/slip, ground and top stops). Every term of the dynamics is
 // written here and only here (docs/model.md names each function); the integrators (CVODE,
-// RK4) call PlantModel::rhs, PlantModel::net_accel and the event functions and know nothing of
-// which terms the model has.
+// ARKODE, RK4) call PlantModel::rhs, PlantModel::net_accel and the event functions and know
+// nothing of which terms the model has.
 //
 // The exact zero-order-hold discretisation (exact_plant.cpp) is a separate oracle for the tests;
 // it uses only DisturbanceSplit and ModelConstants of this file.
@@ -118,11 +118,11 @@ bool releases(const ModelConstants& m, const Regime& r, double a_net, EventKind*
 
 /// Event re-arming. A state restarted exactly on a boundary (z' = 0 after a reversal or release,
 /// z on a stop after lift-off) carries rounding and integration noise of either sign, which could
-/// fire the same event again and again at one instant (a Zeno loop: 95 000 events at t = 241.5 s
-/// of the paper's PID run with friction, before this was added). So after such a restart an
-/// event function counts a crossing only beyond a margin, and it is armed (exact threshold) again
-/// once the state has moved away from the boundary by more than that margin. The margins, 1 nm/s
-/// and 1 nm, are far below anything physical and far above that noise.
+/// fire the same event again and again at one instant (a Zeno loop: tens of thousands of events at
+/// t = 241.5 s of the paper's PID run with friction, without the margins). So after such a restart
+/// an event function counts a crossing only beyond a margin, and it is armed (exact threshold)
+/// again once the state has moved away from the boundary by more than that margin. The margins, 1
+/// nm/s and 1 nm, are far below anything physical and far above that noise.
 constexpr double kVelocityEventTol_mm_s = 1e-6;
 constexpr double kContactEventTol_mm = 1e-6;
 
