@@ -68,6 +68,17 @@ TEST(Config, OverrideCanSwitchController) {
   EXPECT_EQ(c.controller.kind, ControllerParams::Kind::kPid);
 }
 
+TEST(Config, IntegratorMethodNamesEachIntegrator) {
+  // docs/model.md "Integrators": cvode (default), arkode, rk4; anything else names the key.
+  EXPECT_EQ(load_config(kConfigs + "sim_pid.yaml", {}).integrator.method, IntegratorMethod::kCvode);
+  EXPECT_EQ(load_config(kConfigs + "sim_pid.yaml", {"integrator.method=arkode"}).integrator.method,
+            IntegratorMethod::kArkode);
+  EXPECT_EQ(load_config(kConfigs + "sim_pid.yaml", {"integrator.method=rk4"}).integrator.method,
+            IntegratorMethod::kRk4);
+  const ConfigError e = expect_config_error("integrator:\n  method: euler\n");
+  EXPECT_NE(std::string(e.what()).find("method"), std::string::npos) << e.what();
+}
+
 TEST(Config, UnknownKeyNamesKeyAndLine) {
   const ConfigError e = expect_config_error(
       "controller:\n  type: smc\n  smc:\n    k1_per_s: 0.1\n    dleta1_mm_s2: 0.7\n");
