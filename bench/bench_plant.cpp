@@ -3,6 +3,7 @@
 // controller at a 1-ms sample time, on
 //   exact   the exact discretisation (make_exact_linear_plant), the reference for the errors;
 //   cvode   make_plant() with CVODE (the product default);
+//   arkode  make_plant() with ARKODE's explicit Runge-Kutta (integrator.method: arkode);
 //   rk4     make_plant() with fixed-step RK4;
 // each also through duav's experiment loop (duav::Experiment, what duav_run and the sweeps run:
 // velocity estimator, every metric of summary.json per segment, safety checks), which does more
@@ -25,6 +26,7 @@
 // that switches on exact comparisons (a saturating relay such as the F-SMFC's limit cycle)
 // amplifies differences at rounding level into different trajectories.
 
+#include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -36,6 +38,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <functional>
@@ -70,6 +73,7 @@ struct Options {
   bool textbook = true;
   bool sweep = false;
   bool events = false;
+  int pairs = 0;     // --pairs N: the interleaved-pair comparisons instead of the table
   std::string only;  // comma list of row kinds (exact, cvode, rk4, experiment, hand, inline, bare,
                      // textbook)
   bool runs(const std::string& kind) const {
@@ -585,8 +589,8 @@ void usage() {
       "usage: bench_plant [--controllers pid,smc,fsmfc] [--lag actuator|sensor|none]\n"
       "                   [--rtol X] [--atol X] [--repeats N] [--rk4-substeps N]\n"
       "                   [--duration S] [--sample-time S] [--no-baselines] [--no-textbook]\n"
-      "                   [--sweep] [--events] [--only "
-      "exact,cvode,rk4,experiment,hand,inline,\n"
+      "                   [--sweep] [--events] [--pairs N] [--only "
+      "exact,cvode,arkode,rk4,experiment,hand,inline,\n"
       "                   bare,textbook,effects]\n");
 }
 
@@ -622,6 +626,8 @@ Options parse(int argc, char** argv) {
       o.sweep = true;
     } else if (a == "--only") {
       o.only = value();
+    } else if (a == "--pairs") {
+      o.pairs = std::max(1, std::stoi(value()));
     } else if (a == "--events") {
       o.events = true;
     } else if (a == "--help" || a == "-h") {
@@ -633,6 +639,97 @@ Options parse(int argc, char** argv) {
     }
   }
   return o;
+}
+
+// --pairs N: A and B run alternately N times (A first in even pairs, B first in odd ones), one
+// timed run each; prints the median CPU time of each and the median [quartiles] of the per-pair
+// ratios B / A, and the load average.
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto i = static_cast<std::size_t>(pos);
+  const double f = pos - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] * (1.0 - f) + v[i + 1] * f : v[i];
+}
+
+void pair_runs(const Options& o, const std::string& name_a, const std::function<Result()>& a,
+               const std::string& name_b, const std::function<Result()>& b) {
+  std::vector<double> ca, cb, ratio;
+  for (int k = 0; k < o.pairs; ++k) {
+    double cpu[2];
+    for (int j = 0; j < 2; ++j) {
+      const bool run_a = (j == 0) == (k % 2 == 0);
+      const double c0 = cpu_now();
+      (run_a ? a : b)();
+      cpu[run_a ? 0 : 1] = cpu_now() - c0;
+    }
+    ca.push_back(cpu[0]);
+    cb.push_back(cpu[1]);
+    ratio.push_back(cpu[1] / cpu[0]);
+  }
+  double load[1] = {0.0};
+  if (getloadavg(load, 1) != 1) load[0] = -1.0;
+  std::printf("%-30s %8.4f s | %-30s %8.4f s | ratio %.2fx [%.2f, %.2f] | %d pairs, load %.1f\n",
+              name_a.c_str(), quantile(ca, 0.5), name_b.c_str(), quantile(cb, 0.5),
+              quantile(ratio, 0.5), quantile(ratio, 0.25), quantile(ratio, 0.75), o.pairs, load[0]);
+  std::fflush(stdout);
+}
+
+PlantParams every_effect(const PlantParams& plant) {
+  // Every rig effect on (docs/model.md, "Rig effects"), weak enough that the loop still tracks.
+  PlantParams all = plant;
+  all.effects.thrust.kind = ThrustMap::Kind::kPolynomial;
+  all.effects.thrust.coefficients = {plant.c_mm_s2, plant.b_mm_s2_per_us, 1e-6};
+  all.effects.motor_lag_time_constant_s = 0.02;
+  all.effects.drag_linear_per_s = 1e-3;
+  all.effects.drag_quadratic_per_mm = 1e-5;
+  all.ground_z_mm = 0.0;  // the ground effect needs a ground (z starts there)
+  all.effects.ground_effect = true;
+  all.effects.rotor_height_at_z0_mm = 1e4;
+  return all;
+}
+
+// The comparisons of docs/performance.md "Plant and integrators", PID of Table 3, as
+// interleaved pairs: RK4 plant against the inline loop (lag none), every effect against the
+// linear model on RK4, and ARKODE against CVODE.
+void run_pairs(const Options& o, const PlantParams& plant, const Disturbance& dist) {
+  IntegratorParams cv;
+  cv.rtol = o.rtol;
+  cv.atol = o.atol;
+  IntegratorParams ark = cv;
+  ark.method = IntegratorMethod::kArkode;
+  IntegratorParams rk;
+  rk.method = IntegratorMethod::kRk4;
+  rk.rk4_substeps = o.rk4_substeps;
+  auto plant_run = [&](const PlantParams& p, const IntegratorParams& i) {
+    return [&o, p, i, &dist] {
+      auto pl = make_plant(p, dist, i);
+      pl->reset(PlantState{});
+      auto ctl = make_controller("pid");
+      Plant* q = pl.get();
+      return closed_loop(
+          o, *ctl,
+          [q](double t, double pwm) {
+            q->advance_to(t, pwm);
+            return q->state().sensed_z_mm;
+          },
+          [q](double) { return q->state().z_mm; }, false);
+    };
+  };
+  std::printf("# %g s at %g s, PID, lag %s; CPU seconds, medians of interleaved pairs\n",
+              o.duration_s, o.sample_time_s, o.lag.c_str());
+  if (o.lag == "none" && o.rk4_substeps == 1 && o.runs("inline")) {
+    pair_runs(
+        o, "inline loop, sin", [&] { return inline_loop(o, false, false); }, "rk4 plant",
+        plant_run(plant, rk));
+  }
+  if (o.runs("effects")) {
+    pair_runs(o, "rk4 linear", plant_run(plant, rk), "rk4 every effect",
+              plant_run(every_effect(plant), rk));
+  }
+  if (o.runs("cvode") || o.runs("arkode")) {
+    pair_runs(o, "cvode", plant_run(plant, cv), "arkode", plant_run(plant, ark));
+  }
 }
 
 }  // namespace
@@ -647,6 +744,10 @@ int main(int argc, char** argv) {
         "# 280-s eq. (31) loop, d = 0.5 sin t, dt = %g s, lag %s, rtol %g, atol %g, "
         "friction 0, stops out of reach; best of %d\n",
         o.sample_time_s, o.lag.c_str(), o.rtol, o.atol, o.repeats);
+    if (o.pairs > 0) {
+      run_pairs(o, plant, dist);
+      return 0;
+    }
     header();
     IntegratorParams cv;
     cv.rtol = o.rtol;
@@ -664,6 +765,11 @@ int main(int argc, char** argv) {
             o, c, [&] { return make_plant(plant, dist, cv); }, o.repeats);
         row(o, c, "cvode (plant)", rcv, &exact);
       }
+      if (o.runs("arkode")) {
+        const Result r = run_plant(
+            o, c, [&] { return detail::make_arkode_plant(plant, dist, cv); }, o.repeats);
+        row(o, c, "arkode (plant)", r, &exact);
+      }
       if (o.runs("rk4")) {
         rrk = run_plant(
             o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);
@@ -673,15 +779,7 @@ int main(int argc, char** argv) {
         // Every rig effect on (docs/model.md, "Rig effects"), weak enough that the loop still
         // tracks: the cost of the general model against the linear one, on the same loop. The
         // error columns are against the exact linear solution, i.e. what the effects change.
-        PlantParams all = plant;
-        all.effects.thrust.kind = ThrustMap::Kind::kPolynomial;
-        all.effects.thrust.coefficients = {plant.c_mm_s2, plant.b_mm_s2_per_us, 1e-6};
-        all.effects.motor_lag_time_constant_s = 0.02;
-        all.effects.drag_linear_per_s = 1e-3;
-        all.effects.drag_quadratic_per_mm = 1e-5;
-        all.ground_z_mm = 0.0;  // the ground effect needs a ground (z starts there)
-        all.effects.ground_effect = true;
-        all.effects.rotor_height_at_z0_mm = 1e4;
+        const PlantParams all = every_effect(plant);
         for (int pass = 0; pass < 2; ++pass) {  // interleaved: linear, all effects, twice
           const Result lin = run_plant(
               o, c, [&] { return make_plant(plant, dist, rk); }, o.repeats);
@@ -709,7 +807,47 @@ int main(int argc, char** argv) {
           row(o, c, "rk4 x" + std::to_string(o.rk4_substeps) + " (experiment)", r, &exact);
         }
       }
-      if (o.sweep) {
+      if (o.sweep && o.runs("cvode")) {
+        // Further CVODE options at the default tolerance: fused N_Vector operations, BDF.
+        for (int variant = 0; variant < 3; ++variant) {
+          detail::CvodeTuning tuning;
+          tuning.fused_ops = variant == 1;
+          tuning.bdf = variant == 2;
+          const Result r = run_plant(
+              o, c, [&] { return detail::make_cvode_plant(plant, dist, cv, tuning); }, o.repeats);
+          row(o, c,
+              variant == 0   ? "cvode adams"
+              : variant == 1 ? "cvode adams fused"
+                             : "cvode bdf",
+              r, &exact);
+        }
+      }
+      if (o.sweep && o.runs("arkode")) {
+        // ARKODE's explicit RK: embedded table, tolerance, and whether a restart keeps the step.
+        const std::pair<int, const char*> tables[] = {{ARKODE_VERNER_8_5_6, "verner 8-5-6"},
+                                                      {ARKODE_DORMAND_PRINCE_7_4_5, "dopri 7-4-5"},
+                                                      {ARKODE_FEHLBERG_13_7_8, "fehlberg 13-7-8"},
+                                                      {ARKODE_ZONNEVELD_5_3_4, "zonneveld 5-3-4"}};
+        for (const auto& [table, table_name] : tables) {
+          for (double tol : {1e-8, 1e-10, 1e-12}) {
+            for (bool keep : {true, false}) {
+              IntegratorParams s = cv;
+              s.rtol = s.atol = tol;
+              detail::ArkodeTuning tuning;
+              tuning.table = table;
+              tuning.keep_step = keep;
+              const Result r = run_plant(
+                  o, c, [&] { return detail::make_arkode_plant(plant, dist, s, tuning); },
+                  o.repeats);
+              char name[96];
+              std::snprintf(name, sizeof name, "ark %s %.0e%s", table_name, tol,
+                            keep ? "" : " h0=est");
+              row(o, c, name, r, &exact);
+            }
+          }
+        }
+      }
+      if (o.sweep && o.runs("cvode")) {
         // The CVODE plant's SUNDIALS options (detail::CvodeTuning): Adams order cap, first step
         // after a restart (fraction of the sample; 0 = CVODE's estimate), stop time at the
         // samples, and tolerances.

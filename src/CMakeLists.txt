@@ -11,7 +11,7 @@ target_include_directories(duav_core PUBLIC
 # itself links it itself.
 target_link_libraries(duav_core
   PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE yaml-cpp SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+  PRIVATE yaml-cpp SUNDIALS::cvode_shared SUNDIALS::arkode_shared SUNDIALS::nvecserial_shared
           nlohmann_json::nlohmann_json)
 set_target_properties(duav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

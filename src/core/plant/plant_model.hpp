@@ -3,8 +3,8 @@
 // right-hand side x' = f(t, x, u) over a declared state, and the event (witness) functions of
 // the hybrid plant (friction stick/slip, ground and top stops). Every term of the dynamics is
 // written here and only here (docs/model.md names each function); the integrators (CVODE,
-// RK4) call PlantModel::rhs, PlantModel::net_accel and the event functions and know nothing of
-// which terms the model has.
+// ARKODE, RK4) call PlantModel::rhs, PlantModel::net_accel and the event functions and know
+// nothing of which terms the model has.
 //
 // The exact zero-order-hold discretisation (exact_plant.cpp) is a separate oracle for the tests;
 // it uses only DisturbanceSplit and ModelConstants of this file.
@@ -118,11 +118,11 @@ bool releases(const ModelConstants& m, const Regime& r, double a_net, EventKind*
 
 /// Event re-arming. A state restarted exactly on a boundary (z' = 0 after a reversal or release,
 /// z on a stop after lift-off) carries rounding and integration noise of either sign, which could
-/// fire the same event again and again at one instant (a Zeno loop: 95 000 events at t = 241.5 s
-/// of the paper's PID run with friction, before this was added). So after such a restart an
-/// event function counts a crossing only beyond a margin, and it is armed (exact threshold) again
-/// once the state has moved away from the boundary by more than that margin. The margins, 1 nm/s
-/// and 1 nm, are far below anything physical and far above that noise.
+/// fire the same event again and again at one instant (a Zeno loop: tens of thousands of events at
+/// t = 241.5 s of the paper's PID run with friction, without the margins). So after such a restart
+/// an event function counts a crossing only beyond a margin, and it is armed (exact threshold)
+/// again once the state has moved away from the boundary by more than that margin. The margins, 1
+/// nm/s and 1 nm, are far below anything physical and far above that noise.
 constexpr double kVelocityEventTol_mm_s = 1e-6;
 constexpr double kContactEventTol_mm = 1e-6;
 
@@ -215,16 +215,15 @@ class PlantModel {
   /// Bennett 1955); 1 when off. Valid for h > R/4; the config requires h(ground) > R/4.
   double ground_factor(double z_mm) const {
     if (!ground_effect_) return 1.0;
-    const double r = ge_quarter_radius_ / (z_mm + ge_offset_);
-    return 1.0 / (1.0 - r * r);
+    // 1 / (1 - (R/4)^2 / h^2) = h^2 / (h^2 - (R/4)^2): one division a call, not two.
+    const double h = z_mm + ge_offset_, h2 = h * h;
+    return h2 / (h2 - ge_quarter_radius_sq_);
   }
   /// Aerodynamic drag D(v) = k_1 v + k_2 v |v|, mm/s^2 (opposes v).
   double drag(double v_mm_s) const { return k1_ * v_mm_s + k2_ * v_mm_s * std::fabs(v_mm_s); }
   /// The PWM the thrust follows in state x under command u.
   double thrust_pwm(const double* x, double u_us) const {
-    if (layout_.motor >= 0) return x[layout_.motor];
-    if (layout_.actuator >= 0) return x[layout_.actuator];
-    return u_us;
+    return pwm_slot_ >= 0 ? x[pwm_slot_] : u_us;
   }
   /// Eq. (1) without friction: a_net = G(z) (g + A(p)) - g - D(v) + d, with d = d_sys(t).
   double net_accel(const double* x, const PieceInput& in, double d) const {
@@ -254,6 +253,7 @@ class PlantModel {
       xdot[StateLayout::kZ] = x[StateLayout::kV];
       xdot[StateLayout::kV] = net_accel(x, in, d) - m_.friction * r.dir;
     }
+    if (!has_lags_) return;
     if (layout_.actuator >= 0) {
       xdot[layout_.actuator] = (in.u - x[layout_.actuator]) * inv_lag_T_;
     }
@@ -292,10 +292,14 @@ class PlantModel {
   std::vector<double> poly_;
   std::vector<double> table_p_, table_a_;
   bool ground_effect_;
-  double ge_quarter_radius_, ge_offset_;
+  double ge_quarter_radius_, ge_offset_, ge_quarter_radius_sq_;
   double k1_, k2_;
   bool has_drag_;
   double inv_lag_T_, inv_motor_T_;
+  // Derived once from layout_ (the right-hand side runs four times an RK4 step): the state slot
+  // the thrust follows (-1: the command itself), and whether any lag state is declared.
+  int pwm_slot_ = -1;
+  bool has_lags_ = false;
 };
 
 /// The state a plant holds before its first reset(): eq. (30), moved onto the nearer stop when the
