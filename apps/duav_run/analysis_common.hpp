@@ -11,12 +11,10 @@
 #include <vector>
 
 #include "duav/config.hpp"
-#include "duav/experiment.hpp"
 #include "duav/identification.hpp"
 #include "duav/process.hpp"
 #include "duav/rig.hpp"
-#include "duav/runner.hpp"
-#include "duav/version.hpp"
+#include "duav/run_builder.hpp"
 #include "mode.hpp"
 
 // Set by apps/analysis.cmake: the scripts folder of this source tree and its Python.
@@ -56,22 +54,16 @@ inline ExperimentResult run_recorded(const ExperimentConfig& config, Process& pr
                                      double duration_s, const std::string& run_id,
                                      const std::string& controller_name,
                                      IdentificationRecorder& recorder) {
-  RunSettings settings;
-  settings.duration_s = duration_s;
-  ExperimentOptions options = make_experiment_options(config, settings);
+  RunOverrides overrides;
+  overrides.duration_s = duration_s;
+  ExperimentOptions options = make_experiment_options(config, overrides);
   options.sink_decimation = 1;
-  Experiment experiment(process, controller, reference, CommandChain(config.actuator),
-                        VelocityEstimator(config.estimator), options);
-  experiment.add_sink(&recorder);
-  RunInfo info;
-  info.run_id = run_id;
+  ConfiguredRun run(config, process, controller, reference, options);
+  run.add_sink(&recorder);
+  RunInfo info = run.info(run_id);
   info.controller = controller_name;
-  info.seed = config.run.seed;
-  info.version = kVersion;
-  info.sample_time_s = process.sample_time_s();
-  info.utime_is_wall_clock = process.is_realtime();
   install_signal_handlers();
-  return experiment.run(info, &stop_flag());
+  return run.run(info, &stop_flag());
 }
 
 /// The rig when the rig mode's --hw is given (with its --baud and --dry-run), else the simulated

@@ -1,7 +1,7 @@
 #pragma once
-// Wires one experiment from a validated config: the process (simulation here; the rig from
-// src/serial), the controller, the reference, the command chain, and the output sinks
-// (timeseries.csv, summary.json, run.lcmlog, the LCM bus). The CLI only parses and calls this.
+// One run of duav_run: the run of a config (run_builder.hpp) with its output sinks
+// (timeseries.csv, summary.json, run.lcmlog, the LCM bus) in its output folder, and the table
+// printed after it. The CLI only parses and calls this.
 
 #include <atomic>
 #include <memory>
@@ -12,23 +12,17 @@
 #include "duav/config.hpp"
 #include "duav/experiment.hpp"
 #include "duav/process.hpp"
+#include "duav/run_builder.hpp"
 
 namespace duav {
 
-struct RunSettings {
-  std::string output_dir;                 ///< created if missing
-  std::optional<double> duration_s;       ///< truncates the run (--duration)
-  std::optional<double> realtime_factor;  ///< --realtime; overrides run.realtime_factor
-  std::optional<std::string> lcm_url;     ///< --lcm-url; overrides telemetry.lcm_url
+/// The command line's settings of one run: the overrides of the run itself (--duration,
+/// --realtime: RunOverrides), and where and how its outputs go.
+struct RunSettings : RunOverrides {
+  std::string output_dir;              ///< created if missing
+  std::optional<std::string> lcm_url;  ///< --lcm-url; overrides telemetry.lcm_url
   bool quiet = false;
 };
-
-/// The simulated plant of the config, sampled at run.sample_time_s.
-std::unique_ptr<Process> make_simulated_process(const ExperimentConfig& config);
-
-/// Options of the experiment loop from the config and the settings.
-ExperimentOptions make_experiment_options(const ExperimentConfig& config,
-                                          const RunSettings& settings);
 
 /// Whether a run publishes live on the LCM bus. telemetry.publish true or false decides; auto
 /// (the default) publishes only when someone can watch the run: when it is paced to the wall

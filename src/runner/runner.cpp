@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
-#include <numeric>
 
 #include "duav/error.hpp"
 #include "duav/lcm_controller_link.hpp"
@@ -12,45 +11,8 @@
 #include "duav/output.hpp"
 #include "duav/output_folder.hpp"
 #include "duav/pacer.hpp"
-#include "duav/version.hpp"
 
 namespace duav {
-
-std::unique_ptr<Process> make_simulated_process(const ExperimentConfig& config) {
-  auto plant = make_plant(config.plant, Disturbance(config.disturbance), config.integrator);
-  return std::make_unique<SimulatedProcess>(
-      std::move(plant), config.initial, config.run.sample_time_s, config.noise, config.run.seed);
-}
-
-ExperimentOptions make_experiment_options(const ExperimentConfig& config,
-                                          const RunSettings& settings) {
-  ExperimentOptions o;
-  o.duration_s = settings.duration_s.value_or(config.run.duration_s);
-  if (settings.duration_s) {
-    // run.duration_s was checked when the config was parsed; --duration is checked here, against
-    // the config's sample time, before any output exists.
-    if (const auto problem = run_duration_problem(o.duration_s, config.run.sample_time_s)) {
-      throw ConfigError("--duration", "", 0, *problem);
-    }
-  }
-  o.realtime_factor = settings.realtime_factor.value_or(config.run.realtime_factor);
-  if (config.plant.lag.placement == LagPlacement::kReference) {
-    o.reference_prefilter_time_constant_s = config.plant.lag.time_constant_s;
-  }
-  o.safety = config.safety;
-  o.landing = config.landing;
-  // Hover thrust of the descent: the equilibrium of eq. (1), b tau_u + c = 0, on the command's
-  // own tau_ESC0 (eq. 30).
-  o.hover_pwm_us = config.actuator.tau_esc0_us + config.plant.hover_tau_u_us();
-  o.b_mm_s2_per_us = config.plant.b_mm_s2_per_us;
-  // Each sink keeps its own ticks by their index (the LCM sinks every
-  // telemetry_decimation(rate_hz) ticks, the CSV every csv_decimation ticks); the loop hands on
-  // only the ticks that at least one of them keeps.
-  o.sink_decimation = telemetry_decimation(config.telemetry.rate_hz, config.run.sample_time_s);
-  if (config.output.csv)
-    o.sink_decimation = std::gcd(o.sink_decimation, config.output.csv_decimation);
-  return o;
-}
 
 bool publishes_live(const TelemetryParams& telemetry, double realtime_factor,
                     bool realtime_process) {
@@ -88,20 +50,10 @@ ExperimentResult run_experiment(const ExperimentConfig& config, Process& process
                                 const std::atomic<bool>* stop_requested) {
   namespace fs = std::filesystem;
   // Everything that can be refused is checked before the folder is touched.
+  // An external controller talks over LCM, which the core leaves to duav::telemetry.
+  if (config.controller.kind == ControllerParams::Kind::kExternal) enable_external_controllers();
   const ExperimentOptions options = make_experiment_options(config, settings);
-  ControllerParams controller_params = config.controller;
-  if (controller_params.kind == ControllerParams::Kind::kExternal) {
-    enable_external_controllers();
-    // An external controller keeps the rig's clock; in simulation the run waits for it.
-    using Timing = ExternalControllerParams::Timing;
-    Timing& timing = controller_params.external.timing;
-    if (timing == Timing::kAuto)
-      timing = process.is_realtime() ? Timing::kDeadline : Timing::kLockstep;
-  }
-  auto controller = make_controller(controller_params);
-  auto reference = make_reference(config.reference);
-  Experiment experiment(process, *controller, *reference, CommandChain(config.actuator),
-                        VelocityEstimator(config.estimator), options);
+  ConfiguredRun run(config, process, options);
 
   TelemetryParams telemetry = config.telemetry;
   if (settings.lcm_url) telemetry.lcm_url = *settings.lcm_url;
@@ -134,18 +86,9 @@ ExperimentResult run_experiment(const ExperimentConfig& config, Process& process
   // summary.json last, so that it exists only when every other output has been closed. A run
   // that fails still writes it, with "error: ..." as its outcome (Experiment::run).
   sinks.push_back(std::make_unique<SummaryJsonSink>((dir / "summary.json").string()));
-  for (auto& s : sinks) experiment.add_sink(s.get());
+  for (auto& s : sinks) run.add_sink(s.get());
 
-  RunInfo info;
-  info.run_id = make_run_id(config);
-  info.controller = to_string(config.controller.kind);
-  info.config_text = config.effective_yaml;
-  info.seed = config.run.seed;
-  info.version = kVersion;
-  info.sample_time_s = process.sample_time_s();
-  info.utime_is_wall_clock = process.is_realtime();
-  info.start_wall_time_us = wall_clock_us();
-  return experiment.run(info, stop_requested);
+  return run.run(run.info(make_run_id(config)), stop_requested);
 }
 
 void print_summary_table(std::ostream& out, const RunSummary& s) {

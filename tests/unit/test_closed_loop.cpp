@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "duav/config.hpp"
-#include "duav/runner.hpp"
+#include "duav/run_builder.hpp"
 
 namespace duav {
 namespace {
@@ -43,13 +43,10 @@ struct Flight {
 Flight fly(const std::string& config_name, std::vector<std::string> overrides = {}) {
   const ExperimentConfig cfg = load_config(kConfigs + config_name, overrides);
   auto process = make_simulated_process(cfg);
-  auto controller = make_controller(cfg.controller);
-  auto reference = make_reference(cfg.reference);
-  Experiment exp(*process, *controller, *reference, CommandChain(cfg.actuator),
-                 VelocityEstimator(cfg.estimator), make_experiment_options(cfg, RunSettings{}));
+  ConfiguredRun run(cfg, *process, make_experiment_options(cfg, RunOverrides{}));
   Flight f;
-  exp.add_sink(&f.watch);
-  f.summary = exp.run(RunInfo{}).summary;
+  run.add_sink(&f.watch);
+  f.summary = run.run(RunInfo{}).summary;
   return f;
 }
 

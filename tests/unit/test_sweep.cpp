@@ -17,7 +17,6 @@
 #include "duav/config.hpp"
 #include "duav/error.hpp"
 #include "duav/output.hpp"
-#include "duav/runner.hpp"
 #include "duav/sha256.hpp"
 #include "duav/sweep.hpp"
 
@@ -438,29 +437,14 @@ TEST(SweepJobs, CommandCarriesEveryOverrideQuoted) {
   EXPECT_EQ(std::stod(format_override("k", 0.1).substr(2)), 0.1);
 }
 
-TEST(SweepJobs, SummaryOfTheSameRunThroughTheRunnerGivesTheSameResult) {
+TEST(SweepJobs, SummaryRoundTripsToItsJobAndIsRefusedForAnother) {
+  // summary.json as the emitted job writes it (the same run as duav_run's:
+  // RunBuilder.ASweepPointIsTheDuavRunOfItsConfigBitForBit) reads back to the in-memory result.
   const SweepPlan plan = expand_sweep(spec_from(kSmallSweep));
   const std::size_t index = 9;  // fsmfc, c = -0.442705, seed 2
-  const SweepRun& run = plan.runs[index];
-  // What an emitted job does: the full runner with every file output.
-  std::vector<std::string> overrides = run.overrides;
-  for (const char* o : {"output.csv=false", "telemetry.publish=false", "telemetry.rate_hz=1"}) {
-    overrides.push_back(o);
-  }
-  const ExperimentConfig cfg = parse_config(plan.arms[run.arm].config_text, "x", overrides);
-  const fs::path dir =
-      fs::temp_directory_path() / ("duav_test_sweep_" + std::to_string(::getpid()));
-  RunSettings settings;
-  settings.output_dir = (dir / job_name(index)).string();
-  settings.quiet = true;
-  auto process = make_simulated_process(cfg);
-  std::ostringstream log;
-  run_experiment(cfg, *process, settings, log);
-  std::ifstream in(dir / job_name(index) / "summary.json");
-  std::stringstream text;
-  text << in.rdbuf();
-  const SweepResult from_file = result_from_summary(plan, index, text.str(), "summary.json");
-  const SweepResult in_memory = run_sweep_job(plan, index, std::nullopt);
+  std::string summary;
+  const SweepResult in_memory = run_sweep_job(plan, index, std::nullopt, nullptr, &summary);
+  const SweepResult from_file = result_from_summary(plan, index, summary, "summary.json");
   EXPECT_EQ(from_file.controller, "fsmfc");
   EXPECT_EQ(from_file.outcome, in_memory.outcome);
   EXPECT_EQ(from_file.ticks, in_memory.ticks);
@@ -469,14 +453,13 @@ TEST(SweepJobs, SummaryOfTheSameRunThroughTheRunnerGivesTheSameResult) {
     EXPECT_EQ(from_file.metrics.*(f.member), in_memory.metrics.*(f.member)) << f.name;
   }
   // The same summary is not job 8 (another seed) nor job 11 (another c).
-  EXPECT_THROW(result_from_summary(plan, 8, text.str(), "summary.json"), Error);
+  EXPECT_THROW(result_from_summary(plan, 8, summary, "summary.json"), Error);
   try {
-    result_from_summary(plan, 11, text.str(), "summary.json");
+    result_from_summary(plan, 11, summary, "summary.json");
     ADD_FAILURE();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("plant.c_mm_s2"), std::string::npos) << e.what();
   }
-  fs::remove_all(dir);
 }
 
 TEST(SweepJobs, MergeListsMissingJobs) {

@@ -19,10 +19,8 @@
 #include "duav/error.hpp"
 #include "duav/experiment.hpp"
 #include "duav/output.hpp"
-#include "duav/plant.hpp"
-#include "duav/process.hpp"
+#include "duav/run_builder.hpp"
 #include "duav/sweep.hpp"
-#include "duav/version.hpp"
 #include "sweep_internal.hpp"
 
 namespace duav {
@@ -58,44 +56,23 @@ SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
   const ExperimentConfig config =
       parse_config(arm.config_text, arm.config_path, job_overrides(plan, index));
 
-  // What duav_run --config does (runner.cpp's make_simulated_process and
-  // make_experiment_options), minus every sink, so that an emitted job gives the same metrics.
-  // duav_core cannot call duav_runner (which depends on it), hence the two mirrored lines;
-  // test_sweep (SweepJobs) and tests/analysis.cmake check that the runner gives the same.
-  auto process = std::make_unique<SimulatedProcess>(
-      make_plant(config.plant, Disturbance(config.disturbance), config.integrator), config.initial,
-      config.run.sample_time_s, config.noise, config.run.seed);
-  ExperimentOptions options;
-  options.duration_s = duration_s.value_or(config.run.duration_s);
-  if (duration_s) {
-    if (const auto problem = run_duration_problem(*duration_s, config.run.sample_time_s)) {
-      throw ConfigError("--duration", "", 0, *problem);
-    }
-  }
-  options.realtime_factor = 0.0;  // a sweep never paces (expand_sweep also sets it to 0)
-  if (config.plant.lag.placement == LagPlacement::kReference) {
-    options.reference_prefilter_time_constant_s = config.plant.lag.time_constant_s;
-  }
-  options.safety = config.safety;
-  options.landing = config.landing;
+  // The run duav_run --config builds (run_builder.hpp), without its file and bus sinks, so that
+  // an emitted job gives the same metrics; a sweep never paces (expand_sweep also sets
+  // run.realtime_factor to 0).
+  const auto process = make_simulated_process(config);
+  RunOverrides overrides;
+  overrides.duration_s = duration_s;
+  overrides.realtime_factor = 0.0;
+  ExperimentOptions options = make_experiment_options(config, overrides);
   // The capture keeps no tick: hand on tick 0 only, so the loop builds no other tick record.
   options.sink_decimation = std::numeric_limits<int>::max();
-  auto controller = make_controller(config.controller);
-  auto reference = make_reference(config.reference);
-  Experiment experiment(*process, *controller, *reference, CommandChain(config.actuator),
-                        VelocityEstimator(config.estimator), options);
+  ConfiguredRun job(config, *process, options);
   SummaryCapture capture;
-  if (summary_json) experiment.add_sink(&capture);
-  RunInfo info;
-  info.run_id = plan.spec.name + "/" + job_name(index);
-  info.controller = to_string(config.controller.kind);
-  info.config_text = config.effective_yaml;
-  info.seed = config.run.seed;
-  info.version = kVersion;
-  info.sample_time_s = process->sample_time_s();
+  if (summary_json) job.add_sink(&capture);
+  const RunInfo info = job.info(plan.spec.name + "/" + job_name(index));
   ExperimentResult r;
   try {
-    r = experiment.run(info, stop);
+    r = job.run(info, stop);
   } catch (...) {
     // The loop closed its sinks with the "error: ..." outcome before rethrowing.
     if (summary_json) *summary_json = capture.json();
