@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
@@ -90,11 +91,7 @@ std::string plan_arguments(const std::string& sweep_file, const std::vector<std:
   std::ostringstream os;
   os << shell_quote(this_program()) << " --sweep " << shell_quote(absolute(sweep_file));
   for (const auto& s : sets) os << " --set " << shell_quote(s);
-  if (duration_s) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", *duration_s);
-    os << " --duration " << buf;
-  }
+  if (duration_s) os << " --duration " << format_exact(*duration_s);
   if (vm.count("max-runs"))
     os << " --max-runs " << vm["max-runs"].as<Unsigned<std::size_t>>().value;
   return os.str();

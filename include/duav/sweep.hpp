@@ -31,7 +31,6 @@
 #include <memory>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "duav/metrics.hpp"
@@ -136,7 +135,9 @@ std::string plan_sha256(const SweepPlan& plan, const std::optional<double>& dura
 /// std::invalid_argument when max_runs is smaller than the arm count (no sample covers them).
 SweepPlan sample_sweep(const SweepPlan& plan, std::size_t max_runs);
 
-/// "key=value" with the value printed so that it parses back to the same double.
+/// `value` printed so that it parses back to the same double (17 significant digits).
+std::string format_exact(double value);
+/// "key=value" with the value as format_exact prints it.
 std::string format_override(const std::string& key, double value);
 
 // ---------------------------------------------------------------------------------------------
@@ -179,25 +180,6 @@ SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
 /// Jobs not started because of `stop` are absent (the vector is shorter only then). A summary
 /// that cannot be written (options.summaries_dir) throws once the pool has drained.
 std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& options);
-
-/// A fixed set of std::thread workers draining a FIFO of tasks.
-class ThreadPool {
- public:
-  explicit ThreadPool(unsigned threads);
-  ~ThreadPool();
-  ThreadPool(const ThreadPool&) = delete;
-  ThreadPool& operator=(const ThreadPool&) = delete;
-  void submit(std::function<void()> task);
-  /// Blocks until every submitted task has finished; rethrows the first exception a task threw.
-  void wait();
-  unsigned size() const { return static_cast<unsigned>(workers_.size()); }
-
- private:
-  struct State;
-  void work();
-  std::unique_ptr<State> state_;
-  std::vector<std::thread> workers_;
-};
 
 // ---------------------------------------------------------------------------------------------
 // Statistics.

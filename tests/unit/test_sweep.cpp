@@ -19,6 +19,8 @@
 #include "duav/output.hpp"
 #include "duav/sha256.hpp"
 #include "duav/sweep.hpp"
+// The pool is internal to duav_core (not in include/duav/); its behaviour is tested here.
+#include "../../src/core/analysis/thread_pool.hpp"
 
 namespace duav {
 namespace {
@@ -319,7 +321,7 @@ TEST(SweepFile, BadInputNamesTheKey) {
 // ---- the pool and the runs -------------------------------------------------------------------
 
 TEST(ThreadPool, RunsEveryTaskOnSeveralThreadsAndRethrows) {
-  ThreadPool pool(2);
+  detail::ThreadPool pool(2);
   std::mutex m;
   std::set<std::thread::id> ids;
   std::atomic<int> count{0};

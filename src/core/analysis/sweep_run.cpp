@@ -1,19 +1,19 @@
-// Running a sweep: one job in memory, the thread pool, statistics, output files, and the
-// emitted job commands with the merge of their summaries (include/duav/sweep.hpp).
+// Running a sweep: one job in memory, every job on the worker pool (thread_pool.hpp),
+// statistics, output files, and the emitted job commands with the merge of their summaries
+// (include/duav/sweep.hpp).
 
 #include <yaml-cpp/yaml.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
-#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <mutex>
 #include <sstream>
+#include <thread>
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
@@ -22,6 +22,7 @@
 #include "duav/run_builder.hpp"
 #include "duav/sweep.hpp"
 #include "sweep_internal.hpp"
+#include "thread_pool.hpp"
 
 namespace duav {
 
@@ -91,77 +92,6 @@ SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
   return out;
 }
 
-// ---- thread pool -----------------------------------------------------------------------------
-
-struct ThreadPool::State {
-  std::mutex mutex;
-  std::condition_variable task_ready;
-  std::condition_variable all_done;
-  std::deque<std::function<void()>> tasks;
-  std::size_t running = 0;
-  bool shutting_down = false;
-  std::exception_ptr first_error;
-};
-
-ThreadPool::ThreadPool(unsigned threads) : state_(std::make_unique<State>()) {
-  const unsigned n = std::max(1u, threads);
-  workers_.reserve(n);
-  for (unsigned i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
-}
-
-ThreadPool::~ThreadPool() {
-  {
-    std::lock_guard<std::mutex> lock(state_->mutex);
-    state_->shutting_down = true;
-  }
-  state_->task_ready.notify_all();
-  for (auto& w : workers_) w.join();
-}
-
-void ThreadPool::submit(std::function<void()> task) {
-  {
-    std::lock_guard<std::mutex> lock(state_->mutex);
-    state_->tasks.push_back(std::move(task));
-  }
-  state_->task_ready.notify_one();
-}
-
-void ThreadPool::wait() {
-  std::unique_lock<std::mutex> lock(state_->mutex);
-  state_->all_done.wait(lock, [&] { return state_->tasks.empty() && state_->running == 0; });
-  if (state_->first_error) {
-    auto e = state_->first_error;
-    state_->first_error = nullptr;
-    std::rethrow_exception(e);
-  }
-}
-
-void ThreadPool::work() {
-  for (;;) {
-    std::function<void()> task;
-    {
-      std::unique_lock<std::mutex> lock(state_->mutex);
-      state_->task_ready.wait(lock,
-                              [&] { return state_->shutting_down || !state_->tasks.empty(); });
-      if (state_->tasks.empty()) return;  // shutting down with nothing left
-      task = std::move(state_->tasks.front());
-      state_->tasks.pop_front();
-      ++state_->running;
-    }
-    try {
-      task();
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(state_->mutex);
-      if (!state_->first_error) state_->first_error = std::current_exception();
-    }
-    {
-      std::lock_guard<std::mutex> lock(state_->mutex);
-      --state_->running;
-      if (state_->tasks.empty() && state_->running == 0) state_->all_done.notify_all();
-    }
-  }
-}
-
 // ---- the whole sweep -------------------------------------------------------------------------
 
 std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& options) {
@@ -185,7 +115,7 @@ std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& op
   std::size_t done = 0;
   auto stopped = [&] { return options.stop && options.stop->load(); };
   {
-    ThreadPool pool(threads);
+    detail::ThreadPool pool(threads);
     const bool write = !options.summaries_dir.empty();
     for (std::size_t slot = 0; slot < n; ++slot) {
       pool.submit([&, slot] {
@@ -358,10 +288,7 @@ std::string job_name(std::size_t index) {
 namespace {
 
 std::string num(double v) {
-  if (std::isnan(v)) return "nan";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  return std::isnan(v) ? "nan" : format_exact(v);
 }
 
 nlohmann::json json_num(double v) {

@@ -25,12 +25,16 @@ namespace duav {
 
 namespace fs = std::filesystem;
 
-std::string format_override(const std::string& key, double value) {
+std::string format_exact(double value) {
   // 17 significant digits parse back to the same double, so a value travels through --set,
-  // the echoed config and summary.json unchanged.
+  // --duration, the echoed config, summary.json and runs.csv unchanged.
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.17g", value);
-  return key + "=" + buf;
+  return buf;
+}
+
+std::string format_override(const std::string& key, double value) {
+  return key + "=" + format_exact(value);
 }
 
 namespace detail {
