@@ -10,12 +10,14 @@
 
 #include "duav/command_chain.hpp"
 #include "duav/controller.hpp"
-#include "duav/experiment.hpp"
+#include "duav/descent.hpp"
 #include "duav/external_controller.hpp"
 #include "duav/plant.hpp"
 #include "duav/process.hpp"
 #include "duav/reference.hpp"
-#include "duav/telemetry.hpp"
+#include "duav/safety_limits.hpp"
+#include "duav/telemetry_params.hpp"
+#include "duav/velocity_estimator.hpp"
 
 namespace YAML {
 class Node;

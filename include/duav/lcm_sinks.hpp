@@ -16,6 +16,7 @@
 #include <string>
 
 #include "duav/telemetry.hpp"
+#include "duav/telemetry_params.hpp"
 
 // The C handle of an LCM instance (lcm/lcm.h); a repeated identical typedef is legal C++.
 typedef struct _lcm_t lcm_t;

@@ -12,26 +12,12 @@
 #include <vector>
 
 #include "duav/counters.hpp"
+#include "duav/measurement.hpp"
 #include "duav/sensor_check.hpp"
 
 #include "duav/plant.hpp"
 
 namespace duav {
-
-enum class SampleStatus : std::uint8_t {
-  kOk,
-  kStale,     ///< rig: no new telemetry this tick; the last value is repeated
-  kFailsafe,  ///< rig: the device reports failsafe (watchdog or disarm)
-};
-
-struct Measurement {
-  double t_s = 0.0;
-  double z_mm = 0.0;  ///< measured altitude: sensor model, noise and calibration applied
-  double z_true_mm = std::numeric_limits<double>::quiet_NaN();       ///< NaN where unknown (rig)
-  double zdot_true_mm_s = std::numeric_limits<double>::quiet_NaN();  ///< NaN where unknown (rig)
-  double applied_pwm_us = 0.0;  ///< PWM the actuator is applying now
-  SampleStatus status = SampleStatus::kOk;
-};
 
 class Process {
  public:

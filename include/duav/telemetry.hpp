@@ -2,23 +2,19 @@
 // What the experiment loop reports, and the interface of everything that consumes it: the CSV
 // writer, summary.json, the LCM publisher and the LCM log file.
 
-#include <algorithm>
-#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "duav/command_chain.hpp"
-#include "duav/controller.hpp"
+#include "duav/controller_telemetry.hpp"
+#include "duav/counters.hpp"
+#include "duav/measurement.hpp"
 #include "duav/metrics.hpp"
-#include "duav/process.hpp"
 #include "duav/reference.hpp"
+#include "duav/run_phase.hpp"
 
 namespace duav {
-
-/// Run phase, as in status_t.
-enum class RunPhase : std::uint8_t { kIdle, kArmed, kRunning, kLanding, kFailsafe, kDone };
-const char* to_string(RunPhase phase);
 
 /// Everything known about one control tick.
 struct TickRecord {
@@ -49,28 +45,6 @@ struct RunInfo {
   bool utime_is_wall_clock = false;
   std::int64_t start_wall_time_us = 0;
 };
-
-/// telemetry: section of the config.
-struct TelemetryParams {
-  double rate_hz = 0.0;        ///< publish (and log) rate; 0 = every control tick
-  std::string channel_prefix;  ///< prepended to every channel: "" gives DUAV_STATE, ...
-  std::string lcm_url;         ///< empty: $LCM_DEFAULT_URL, else LCM's default
-  /// telemetry.publish: when a run publishes live on the LCM bus (run.lcmlog is always written).
-  enum class Publish {
-    kAuto,    ///< "auto": only when someone can watch it (see publishes_live in runner.hpp)
-    kAlways,  ///< "true": every run, an unpaced one too (it drops what the bus cannot take)
-    kNever,   ///< "false": the log file only
-  };
-  Publish publish = Publish::kAuto;
-};
-
-/// Every how many control ticks telemetry.rate_hz publishes (and logs): tick k is sent when
-/// k % decimation == 0. The rate is rounded to a whole divisor of the control rate (300 Hz at
-/// 1 ms sends every 3rd tick, 333 Hz); 0 (or no known sample time) sends every tick.
-inline int telemetry_decimation(double rate_hz, double sample_time_s) {
-  if (!(rate_hz > 0.0) || !(sample_time_s > 0.0)) return 1;
-  return std::max(1, static_cast<int>(std::lround(1.0 / (rate_hz * sample_time_s))));
-}
 
 /// A change of run phase, as in status_t.
 struct PhaseEvent {
