@@ -1,29 +1,28 @@
-// Running a sweep: one job in memory, the thread pool, statistics, output files, and the
-// emitted job commands with the merge of their summaries (include/duav/sweep.hpp).
+// Running a sweep: one job in memory, every job on the worker pool (thread_pool.hpp),
+// statistics, output files, and the emitted job commands with the merge of their summaries
+// (include/duav/sweep.hpp).
 
 #include <yaml-cpp/yaml.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
-#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <mutex>
 #include <sstream>
+#include <thread>
 
 #include "duav/config.hpp"
 #include "duav/error.hpp"
 #include "duav/experiment.hpp"
 #include "duav/output.hpp"
-#include "duav/plant.hpp"
-#include "duav/process.hpp"
+#include "duav/run_builder.hpp"
 #include "duav/sweep.hpp"
-#include "duav/version.hpp"
 #include "sweep_internal.hpp"
+#include "thread_pool.hpp"
 
 namespace duav {
 
@@ -58,44 +57,23 @@ SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
   const ExperimentConfig config =
       parse_config(arm.config_text, arm.config_path, job_overrides(plan, index));
 
-  // What duav_run --config does (runner.cpp's make_simulated_process and
-  // make_experiment_options), minus every sink, so that an emitted job gives the same metrics.
-  // duav_core cannot call duav_runner (which depends on it), hence the two mirrored lines;
-  // test_sweep (SweepJobs) and tests/analysis.cmake check that the runner gives the same.
-  auto process = std::make_unique<SimulatedProcess>(
-      make_plant(config.plant, Disturbance(config.disturbance), config.integrator), config.initial,
-      config.run.sample_time_s, config.noise, config.run.seed);
-  ExperimentOptions options;
-  options.duration_s = duration_s.value_or(config.run.duration_s);
-  if (duration_s) {
-    if (const auto problem = run_duration_problem(*duration_s, config.run.sample_time_s)) {
-      throw ConfigError("--duration", "", 0, *problem);
-    }
-  }
-  options.realtime_factor = 0.0;  // a sweep never paces (expand_sweep also sets it to 0)
-  if (config.plant.lag.placement == LagPlacement::kReference) {
-    options.reference_prefilter_time_constant_s = config.plant.lag.time_constant_s;
-  }
-  options.safety = config.safety;
-  options.landing = config.landing;
+  // The run duav_run --config builds (run_builder.hpp), without its file and bus sinks, so that
+  // an emitted job gives the same metrics; a sweep never paces (expand_sweep also sets
+  // run.realtime_factor to 0).
+  const auto process = make_simulated_process(config);
+  RunOverrides overrides;
+  overrides.duration_s = duration_s;
+  overrides.realtime_factor = 0.0;
+  ExperimentOptions options = make_experiment_options(config, overrides);
   // The capture keeps no tick: hand on tick 0 only, so the loop builds no other tick record.
   options.sink_decimation = std::numeric_limits<int>::max();
-  auto controller = make_controller(config.controller);
-  auto reference = make_reference(config.reference);
-  Experiment experiment(*process, *controller, *reference, CommandChain(config.actuator),
-                        VelocityEstimator(config.estimator), options);
+  ConfiguredRun job(config, *process, options);
   SummaryCapture capture;
-  if (summary_json) experiment.add_sink(&capture);
-  RunInfo info;
-  info.run_id = plan.spec.name + "/" + job_name(index);
-  info.controller = to_string(config.controller.kind);
-  info.config_text = config.effective_yaml;
-  info.seed = config.run.seed;
-  info.version = kVersion;
-  info.sample_time_s = process->sample_time_s();
+  if (summary_json) job.add_sink(&capture);
+  const RunInfo info = job.info(plan.spec.name + "/" + job_name(index));
   ExperimentResult r;
   try {
-    r = experiment.run(info, stop);
+    r = job.run(info, stop);
   } catch (...) {
     // The loop closed its sinks with the "error: ..." outcome before rethrowing.
     if (summary_json) *summary_json = capture.json();
@@ -112,77 +90,6 @@ SweepResult run_sweep_job(const SweepPlan& plan, std::size_t index,
   out.ticks = r.summary.ticks;
   out.wall_time_s = r.summary.wall_time_s;
   return out;
-}
-
-// ---- thread pool -----------------------------------------------------------------------------
-
-struct ThreadPool::State {
-  std::mutex mutex;
-  std::condition_variable task_ready;
-  std::condition_variable all_done;
-  std::deque<std::function<void()>> tasks;
-  std::size_t running = 0;
-  bool shutting_down = false;
-  std::exception_ptr first_error;
-};
-
-ThreadPool::ThreadPool(unsigned threads) : state_(std::make_unique<State>()) {
-  const unsigned n = std::max(1u, threads);
-  workers_.reserve(n);
-  for (unsigned i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
-}
-
-ThreadPool::~ThreadPool() {
-  {
-    std::lock_guard<std::mutex> lock(state_->mutex);
-    state_->shutting_down = true;
-  }
-  state_->task_ready.notify_all();
-  for (auto& w : workers_) w.join();
-}
-
-void ThreadPool::submit(std::function<void()> task) {
-  {
-    std::lock_guard<std::mutex> lock(state_->mutex);
-    state_->tasks.push_back(std::move(task));
-  }
-  state_->task_ready.notify_one();
-}
-
-void ThreadPool::wait() {
-  std::unique_lock<std::mutex> lock(state_->mutex);
-  state_->all_done.wait(lock, [&] { return state_->tasks.empty() && state_->running == 0; });
-  if (state_->first_error) {
-    auto e = state_->first_error;
-    state_->first_error = nullptr;
-    std::rethrow_exception(e);
-  }
-}
-
-void ThreadPool::work() {
-  for (;;) {
-    std::function<void()> task;
-    {
-      std::unique_lock<std::mutex> lock(state_->mutex);
-      state_->task_ready.wait(lock,
-                              [&] { return state_->shutting_down || !state_->tasks.empty(); });
-      if (state_->tasks.empty()) return;  // shutting down with nothing left
-      task = std::move(state_->tasks.front());
-      state_->tasks.pop_front();
-      ++state_->running;
-    }
-    try {
-      task();
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(state_->mutex);
-      if (!state_->first_error) state_->first_error = std::current_exception();
-    }
-    {
-      std::lock_guard<std::mutex> lock(state_->mutex);
-      --state_->running;
-      if (state_->tasks.empty() && state_->running == 0) state_->all_done.notify_all();
-    }
-  }
 }
 
 // ---- the whole sweep -------------------------------------------------------------------------
@@ -208,7 +115,7 @@ std::vector<SweepResult> run_sweep(const SweepPlan& plan, const SweepOptions& op
   std::size_t done = 0;
   auto stopped = [&] { return options.stop && options.stop->load(); };
   {
-    ThreadPool pool(threads);
+    detail::ThreadPool pool(threads);
     const bool write = !options.summaries_dir.empty();
     for (std::size_t slot = 0; slot < n; ++slot) {
       pool.submit([&, slot] {
@@ -381,10 +288,7 @@ std::string job_name(std::size_t index) {
 namespace {
 
 std::string num(double v) {
-  if (std::isnan(v)) return "nan";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  return std::isnan(v) ? "nan" : format_exact(v);
 }
 
 nlohmann::json json_num(double v) {
