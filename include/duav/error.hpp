@@ -63,11 +63,12 @@ class InvalidArgument : public Error {
   using Error::Error;
 };
 
-/// The ODE solver failed (CVODE returned an error flag). `duav_run` exits 1.
+/// The ODE solver failed (CVODE or ARKODE returned an error flag; the message names which).
+/// `duav_run` exits 1.
 class SolverError : public Error {
  public:
   SolverError(const std::string& message, int flag)
-      : Error(message + " (CVODE flag " + std::to_string(flag) + ")"), flag_(flag) {}
+      : Error(message + " (SUNDIALS flag " + std::to_string(flag) + ")"), flag_(flag) {}
   int flag() const { return flag_; }
 
  private:

@@ -72,7 +72,7 @@ class AdaptivePlant final : public Plant {
     }
     if (t_end_s < t_) {
       throw InvalidArgument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
-                                  " s is before the plant time " + std::to_string(t_) + " s");
+                            " s is before the plant time " + std::to_string(t_) + " s");
     }
     if (t_end_s == t_) return;
     double t = t_;
