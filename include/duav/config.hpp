@@ -97,6 +97,12 @@ constexpr double kMaxRunTicks = 1e9;
 /// that the experiment loop only sees runs it can count.
 std::optional<std::string> run_duration_problem(double duration_s, double sample_time_s);
 
+/// The PWM at which the configured plant hovers (without friction, drag, ground effect or
+/// disturbance): eq. (1)'s tau_ESC0 - c/b, or with a thrust map the hover of that map within the
+/// actuator's range (parse_config refuses a map without one). The descent's ceiling and the
+/// rig's hover come from here, so that a curved rig lands about its own hover.
+double hover_pwm_us(const ExperimentConfig& config);
+
 const char* to_string(ControllerParams::Kind kind);
 
 std::unique_ptr<Reference> make_reference(const ReferenceParams& params);

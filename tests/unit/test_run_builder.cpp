@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <sstream>
@@ -75,6 +76,22 @@ class WallClockProcess final : public Process {
   Counters counters() const override { return {}; }
   bool is_realtime() const override { return true; }
 };
+
+TEST(RunBuilder, TheDescentHoversAtTheThrustMapsHoverNotEquationOnes) {
+  // A curved rig (A = c + b x + a_2 x^2, x = p - tau_ESC0) hovers where the quadratic is zero:
+  // x = (-b + sqrt(b^2 - 4 a_2 c)) / (2 a_2) = 16.80 us, 1.14 us below eq. (1)'s -c/b = 17.94 us.
+  // The descent (and the rig's safe stop) must hold about that PWM, not eq. (1)'s.
+  const double a2 = 1e-4;
+  const ExperimentConfig cfg =
+      load_config(kConfigs + "/sim_pid.yaml",
+                  {"plant.effects.thrust_map={model: quadratic, curvature_mm_s2_per_us2: 1.0e-4}"});
+  const double b = 0.024674, c = -0.442705;
+  const double x = (-b + std::sqrt(b * b - 4.0 * a2 * c)) / (2.0 * a2);
+  EXPECT_NEAR(hover_pwm_us(cfg), 1580.0 + x, 1e-9);
+  EXPECT_GT(1580.0 - c / b - hover_pwm_us(cfg), 1.1);
+  EXPECT_NEAR(make_experiment_options(cfg, RunOverrides{}).hover_pwm_us, 1580.0 + x, 1e-9);
+  EXPECT_NEAR(cfg.hardware.hover_pwm_us, 1580.0 + x, 1e-9);
+}
 
 TEST(RunBuilder, AnExternalControllerWaitsInSimulationAndKeepsTheRigsClock) {
   using Timing = ExternalControllerParams::Timing;

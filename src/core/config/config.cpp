@@ -754,6 +754,13 @@ std::optional<std::string> run_duration_problem(double duration_s, double sample
   return std::nullopt;
 }
 
+double hover_pwm_us(const ExperimentConfig& config) {
+  if (config.plant.effects.thrust.kind == ThrustMap::Kind::kLinear) {
+    return config.actuator.tau_esc0_us + config.plant.hover_tau_u_us();
+  }
+  return hover_pwm_us(config.plant, config.actuator.pwm_min_us, config.actuator.pwm_max_us);
+}
+
 const char* to_string(ControllerParams::Kind kind) {
   switch (kind) {
     case ControllerParams::Kind::kPid:

@@ -31,7 +31,7 @@ RigParams completed_by(RigParams p, const ExperimentConfig& config) {
   p.pwm_min_us = config.actuator.pwm_min_us;
   p.pwm_max_us = config.actuator.pwm_max_us;
   p.landing = config.landing;
-  p.hover_pwm_us = config.actuator.tau_esc0_us + config.plant.hover_tau_u_us();
+  p.hover_pwm_us = hover_pwm_us(config);
   p.link_timeout_ticks = config.safety.max_stale_ticks;
   return p;
 }

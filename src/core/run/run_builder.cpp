@@ -37,7 +37,7 @@ ExperimentOptions make_experiment_options(const ExperimentConfig& config,
   o.landing = config.landing;
   // Hover thrust of the descent: the equilibrium of eq. (1), b tau_u + c = 0, on the command's
   // own tau_ESC0 (eq. 30).
-  o.hover_pwm_us = config.actuator.tau_esc0_us + config.plant.hover_tau_u_us();
+  o.hover_pwm_us = hover_pwm_us(config);
   o.b_mm_s2_per_us = config.plant.b_mm_s2_per_us;
   // Each sink keeps its own ticks by their index (the LCM sinks every
   // telemetry_decimation(rate_hz) ticks, the CSV every csv_decimation ticks); the loop hands on
