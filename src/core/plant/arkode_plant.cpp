@@ -16,6 +16,7 @@
 
 #include "adaptive_plant.hpp"
 #include "duav/error.hpp"
+#include "sundials_glue.hpp"
 
 namespace duav::detail {
 namespace {
@@ -31,9 +32,10 @@ class ArkodeStepper final : public Stepper {
     h_.y = N_VNew_Serial(n, h_.ctx);
     if (h_.y == nullptr) throw SolverError("ARKODE: cannot allocate the state vector", -20);
     N_VConst(0.0, h_.y);
-    h_.mem = ERKStepCreate(&ArkodeStepper::rhs, 0.0, h_.y, h_.ctx);
+    h_.mem = ERKStepCreate(&piece_rhs, 0.0, h_.y, h_.ctx);
     if (h_.mem == nullptr) throw SolverError("ARKODE: ERKStepCreate failed", -20);
-    check(ERKStepSetErrHandlerFn(h_.mem, &ArkodeStepper::on_error, this), "ERKStepSetErrHandlerFn");
+    check(ERKStepSetErrHandlerFn(h_.mem, &SundialsErrors::handler, &errors_),
+          "ERKStepSetErrHandlerFn");
     check(ERKStepSetUserData(h_.mem, problem), "ERKStepSetUserData");
     check(ERKStepSStolerances(h_.mem, integrator.rtol, integrator.atol), "ERKStepSStolerances");
     check(ERKStepSetTableNum(h_.mem,
@@ -42,7 +44,7 @@ class ArkodeStepper final : public Stepper {
           "ERKStepSetTableNum");
     check(ERKStepSetMaxNumSteps(h_.mem, kMaxStepsPerCall), "ERKStepSetMaxNumSteps");
     if (max_step_ > 0.0) check(ERKStepSetMaxStep(h_.mem, max_step_), "ERKStepSetMaxStep");
-    check(ERKStepRootInit(h_.mem, kNumEventFunctions, &ArkodeStepper::roots), "ERKStepRootInit");
+    check(ERKStepRootInit(h_.mem, kNumEventFunctions, &piece_events), "ERKStepRootInit");
     check(ERKStepSetNoInactiveRootWarn(h_.mem), "ERKStepSetNoInactiveRootWarn");
   }
 
@@ -95,28 +97,7 @@ class ArkodeStepper final : public Stepper {
     ERKStepGetNumSteps(h_.mem, &nst);
     return nst;
   }
-  static int rhs(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
-    static_cast<const PieceProblem*>(user)->rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
-    return 0;
-  }
-  static int roots(sunrealtype t, N_Vector y, sunrealtype* g, void* user) {
-    static_cast<const PieceProblem*>(user)->events(t, N_VGetArrayPointer(y), g);
-    return 0;
-  }
-  static void on_error(int code, const char* module, const char* function, char* msg, void* user) {
-    auto* self = static_cast<ArkodeStepper*>(user);
-    if (code < 0) {
-      self->last_error_ = std::string(module ? module : "ARKODE") +
-                          "::" + (function ? function : "?") + ": " + (msg ? msg : "");
-    }
-  }
-  void check(int flag, const char* what) {
-    if (flag < 0) {
-      std::string message = std::string("ARKODE: ") + what + " failed";
-      if (!last_error_.empty()) message += " (" + last_error_ + ")";
-      throw SolverError(message, flag);
-    }
-  }
+  void check(int flag, const char* what) const { errors_.check(flag, what); }
 
   // Owns the SUNDIALS objects; a member, so that a throwing constructor still frees them.
   struct Handles {
@@ -137,7 +118,7 @@ class ArkodeStepper final : public Stepper {
   bool keep_step_;
   double max_step_;
   std::int64_t reinits_ = 0;
-  std::string last_error_;
+  SundialsErrors errors_{"ARKODE"};
 };
 
 }  // namespace

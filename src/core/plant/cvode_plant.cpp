@@ -15,6 +15,7 @@
 
 #include "adaptive_plant.hpp"
 #include "duav/error.hpp"
+#include "sundials_glue.hpp"
 
 namespace duav::detail {
 namespace {
@@ -35,8 +36,8 @@ class CvodeStepper final : public Stepper {
     if (tuning.fused_ops) check(N_VEnableFusedOps_Serial(y_, SUNTRUE), "N_VEnableFusedOps_Serial");
     mem_ = CVodeCreate(tuning.bdf ? CV_BDF : CV_ADAMS, ctx_);
     if (mem_ == nullptr) throw SolverError("CVODE: CVodeCreate failed", CV_MEM_FAIL);
-    check(CVodeSetErrHandlerFn(mem_, &CvodeStepper::on_error, this), "CVodeSetErrHandlerFn");
-    check(CVodeInit(mem_, &CvodeStepper::rhs, 0.0, y_), "CVodeInit");
+    check(CVodeSetErrHandlerFn(mem_, &SundialsErrors::handler, &errors_), "CVodeSetErrHandlerFn");
+    check(CVodeInit(mem_, &piece_rhs, 0.0, y_), "CVodeInit");
     check(CVodeSetUserData(mem_, problem_), "CVodeSetUserData");
     check(CVodeSStolerances(mem_, integrator.rtol, integrator.atol), "CVodeSStolerances");
     if (tuning.bdf) {
@@ -54,7 +55,7 @@ class CvodeStepper final : public Stepper {
     if (integrator.max_step_s > 0.0) {
       check(CVodeSetMaxStep(mem_, integrator.max_step_s), "CVodeSetMaxStep");
     }
-    check(CVodeRootInit(mem_, kNumEventFunctions, &CvodeStepper::roots), "CVodeRootInit");
+    check(CVodeRootInit(mem_, kNumEventFunctions, &piece_events), "CVodeRootInit");
   }
   CvodeStepper(const CvodeStepper&) = delete;
   CvodeStepper& operator=(const CvodeStepper&) = delete;
@@ -98,29 +99,7 @@ class CvodeStepper final : public Stepper {
     return s;
   }
 
-  static int rhs(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
-    static_cast<const PieceProblem*>(user)->rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
-    return 0;
-  }
-  static int roots(sunrealtype t, N_Vector y, sunrealtype* g, void* user) {
-    static_cast<const PieceProblem*>(user)->events(t, N_VGetArrayPointer(y), g);
-    return 0;
-  }
-  static void on_error(int code, const char* module, const char* function, char* msg, void* user) {
-    auto* self = static_cast<CvodeStepper*>(user);
-    // Warnings (code > 0) are not failures; keep the last error for the SolverError message.
-    if (code < 0) {
-      self->last_error_ = std::string(module ? module : "CVODE") +
-                          "::" + (function ? function : "?") + ": " + (msg ? msg : "");
-    }
-  }
-  void check(int flag, const char* what) {
-    if (flag < 0) {
-      std::string message = std::string("CVODE: ") + what + " failed";
-      if (!last_error_.empty()) message += " (" + last_error_ + ")";
-      throw SolverError(message, flag);
-    }
-  }
+  void check(int flag, const char* what) const { errors_.check(flag, what); }
 
   // Owns the SUNDIALS objects; a member, so that a throwing constructor still frees them.
   struct Handles {
@@ -151,7 +130,7 @@ class CvodeStepper final : public Stepper {
   SUNNonlinearSolver& nls_ = h_.nls;
   SUNMatrix& A_ = h_.A;
   SUNLinearSolver& ls_ = h_.ls;
-  std::string last_error_;
+  SundialsErrors errors_{"CVODE"};
   IntegratorStats done_;  // counters of the restarts before the current one
 };
 
