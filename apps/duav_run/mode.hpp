@@ -55,6 +55,13 @@ std::atomic<bool>& stop_flag();
 std::atomic<int>& stop_signal();
 void install_signal_handlers();
 
+/// One run of `config` on `process` through the loop (run_experiment, signals handled), then
+/// what the simulation and the rig both print: the summary table and the output folder (with
+/// common.quiet only the run's warnings), and on an abort its outcome. Returns kExitOk, or
+/// kExitFailure for an aborted run.
+int fly_and_report(const ExperimentConfig& config, Process& process, const RunSettings& settings,
+                   bool quiet);
+
 /// A whole number from 0 to Max for an unsigned option (--seed, --max-runs, --threads). Unlike
 /// boost::lexical_cast it refuses a sign: "--seed -1" is bad input, not 18446744073709551615.
 template <class T, T Max = std::numeric_limits<T>::max()>

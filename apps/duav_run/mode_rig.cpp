@@ -58,22 +58,9 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
     std::cerr << "; arming takes " << (rig.dry_run ? 0.0 : process->params().esc_arming_time_s)
               << " s\n";
   }
-  install_signal_handlers();
   // The loop safe-stops the rig however the run ends (descent, disarm) before it closes the
   // outputs; an exception then reaches main's one error handler.
-  const ExperimentResult result =
-      run_experiment(config, *process, settings, std::cerr, &stop_flag());
-  if (!common.quiet) {
-    print_summary_table(std::cout, result.summary);
-    std::cout << "  outputs in " << settings.output_dir << "\n";
-  } else {
-    print_run_warnings(std::cerr, result.summary, "duav_run: warning: ");
-  }
-  if (result.aborted) {
-    std::cerr << "duav_run: run aborted: " << result.summary.outcome << "\n";
-    return kExitFailure;
-  }
-  return kExitOk;
+  return fly_and_report(config, *process, settings, common.quiet);
 }
 
 }  // namespace

@@ -10,6 +10,26 @@
 namespace po = boost::program_options;
 
 namespace duav::cli {
+
+// The simulation and the rig (mode_rig.cpp) end a run the same way.
+int fly_and_report(const ExperimentConfig& config, Process& process, const RunSettings& settings,
+                   bool quiet) {
+  install_signal_handlers();
+  const ExperimentResult result =
+      run_experiment(config, process, settings, std::cerr, &stop_flag());
+  if (!quiet) {
+    print_summary_table(std::cout, result.summary);
+    std::cout << "  outputs in " << settings.output_dir << "\n";
+  } else {
+    print_run_warnings(std::cerr, result.summary, "duav_run: warning: ");
+  }
+  if (result.aborted) {
+    std::cerr << "duav_run: run aborted: " << result.summary.outcome << "\n";
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
 namespace {
 
 void add_options(po::options_description& opts) {
@@ -59,20 +79,7 @@ int run(const CommonOptions& common, const po::variables_map& vm) {
   settings.output_dir = common.output.empty() ? default_output_dir(config) : common.output;
 
   auto process = make_simulated_process(config);
-  install_signal_handlers();
-  const ExperimentResult result =
-      run_experiment(config, *process, settings, std::cerr, &stop_flag());
-  if (!common.quiet) {
-    print_summary_table(std::cout, result.summary);
-    std::cout << "  outputs in " << settings.output_dir << "\n";
-  } else {
-    print_run_warnings(std::cerr, result.summary, "duav_run: warning: ");
-  }
-  if (result.aborted) {
-    std::cerr << "duav_run: run aborted: " << result.summary.outcome << "\n";
-    return kExitFailure;
-  }
-  return kExitOk;
+  return fly_and_report(config, *process, settings, common.quiet);
 }
 
 }  // namespace
