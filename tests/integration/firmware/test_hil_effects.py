@@ -5,10 +5,10 @@ thrust; and a bad plant.effects section refused as duav_run refuses it."""
 from __future__ import annotations
 
 import math
-import subprocess
 
 from conftest import CONFIG, run_duav
-from rigtest import EFFECTS, HOP, assert_flies_the_effects, assert_rmse_close
+from rigtest import (EFFECTS, HOP, assert_flies_the_effects, assert_refuses_like_duav_run,
+                     assert_rmse_close)
 from test_hil import RMSE_ABS_TOL_MM, RMSE_REL_TOL
 
 G_MM_S2 = 9806.65
@@ -66,19 +66,6 @@ def test_flight_with_every_effect_matches_simulation(duav_run, hil, tmp_path):
 
 def test_bad_effects_section_exits_2_naming_key_and_line(duav_run, duav_hil_exe, tmp_path):
     # A negative motor time constant, refused by duav_hil with duav_run's own message.
-    text = CONFIG.read_text()
-    anchor = "plant:                     # eq. (1)-(3)\n"
-    assert anchor in text
-    bad = tmp_path / "bad.yaml"
-    bad.write_text(text.replace(anchor, anchor + "  effects:\n    motor_lag:\n"
-                                "      time_constant_s: -0.05\n"))
-    line = text[:text.index(anchor)].count("\n") + 4
-    where = f"{bad}:{line}: key 'plant.effects.motor_lag.time_constant_s'"
-    messages = []
-    for exe in (duav_hil_exe, duav_run):
-        r = subprocess.run([str(exe), "--config", str(bad)], capture_output=True, text=True,
-                           timeout=30)
-        assert r.returncode == 2, r.stderr
-        assert where in r.stderr, r.stderr
-        messages.append(r.stderr.strip().split(": ", 1)[1])
-    assert messages[0] == messages[1]
+    assert_refuses_like_duav_run(duav_hil_exe, duav_run, CONFIG, tmp_path,
+                                 "  effects:\n    motor_lag:\n      time_constant_s: -0.05\n",
+                                 "plant.effects.motor_lag.time_constant_s")

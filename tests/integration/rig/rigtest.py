@@ -69,6 +69,29 @@ def assert_flies_the_effects(hw: Run, sim: Run, eq1: Run) -> tuple[float, float,
     return hold[0], hold[1], hold[2]
 
 
+def assert_refuses_like_duav_run(device_exe: pathlib.Path, duav_run: pathlib.Path,
+                                 config: pathlib.Path, tmp_path: pathlib.Path, insert: str,
+                                 key: str) -> None:
+    """A config with `insert` (YAML lines) under its plant: section makes the device program
+    (duav_emulator, duav_hil) exit 2 naming the file, the last inserted line (the bad key's) and
+    `key`, with the very message duav_run gives: both read the config through one loader."""
+    text = config.read_text()
+    anchor = "plant:                     # eq. (1)-(3)\n"
+    assert anchor in text
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace(anchor, anchor + insert))
+    line = text[:text.index(anchor)].count("\n") + 1 + insert.count("\n")
+    where = f"{bad}:{line}: key '{key}'"
+    messages = []
+    for exe in (device_exe, duav_run):
+        r = subprocess.run([str(exe), "--config", str(bad)], capture_output=True, text=True,
+                           timeout=30)
+        assert r.returncode == 2, r.stderr
+        assert where in r.stderr, r.stderr
+        messages.append(r.stderr.strip().split(": ", 1)[1])
+    assert messages[0] == messages[1]
+
+
 def program(env_name: str, fallback: str) -> pathlib.Path:
     path = pathlib.Path(os.environ.get(env_name) or SOURCE_DIR / "build" / fallback)
     if not path.exists():

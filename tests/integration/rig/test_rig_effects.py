@@ -5,12 +5,11 @@ themselves are checked against closed forms in virtual time (tests/unit/
 test_emulator_effects.cpp)."""
 from __future__ import annotations
 
-import subprocess
-
 import pytest
 
 from conftest import CONFIGS, run_duav
-from rigtest import EFFECTS, HOP, assert_flies_the_effects, assert_rmse_close
+from rigtest import (EFFECTS, HOP, assert_flies_the_effects, assert_refuses_like_duav_run,
+                     assert_rmse_close)
 from test_rig import RMSE_ABS_TOL_MM, RMSE_REL_TOL
 
 
@@ -37,19 +36,6 @@ def test_flight_with_every_effect_matches_simulation(duav_run, emulator, tmp_pat
 
 def test_bad_effects_section_exits_2_naming_key_and_line(duav_run, emulator_exe, tmp_path):
     # An unknown effect, refused by duav_emulator with duav_run's own message.
-    text = (CONFIGS / "hw_fsmfc.yaml").read_text()
-    anchor = "plant:                     # eq. (1)-(3)\n"
-    assert anchor in text
-    bad = tmp_path / "bad.yaml"
-    bad.write_text(text.replace(anchor, anchor + "  effects:\n"
-                                "    motor_lga: {time_constant_s: 0.05}\n"))
-    line = text[:text.index(anchor)].count("\n") + 3
-    where = f"{bad}:{line}: key 'plant.effects.motor_lga'"
-    messages = []
-    for exe in (emulator_exe, duav_run):
-        r = subprocess.run([str(exe), "--config", str(bad)], capture_output=True, text=True,
-                           timeout=30)
-        assert r.returncode == 2, r.stderr
-        assert where in r.stderr, r.stderr
-        messages.append(r.stderr.strip().split(": ", 1)[1])
-    assert messages[0] == messages[1]
+    assert_refuses_like_duav_run(emulator_exe, duav_run, CONFIGS / "hw_fsmfc.yaml", tmp_path,
+                                 "  effects:\n    motor_lga: {time_constant_s: 0.05}\n",
+                                 "plant.effects.motor_lga")
