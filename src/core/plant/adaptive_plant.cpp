@@ -24,6 +24,7 @@
 #include <string>
 
 #include "duav/error.hpp"
+#include "plant_factories.hpp"
 
 namespace duav::detail {
 namespace {
@@ -67,13 +68,7 @@ class AdaptivePlant final : public Plant {
   }
 
   void advance_to(double t_end_s, double commanded_pwm_us) override {
-    if (!std::isfinite(t_end_s) || !std::isfinite(commanded_pwm_us)) {
-      throw InvalidArgument("Plant::advance_to: time and PWM must be finite");
-    }
-    if (t_end_s < t_) {
-      throw InvalidArgument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
-                            " s is before the plant time " + std::to_string(t_) + " s");
-    }
+    check_advance(t_, t_end_s, commanded_pwm_us);
     if (t_end_s == t_) return;
     double t = t_;
     while (t < t_end_s) {

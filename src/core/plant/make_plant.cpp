@@ -1,3 +1,4 @@
+#include <cmath>
 #include <string>
 
 #include "duav/error.hpp"
@@ -33,3 +34,17 @@ std::unique_ptr<Plant> make_plant(const PlantParams& params, const Disturbance& 
 }
 
 }  // namespace duav
+
+namespace duav::detail {
+
+void check_advance(double t_s, double t_end_s, double commanded_pwm_us) {
+  if (!std::isfinite(t_end_s) || !std::isfinite(commanded_pwm_us)) {
+    throw InvalidArgument("Plant::advance_to: time and PWM must be finite");
+  }
+  if (t_end_s < t_s) {
+    throw InvalidArgument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
+                          " s is before the plant time " + std::to_string(t_s) + " s");
+  }
+}
+
+}  // namespace duav::detail

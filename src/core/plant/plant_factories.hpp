@@ -35,4 +35,8 @@ std::unique_ptr<Plant> make_arkode_plant(const PlantParams& params, const Distur
 std::unique_ptr<Plant> make_rk4_plant(const PlantParams& params, const Disturbance& disturbance,
                                       int substeps);
 
+/// Plant::advance_to's precondition, the same for the RK4 and the adaptive plants: a finite PWM
+/// and a finite end time not before the plant's time `t_s`. Throws InvalidArgument.
+void check_advance(double t_s, double t_end_s, double commanded_pwm_us);
+
 }  // namespace duav::detail

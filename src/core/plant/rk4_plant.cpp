@@ -51,13 +51,7 @@ class Rk4Plant final : public Plant {
   }
 
   void advance_to(double t_end_s, double commanded_pwm_us) override {
-    if (!std::isfinite(t_end_s) || !std::isfinite(commanded_pwm_us)) {
-      throw InvalidArgument("Plant::advance_to: time and PWM must be finite");
-    }
-    if (t_end_s < t_) {
-      throw InvalidArgument("Plant::advance_to: t_end_s = " + std::to_string(t_end_s) +
-                            " s is before the plant time " + std::to_string(t_) + " s");
-    }
+    check_advance(t_, t_end_s, commanded_pwm_us);
     if (t_end_s == t_) return;
     u_ = commanded_pwm_us;
     double t = t_;
