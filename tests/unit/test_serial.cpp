@@ -256,27 +256,10 @@ TEST(RigConfig, SpinWaitLiesBelowTheSamplePeriod) {
   }
 }
 
-TEST(RigConfig, AnErrorInTheHardwareSectionNamesItsLine) {
-  RigCommandLine cli;
-  cli.device = "/dev/ttyACM0";
-  const std::string yaml = rig_experiment(
-      "hardware:\n"
-      "  watchdog_timeout_s: 0.1\n"
-      "  laser:\n"
-      "    mm_per_vv: 80\n");
-  try {
-    parse_rig_params(parse_config(yaml, "t.yaml", {}), cli);
-    ADD_FAILURE() << "accepted an unknown hardware key";
-  } catch (const ConfigError& e) {
-    EXPECT_EQ(e.key(), "hardware.laser.mm_per_vv") << e.what();
-    EXPECT_EQ(e.line(), 9) << e.what();
-    EXPECT_NE(std::string(e.what()).find("t.yaml:9"), std::string::npos) << e.what();
-  }
-}
-
 TEST(RigConfig, ASimulationValidatesTheHardwareSection) {
   // parse_config reads hardware: in every mode, into ExperimentConfig::hardware: a simulation
-  // (no --hw) with a bad key fails as a flight would, naming file, line and key.
+  // (no --hw) with a bad key fails as a flight would (a flight's parse_rig_params starts from the
+  // same parse_config), naming file, line and key.
   const std::string yaml = rig_experiment(
       "hardware:\n"
       "  watchdog_timeout_s: 0.1\n"
@@ -289,6 +272,7 @@ TEST(RigConfig, ASimulationValidatesTheHardwareSection) {
     EXPECT_EQ(e.file(), "sim.yaml");
     EXPECT_EQ(e.key(), "hardware.laser.mm_per_vv") << e.what();
     EXPECT_EQ(e.line(), 9) << e.what();
+    EXPECT_NE(std::string(e.what()).find("sim.yaml:9"), std::string::npos) << e.what();
   }
   EXPECT_THROW(parse_config(rig_experiment("hardware:\n  watchdog_timeout_s: 5\n"), "s.yaml", {}),
                ConfigError);  // beyond the device's 2-s limit
