@@ -21,8 +21,6 @@
 namespace duav::detail {
 namespace {
 
-constexpr long kMaxStepsPerCall = 1000000;
-
 class ArkodeStepper final : public Stepper {
  public:
   ArkodeStepper(PieceProblem* problem, int n, const IntegratorParams& integrator,

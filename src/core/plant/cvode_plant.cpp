@@ -20,9 +20,6 @@
 namespace duav::detail {
 namespace {
 
-// A long advance_to (a coarse sample time, a fast disturbance) may need many internal steps.
-constexpr long kMaxStepsPerCall = 1000000;
-
 class CvodeStepper final : public Stepper {
  public:
   CvodeStepper(PieceProblem* problem, int n, const IntegratorParams& integrator,

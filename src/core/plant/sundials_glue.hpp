@@ -13,6 +13,10 @@
 
 namespace duav::detail {
 
+/// The internal steps one solver call may take: a long advance_to (a coarse sample time, a fast
+/// disturbance) may need many.
+constexpr long kMaxStepsPerCall = 1000000;
+
 /// x' = f(t, x) of the piece, as SUNDIALS calls it (CVRhsFn, ARKRhsFn).
 inline int piece_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
   static_cast<const PieceProblem*>(user)->rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
